@@ -34,7 +34,10 @@ def dense_from_band(B, u):
 
 
 class BandedOps:
-    """M, C, K as band stacks (nt, n, 2u + 1) and F (nt, n): the methods of arm.linalg.DenseOps."""
+    """M, C, K as band stacks (nt, n, 2u + 1) and F (nt, n): the methods of arm.linalg.DenseOps.
+
+    One time at a time (the direct kernel) goes through :meth:`band` and :meth:`factors`.
+    """
 
     paired = False
 
@@ -49,7 +52,7 @@ class BandedOps:
         return self._parent if self._parent is not None else self
 
     def __len__(self):
-        return self.M.shape[0]
+        return self.F.shape[0]
 
     def step(self, i):
         """Time i of the batch as a lean :class:`BandedStep` (the direct kernel's unit of work)."""
@@ -66,42 +69,38 @@ class BandedOps:
 
     @property
     def n(self):
-        return self.M.shape[1]
+        return self.F.shape[1]
 
-    def _lu_stack(self, a_m, a_c, a_k):
-        """a_m M + a_c C + a_k K for the whole batch, laid out for dgbtrf (nt, n, 3u + 1): formed
-        once, since a scheme uses the same factors at every step of a segment; :meth:`factors`
-        overwrites each time's matrix with its LU factors."""
-        root, key, u = self._root, (a_m, a_c, a_k), self.u
-        if key not in root._combined:
-            S = np.zeros(root.M.shape[:2] + (3 * u + 1,))
-            core = S[:, :, u:]                       # dgbtrf's u rows of fill-in come first
-            np.multiply(root.M, a_m, out=core)
-            if a_c:
-                core += a_c * root.C
-            if a_k:
-                core += a_k * root.K
-            root._combined[key] = S
-        return root._combined[key]
+    def band(self, op, t):
+        """The band (n, 2u + 1) of op ('M', 'C' or 'K') at time t of the batch."""
+        return getattr(self, op)[t]
+
+    def lu_band(self, key, t):
+        """a_m M + a_c C + a_k K, key = (a_m, a_c, a_k), at time t laid out for dgbtrf:
+        (n, 3u + 1), LAPACK's u rows of fill-in first. Formed once for the batch, since a
+        scheme uses the same combination at every step; :meth:`factors` overwrites it."""
+        if key not in self._combined:
+            u, (a_m, a_c, a_k) = self.u, key
+            S = np.zeros(self.M.shape[:2] + (3 * u + 1,))
+            S[:, :, u:] = a_m * self.M + a_c * self.C + a_k * self.K
+            self._combined[key] = S
+        return self._combined[key][t]
 
     def factors(self, a_m, a_c, a_k, t):
-        """The banded LU factors (LAPACK dgbtrf, in place in the combined stack) of
-        a_m M + a_c C + a_k K at time t of the batch, and the pivots; each computed once, when
-        first asked for (just before its solve, while the matrix is in cache)."""
+        """The banded LU factors (LAPACK dgbtrf, in place) of a_m M + a_c C + a_k K at time t of
+        the batch, in Fortran band storage, and the pivots; computed once, when first asked for
+        (just before its solve, while the matrix is in cache)."""
         root, key, u = self._root, (a_m, a_c, a_k), self.u
-        S = root._lu_stack(a_m, a_c, a_k)
+        S = root.lu_band(key, t)
         pivots = root._pivots.setdefault(key, {})
         if t not in pivots:
-            lu, pivots[t], info = dgbtrf(S[t].T, u, u, overwrite_ab=1)      # S[t].T: Fortran order, in place
+            _, pivots[t], info = dgbtrf(S.T, u, u, overwrite_ab=1)      # S.T: Fortran order, in place
             if info != 0:
                 raise np.linalg.LinAlgError(f"singular banded matrix (dgbtrf info = {info})")
-        return S[t].T, pivots[t]
+        return S.T, pivots[t]
 
     def dense(self):
         return tuple(dense_from_band(A, self.u) for A in (self.M, self.C, self.K))
-
-    def _matrix(self, op):
-        return getattr(self, op)
 
     def mv(self, which, x):
         """``which`` ('M', 'C' or 'K') times x of shape (nt or 1, n, k): BLAS dgbmv."""
@@ -122,7 +121,7 @@ class BandedOps:
 
     def solver(self, a_m, a_c, a_k, schur=False):
         """A function rhs -> (a_m M + a_c C + a_k K)^-1 rhs: one banded LU per time."""
-        steps = [BandedStep(self._root, self._offset + t).solver(a_m, a_c, a_k) for t in range(len(self))]
+        steps = [self.step(t).solver(a_m, a_c, a_k) for t in range(len(self))]
 
         def solve(rhs):
             return np.concatenate([s(rhs[t if rhs.shape[0] > 1 else 0][None]) for t, s in enumerate(steps)])
@@ -131,90 +130,106 @@ class BandedOps:
 
 
 class Pool:
-    """Arrays handed back by finished batches, reused by the next ones (freeing and
-    reallocating batches of this size costs more in page faults than the work itself)."""
+    """Arrays handed back by finished blocks and batches, reused by the next ones (a reused
+    array is still in cache; freeing and reallocating large ones costs page faults). It keeps
+    the ``keep`` most recently returned."""
 
-    def __init__(self):
-        self.free = {}
+    def __init__(self, keep=8):
+        self.free, self.keep = [], keep
 
     def take(self, shape):
-        free = self.free.get(shape)
-        return free.pop() if free else np.empty(shape)
+        for i in range(len(self.free) - 1, -1, -1):
+            if self.free[i].shape == shape:
+                return self.free.pop(i)
+        return np.empty(shape)
 
     def give(self, arrays):
-        for a in arrays:
-            self.free.setdefault(a.shape, []).append(a)
+        self.free.extend(a if a.base is None else a.base for a in arrays)
+        del self.free[:-self.keep]
+
+
+BLOCK_BYTES = 8e6       # the direct kernel's matrices are formed about this much at a time
 
 
 class LazyBandedOps(BandedOps):
     """BandedOps whose M, C, K and their combinations are formed on demand from parts.
 
-    parts: ``{op: (coefs (nt, P), pieces (P, n, 2u + 1))}`` for op in "MCK" (distributed
-    terms: coefficients times constant bands), ``local``: ``{op: (nt, 8, 8)}`` element
-    matrices with ``where`` (their positions), and ``prefix``: (cells (nt,), coefficient (nt,),
-    table (n_cells + 1, n, 2u + 1)) for K: coefficient times table[cells]. Every matrix a
-    scheme asks for is then one matrix product and two small scatters, written once.
+    parts: ``{op: (coefs (nt, P), pieces (P, n, 2u + 1))}`` for op in "MCK", the distributed
+    terms as coefficients times constant bands; prefix: (columns (nt,), coefficient (nt,), band
+    (n, 2u + 1)), K's term coefficient times the band's first columns[t] columns (band
+    storage: rows); local: ``{op: (nt, 16, 4)}``, the matrices of elements ``cells`` (nt,),
+    entries [t, (a, b), (d, e)] placed by ``index(width) -> (n_cells, 64)``
+    (:meth:`fem.mesh.Mesh.local_index`).
+
+    A time's matrices are formed with those of its block of times, one matrix product per
+    run of times in one element and one scatter, sized to stay in cache until the steps use
+    them (:data:`BLOCK_BYTES`).
     """
 
-    def __init__(self, parts, local, where, prefix, F, u, pool=None):
-        self._parts, self._local, self._where, self._prefix = parts, local, where, prefix
+    def __init__(self, parts, prefix, local, cells, index, F, u, pool=None):
+        self._parts, self._prefix, self._local, self._cells, self._index = parts, prefix, local, cells, index
         self.F, self.u = F, u
-        self._parent, self._offset, self._combined, self._cache, self._pivots = None, 0, {}, {}, {}
+        self._parent, self._offset, self._combined, self._pivots = None, 0, {}, {}
+        self._blocks, self._cache = {}, {}
         self._pool = pool if pool is not None else Pool()
+        n = F.shape[1]
+        self.block = int(np.clip(BLOCK_BYTES // (8 * n * (3 * (2 * u + 1) + 3 * u + 1)), 1, 64))
 
     def release(self):
         """Hand this batch's matrices back to the pool for the next batch; the ops is unusable after."""
-        self._pool.give(self._combined.values())
-        self._combined, self._pivots = {}, {}
+        self._pool.give(list(self._combined.values()) + [a for _, a in self._blocks.values()])
+        self._combined, self._blocks, self._pivots = {}, {}, {}
 
-    def __len__(self):
-        return self.F.shape[0]
-
-    @property
-    def n(self):
-        return self.F.shape[1]
-
-    def _form(self, weights, width):
-        """sum_op weights[op] op, as bands (nt, n, width) with the band in the last 2u + 1 columns."""
-        u, (nt, n) = self.u, self.F.shape
-        used = [op for op in "MCK" if weights.get(op)]
-        coefs = np.concatenate([weights[op] * self._parts[op][0] for op in used], axis=1)
-        key = (tuple(used), width)
-        if key not in self._cache:              # the pieces, padded to the width asked for
+    def _pieces(self, used, width):
+        """The pieces of ops ``used``, padded to the width: (P, n * width), with one more row
+        for K's prefix term."""
+        key = (used, width)
+        if key not in self._cache:
             pieces = np.concatenate([self._parts[op][1] for op in used])
-            padded = np.zeros(pieces.shape[:2] + (width,))
-            padded[:, :, width - (2 * u + 1):] = pieces
-            self._cache[key] = padded.reshape(len(pieces), -1)
-        out = self._pool.take((nt, n, width))
-        np.matmul(coefs, self._cache[key], out=out.reshape(nt, n * width))
-        band = out[:, :, width - (2 * u + 1):]
-        if weights.get("K"):
-            cells, coef, table = self._prefix
-            starts = np.flatnonzero(np.diff(cells, prepend=-1))       # runs of one element
-            for a, b in zip(starts, list(starts[1:]) + [nt]):
-                band[a:b] += (weights["K"] * coef[a:b])[:, None, None] * table[cells[a]]
-        local = sum(weights[op] * self._local[op] for op in used)
-        (t, col, k), keep = self._where
-        band[t, col, k] += local[keep]
+            rows = max(2, len(pieces) + ("K" in used))     # matmul over an inner dimension of 1 is slow
+            padded = np.zeros((rows, self.n, width))
+            padded[:len(pieces), :, width - (2 * self.u + 1):] = pieces
+            self._cache[key] = padded.reshape(rows, -1)
+            band = np.zeros((self.n, width))
+            band[:, width - (2 * self.u + 1):] = self._prefix[2]
+            self._cache["prefix", width] = band.reshape(-1)
+        return self._cache[key]
+
+    def _form(self, weights, width, a, b):
+        """sum_op weights[op] op at times a:b, as bands (b - a, n, width) with the band in the
+        last 2u + 1 columns."""
+        used = tuple(op for op in "MCK" if weights.get(op))
+        pieces, nb, n = self._pieces(used, width), b - a, self.n
+        coefs = [weights[op] * self._parts[op][0][a:b] for op in used]
+        out = self._pool.take((self.block if nb <= self.block else nb, n, width))[:nb]   # one shape per width
+        flat = out.reshape(nb, n * width)
+        if "K" in used:                 # the prefix band's first columns, run by run of one element
+            columns, coef, _ = self._prefix
+            coefs = np.concatenate(coefs + [weights["K"] * coef[a:b, None]], axis=1)
+            prefix, columns = self._cache["prefix", width], columns[a:b] * width
+            starts = [0] + list(np.flatnonzero(columns[1:] != columns[:-1]) + 1)
+            for r0, r1 in zip(starts, starts[1:] + [nb]):
+                c = columns[r0]
+                pieces[-1, :c] = prefix[:c]
+                pieces[-1, c:] = 0.0
+                np.matmul(coefs[r0:r1], pieces, out=flat[r0:r1])
+        else:
+            coefs = np.concatenate(coefs + [np.zeros((nb, len(pieces) - sum(c.shape[1] for c in coefs)))], axis=1)
+            np.matmul(coefs, pieces, out=flat)
+        local = sum(weights[op] * self._local[op][a:b] for op in used)
+        index = self._index(width)[self._cells[a:b]] + (n * width) * np.arange(nb)[:, None]
+        out.reshape(-1)[index] += local.reshape(nb, 64)      # repeated only at the unread [0, 0]
         return out
 
-    @property
-    def M(self):
-        return self._matrix("M")
-
-    @property
-    def C(self):
-        return self._matrix("C")
-
-    @property
-    def K(self):
-        return self._matrix("K")
-
     def _matrix(self, op):
-        """M, C or K of the batch (nt, n, 2u + 1), formed on first use."""
+        """M, C or K of the whole batch (nt, n, 2u + 1), formed on first use."""
         if op not in self._combined:
-            self._combined[op] = self._form({op: 1.0}, 2 * self.u + 1)
+            self._combined[op] = self._form({op: 1.0}, 2 * self.u + 1, 0, len(self))
         return self._combined[op]
+
+    M = property(lambda self: self._matrix("M"))
+    C = property(lambda self: self._matrix("C"))
+    K = property(lambda self: self._matrix("K"))
 
     def __getitem__(self, i):
         times = range(len(self))[i]
@@ -222,11 +237,34 @@ class LazyBandedOps(BandedOps):
             return BandedStep(self, times[0])
         return BandedOps(self.M[i], self.C[i], self.K[i], self.F[i], self.u)
 
-    def _lu_stack(self, a_m, a_c, a_k):
-        key = (a_m, a_c, a_k)
-        if key not in self._combined:
-            self._combined[key] = self._form({"M": a_m, "C": a_c, "K": a_k}, 3 * self.u + 1)
-        return self._combined[key]
+    def solver(self, a_m, a_c, a_k, schur=False):
+        return self[:].solver(a_m, a_c, a_k)     # on whole-batch matrices: a block serves one time at a time
+
+    def _block(self, key, weights, width, t):
+        """The block of times holding t of matrix key, formed now (the previous block of the
+        same matrix goes back to the pool): (first time, array)."""
+        first, array = self._blocks.get(key, (0, None))
+        if array is not None:
+            self._pool.give([array])
+        first = t - t % self.block
+        block = self._blocks[key] = (first, self._form(weights, width, first, min(first + self.block, len(self))))
+        self._pivots.pop(key, None)
+        return block
+
+    def band(self, op, t):
+        first, array = self._blocks.get(op, _NO_BLOCK)
+        if not first <= t < first + len(array):
+            first, array = self._block(op, {op: 1.0}, 2 * self.u + 1, t)
+        return array[t - first]
+
+    def lu_band(self, key, t):
+        first, array = self._blocks.get(key, _NO_BLOCK)
+        if not first <= t < first + len(array):
+            first, array = self._block(key, dict(zip("MCK", key)), 3 * self.u + 1, t)
+        return array[t - first]
+
+
+_NO_BLOCK = (0, ())
 
 
 class BandedStep:
@@ -241,16 +279,26 @@ class BandedStep:
     def __len__(self):
         return 1
 
-    M = property(lambda self: self.ops.M[self.t:self.t + 1])
-    C = property(lambda self: self.ops.C[self.t:self.t + 1])
-    K = property(lambda self: self.ops.K[self.t:self.t + 1])
+    M = property(lambda self: self.ops.band("M", self.t)[None])
+    C = property(lambda self: self.ops.band("C", self.t)[None])
+    K = property(lambda self: self.ops.band("K", self.t)[None])
     n = property(lambda self: self.F.shape[1])
     dense = BandedOps.dense
     force = BandedOps.force
-    residual = BandedOps.residual
+
+    def residual(self, x=None, v=None, a=None, w=1.0):
+        """M a + C v + K x + F w, accumulated by dgbmv in one vector when it can (one state, w a number)."""
+        u, n = self.u, self.F.shape[1]
+        terms = [(op, y) for op, y in (("M", a), ("C", v), ("K", x)) if y is not None]
+        if n < 2 * u + 1 or not isinstance(w, float) or any(y.shape[-1] != 1 for _, y in terms):
+            return BandedOps.residual(self, x, v, a, w)
+        out = self.F[0] * w
+        for op, y in terms:
+            out = dgbmv(n, n, u, u, 1.0, self.ops.band(op, self.t).T, y[0, :, 0], beta=1.0, y=out, overwrite_y=1)
+        return out[None, :, None]
 
     def mv(self, which, x):
-        A, u = self.ops._matrix(which)[self.t], self.u
+        A, u = self.ops.band(which, self.t), self.u
         n = A.shape[0]
         if n < 2 * u + 1:
             return dense_from_band(A[None], u) @ x
@@ -259,6 +307,6 @@ class BandedStep:
         return np.stack([dgbmv(n, n, u, u, 1.0, A.T, x[0, :, c]) for c in range(x.shape[-1])], -1)[None]
 
     def solver(self, a_m, a_c, a_k, schur=False):
-        u, t = self.u, self.t
-        lu, piv = self.ops.factors(a_m, a_c, a_k, t)
+        u = self.u
+        lu, piv = self.ops.factors(a_m, a_c, a_k, self.t)
         return lambda rhs: dgbtrs(lu, u, u, rhs[0], piv)[0][None]

@@ -95,6 +95,7 @@ class Mesh:
         self.basis = Basis(self.mesh, self.element, intorder=8)
         self.n_dir = self.basis.N                        # DOFs per direction, root included
         self.n = 2 * self.n_dir - CLAMPED                # unknowns of the coupled system
+        self._local_index = {}
 
     # -- assembled pieces ----------------------------------------------------------------
 
@@ -102,7 +103,7 @@ class Mesh:
     def matrices(self):
         """The per-direction matrices {name: CSR (n_dir, n_dir)} of the bilinear forms above."""
         forms = {"inertia": inertia, "bending": bending, "axial_rotation": axial_rotation,
-                 "axial_weight": axial_weight}
+                 "axial_weight": axial_weight, "slope_product": slope_product}
         return {k: f.assemble(self.basis, L=self.L) for k, f in forms.items()}
 
     @cached_property
@@ -128,15 +129,34 @@ class Mesh:
         out[direction::2] = b
         return out[CLAMPED:]
 
-    @cached_property
-    def slope_prefix(self):
-        """int_0^{x_e} u' v' dx (times the identity pattern) for every node e: coupled bands
-        (n_elements + 1, n, 2 HALF_BAND + 1), the sums over the elements left of node e."""
-        out = np.zeros((self.n_elements + 1, self.n, 2 * HALF_BAND + 1))
-        for e in range(self.n_elements):
-            out[e + 1] = out[e]
-            add_local(out[e + 1][None], np.array([e]), np.kron(self.slope_elements[e], np.eye(2))[None])
-        return out
+    def slope_left_of(self, cells):
+        """int_0^{x_c} u' v' dx, c = cells, as the band of int_0^L u' v' dx in its first 4c columns
+        (the unknowns up to node c, in band storage the first 4c rows) and an 8 x 8 correction
+        in element c: (nt, 4, 4) per direction, to be added with the identity pattern.
+
+        The whole-arm matrix's columns of nodes < c hold only elements < c. Node c's columns
+        also hold element c, whose share there (its left node's columns) the correction removes.
+        """
+        correction = -self.slope_elements[cells].copy()
+        correction[:, :, 2:] = 0.0
+        return 4 * cells, correction
+
+    def local_index(self, width):
+        """Where element e's coupled matrix goes in a band (n, width) holding the band in its
+        last 2 HALF_BAND + 1 columns: flat indices (n_elements, 64) of the entries (a, b, d, e),
+        a, b the element's DOFs per direction and d, e the directions, in that order: entry
+        (2a + d, 2b + e) of the 8 x 8 matrix. The clamped root's entries all go to position
+        [0, 0], which no band operation reads."""
+        if width not in self._local_index:
+            self._local_index[width] = self._positions(width)
+        return self._local_index[width]
+
+    def _positions(self, width):
+        a, b, d, e = np.meshgrid(*[np.arange(k) for k in (4, 4, 2, 2)], indexing="ij")
+        rows = 4 * np.arange(self.n_elements)[:, None, None, None, None] - CLAMPED + 2 * a + d
+        cols = 4 * np.arange(self.n_elements)[:, None, None, None, None] - CLAMPED + 2 * b + e
+        flat = cols * width + (width - 1 - HALF_BAND) + rows - cols
+        return np.where((rows >= 0) & (cols >= 0), flat, 0).reshape(self.n_elements, 64)
 
     # -- the Hermite basis at points ------------------------------------------------------
 
@@ -165,34 +185,38 @@ class Mesh:
         cells = self.cells(s)
         return (cells,) + self.shape(s, cells)
 
+    @cached_property
+    def _slopes(self):
+        """N' of each element's four shape functions at its left node, middle and right node:
+        (n_elements, 3, 4). N' is quadratic on an element, so these three values fix it."""
+        e = np.repeat(np.arange(self.n_elements), 3)
+        x = self.nodes[e] + np.tile([0.0, 0.5, 1.0], self.n_elements) * np.diff(self.nodes)[e]
+        return self.shape(x, e)[1].reshape(self.n_elements, 3, 4)
+
     def slope_to(self, s, cells):
-        """int from the element's left node to s of N_a' N_b' dx: (nt, 4, 4), exact (3-point Gauss)."""
+        """int from the element's left node to s of N_a' N_b' dx: (nt, 4, 4), exact.
+
+        With N' = sum_k N'(xi_k) l_k(xi) (l_k the quadratic Lagrange polynomials at xi = 0, 1/2,
+        1), the integral is h T^T P(xi_s) T, T the three values and P_kl(xi) = int_0^xi l_k l_l.
+        """
         s = np.asarray(s, float)
-        a = self.nodes[cells]
-        u, wq = np.polynomial.legendre.leggauss(3)
-        x = 0.5 * (a + s)[:, None] + 0.5 * (s - a)[:, None] * u
-        _, N1, _ = self.shape(x.ravel(), np.repeat(cells, 3))
-        N1 = N1.reshape(len(s), 3, 4)
-        return np.einsum("tq,tqa,tqb->tab", 0.5 * (s - a)[:, None] * wq, N1, N1)
+        h = np.diff(self.nodes)[cells]
+        xi = (s - self.nodes[cells]) / h
+        P = (xi[:, None] ** np.arange(6)) @ _LAGRANGE_PRODUCTS.reshape(9, 6).T
+        T = self._slopes[cells]
+        return h[:, None, None] * np.matmul(T.transpose(0, 2, 1), np.matmul(P.reshape(-1, 3, 3), T))
 
 
-def local_positions(cells):
-    """Where each time's element matrix goes in the band stacks (nt, n, 15): the (time, column,
-    band position) index arrays, and the mask of the local entries kept (the clamped root's
-    are dropped).
-
-    Element e's unknowns are 4e - 4 .. 4e + 3 in the coupled system (4e .. 4e + 7 before the
-    root's four are removed).
-    """
-    r, c = np.meshgrid(np.arange(8), np.arange(8), indexing="ij")
-    rows = 4 * cells[:, None, None] - CLAMPED + r
-    cols = 4 * cells[:, None, None] - CLAMPED + c
-    keep = (rows >= 0) & (cols >= 0)
-    t = np.broadcast_to(np.arange(len(cells))[:, None, None], rows.shape)
-    return (t[keep], cols[keep], (HALF_BAND + rows - cols)[keep]), keep
+def _lagrange_products():
+    """Power-series coefficients of int_0^xi l_k l_l dxi for the quadratic Lagrange polynomials
+    l_k at xi = 0, 1/2, 1: (3, 3, 6)."""
+    P = np.polynomial.polynomial
+    lagrange = [(1.0, -3.0, 2.0), (0.0, 4.0, -4.0), (0.0, -1.0, 2.0)]
+    out = np.zeros((3, 3, 6))
+    for k, a in enumerate(lagrange):
+        for m, b in enumerate(lagrange):
+            out[k, m] = P.polyint(P.polymul(a, b))
+    return out
 
 
-def add_local(bands, cells, local, where=None):
-    """Add each time's local 8 x 8 matrix (nt, 8, 8) of element cells[t] into bands (nt, n, 15)."""
-    index, keep = where if where is not None else local_positions(cells)
-    bands[index] += local[keep]
+_LAGRANGE_PRODUCTS = _lagrange_products()

@@ -14,13 +14,14 @@ by the switches E1..E5 (E6 acts in time, in arm.system).
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from arm.system import ArmSystem
 
 from .banded import LazyBandedOps, Pool
-from .mesh import CLAMPED, HALF_BAND, Mesh, local_positions
+from .mesh import CLAMPED, HALF_BAND, Mesh
 
 # 2 x 2 patterns: rows are the equation (v, w), columns the unknown (v, w)
 I = ((1, 0), (0, 1))
@@ -115,48 +116,56 @@ class FemSystem(ArmSystem):
         super().__init__(case, formulation, moving)
         self.mesh = Mesh(case.arm.L, n_elements, grading)
         self.n_dof = self.mesh.n
-        self.step_bytes = 3 * 8 * (2 * HALF_BAND + 1) * self.n_dof      # M, C, K of one time
-        self._pieces = {}
-        self._pool = Pool()
+        self.step_bytes = 8 * (2 * self.n_dof + 400)     # per time of a batch: F, X, element matrices
+        self._pool, self._assembled = Pool(), {}
 
     def weak_form(self, kin):
         return weak_form(kin, self.case.arm, self.formulation, self.moving, self.case.beam_weight)
 
-    def _stacked(self, key, build):
-        if key not in self._pieces:
-            self._pieces[key] = build()
-        return self._pieces[key]
+    @cached_property
+    def _loads(self):
+        """The coupled load vectors {(form, direction): (n,)}."""
+        mesh = self.mesh
+        return {(f, d): mesh.coupled_vector(mesh.vectors[f], d) for f in mesh.vectors for d in (0, 1)}
+
+    def _pieces(self, terms):
+        """The coupled bands (P, n, 15) of distributed terms ((form, pattern), ...), assembled once."""
+        if terms not in self._assembled:
+            mesh = self.mesh
+            self._assembled[terms] = np.stack([mesh.coupled(mesh.matrices[f], p) for f, p in terms])
+        return self._assembled[terms]
 
     def coefficients(self, kin):
         wf = self.weak_form(kin)
-        nt, n, mesh = len(kin.s), self.n_dof, self.mesh
+        nt, mesh = len(kin.s), self.mesh
         parts = {}
         for op in "MCK":        # distributed: coefficients (nt, P) times the forms' bands (P, n, 15)
-            terms = tuple((form, pattern) for o, form, pattern, _ in wf.distributed if o == op)
-            parts[op] = (np.stack([c for o, _, _, c in wf.distributed if o == op], 1),
-                         self._stacked((op, terms), lambda: np.stack(
-                             [mesh.coupled(mesh.matrices[f], p) for f, p in terms])))
+            terms = [(form, pattern, c) for o, form, pattern, c in wf.distributed if o == op]
+            parts[op] = (np.column_stack([c for *_, c in terms]), self._pieces(tuple(t[:2] for t in terms)))
         cells, *shapes = mesh.at_mass(kin.s)
-        # the mass's share of the axial force on [0, s]: the whole elements left of s (prefix) ...
-        prefix = (cells, wf.axial_to_s, mesh.slope_prefix)
-        # ... and the part of the element holding s, with the point terms, element by element
-        local4 = {("K", I): wf.axial_to_s[:, None, None] * mesh.slope_to(kin.s, cells)}
+        # the mass's share of the axial force on [0, s]: the whole elements left of s ...
+        columns, correction = mesh.slope_left_of(cells)
+        prefix = (columns, wf.axial_to_s, self._pieces((("slope_product", I),))[0])
+        # ... and the part of the element holding s, with the point terms: per time, element
+        # matrices sum_k c_k(t) outer_k(t) (x) pattern_k, grouped by the product of shapes
+        outer = {"slope": (mesh.slope_to(kin.s, cells) + correction).reshape(nt, 16)}
+        weights = {("K", "slope"): wf.axial_to_s[:, None] * np.ravel(I)}
         for op, (test, trial), pattern, c in wf.point:
-            term = c[:, None, None] * (shapes[test][:, :, None] * shapes[trial][:, None, :])
-            local4[(op, pattern)] = local4[(op, pattern)] + term if (op, pattern) in local4 else term
-        local = {op: np.zeros((nt, 8, 8)) for op in "MCK"}
-        for (op, pattern), L4 in local4.items():
-            local[op] += _kron(L4, np.asarray(pattern, float))
-        F = np.zeros((nt, n))
-        for form, d, c in wf.loads:
-            F += c[:, None] * self._stacked(("load", form, d), lambda: mesh.coupled_vector(mesh.vectors[form], d))
+            if (test, trial) not in outer:
+                outer[test, trial] = (shapes[test][:, :, None] * shapes[trial][:, None, :]).reshape(nt, 16)
+            w = weights.setdefault((op, (test, trial)), np.zeros((nt, 4)))
+            w += c[:, None] * np.ravel(pattern)
+        local = {}                                           # [t, (a, b), (d, e)]: entry (2a + d, 2b + e)
+        for op in "MCK":
+            keys = [key for o, key in weights if o == op]
+            local[op] = np.matmul(np.stack([outer[k] for k in keys], -1), np.stack([weights[op, k] for k in keys], 1))
+        F = np.column_stack([c for *_, c in wf.loads]) @ np.stack([self._loads[f, d] for f, d, _ in wf.loads])
         rows = 4 * cells[:, None] - CLAMPED + 2 * np.arange(4)[None, :]
         for test, d, c in wf.point_loads:
             r = rows + d
             keep = r >= 0
-            np.add.at(F, (np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]),
-                      (c[:, None] * shapes[test])[keep])
-        return LazyBandedOps(parts, local, local_positions(cells), prefix, F, HALF_BAND, self._pool)
+            F[np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]] += (c[:, None] * shapes[test])[keep]
+        return LazyBandedOps(parts, prefix, local, cells, mesh.local_index, F, HALF_BAND, self._pool)
 
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""
@@ -168,15 +177,7 @@ class FemSystem(ArmSystem):
         """Tip v, tip w, v and w under the mass for displacements X (nt, n_dof): (nt, 4)."""
         s = self.case.motion.evaluate(t, left).s
         cells, N, _, _ = self.mesh.at_mass(s)
-        full = np.concatenate([np.zeros((len(s), CLAMPED)), X], axis=1)
-        idx = 4 * cells[:, None] + 2 * np.arange(4)[None, :]
+        idx = 4 * cells[:, None] - CLAMPED + 2 * np.arange(4)[None, :]      # the element's v DOFs
         rows = np.arange(len(s))[:, None]
-        under_v = np.sum(N * full[rows, idx], 1)
-        under_w = np.sum(N * full[rows, idx + 1], 1)
-        return np.column_stack([full[:, -4], full[:, -3], under_v, under_w])
-
-
-def _kron(local, pattern):
-    """Per-time Kronecker product: (nt, 4, 4) x (2, 2) -> (nt, 8, 8), index 2a + d."""
-    nt = local.shape[0]
-    return (local[:, :, None, :, None] * pattern[None, None, :, None, :]).reshape(nt, 8, 8)
+        under = [np.sum(N * np.where(idx >= 0, X[rows, np.maximum(idx + d, 0)], 0.0), 1) for d in (0, 1)]
+        return np.column_stack([X[:, -4], X[:, -3]] + under)

@@ -12,7 +12,7 @@ from skfem import Basis
 
 import fem
 import modal
-from arm import PAPER_ARM, Formulation, ParameterError, cases
+from arm import PAPER_ARM, Formulation, ParameterError, cases, integrate
 from arm.cases import Case
 from arm.motion import Kinematics, segments
 from compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
@@ -128,9 +128,9 @@ class HermiteBasis:
         return tuple(out)
 
 
-def _random_kinematics(rng, nt=4, L=2.0):
-    u = lambda lo, hi: rng.uniform(lo, hi, nt)
-    return Kinematics(u(0.05 * L, 0.95 * L), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
+def _kinematics(rng, s):
+    u = lambda lo, hi: rng.uniform(lo, hi, len(s))
+    return Kinematics(np.asarray(s, float), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
                       u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
 
 
@@ -147,7 +147,8 @@ def test_fem_weak_forms_equal_the_modal_matrices_on_the_same_basis(rng, formulat
     case = Case("random", arm, cases.get("case1").motion, 1.0, beam_weight=beam_weight)
     system = FemSystem(case, 5, formulation, moving, grading=1.7)
     basis = HermiteBasis(system.mesh)
-    kin = _random_kinematics(rng)
+    nodes = system.mesh.nodes        # the mass in every element, at the root, at a node, at the tip
+    kin = _kinematics(rng, np.concatenate([0.5 * (nodes[:-1] + nodes[1:]), [0.0, nodes[2], 2.0]]))
     b = blocks(basis, integrals(basis), arm, kin, Formulation.parse(formulation), moving, beam_weight)
     expected = paired_ops(b).dense() + (np.concatenate([b.Fp, b.Fq], 1),)
     ops = system.coefficients(kin)
@@ -199,17 +200,23 @@ def test_xdmf_time_series_reads_back(tmp_path):
     assert np.allclose(times, snaps.t)
 
 
-def test_memory_does_not_grow_with_the_number_of_steps():
-    """What is kept is the Response (and snapshots), never the DOF history: a 256-element run's
-    peak memory is the same for 200 and 800 steps, and far under 1 GB."""
+def test_memory_does_not_grow_with_the_number_of_steps(monkeypatch):
+    """What is kept is the Response (and snapshots), never the DOF history: the driver works in
+    chunks of about CHUNK_BYTES, so a 256-element run's peak memory is the same for 2 and 8
+    chunks (made small here), and with the default chunks far under 1 GB."""
     case = replace(cases.get("case3"), t_end=0.08)
-    peaks = []
-    for t_end in (0.02, 0.08):
+
+    def peak(t_end):
         tracemalloc.start()
         fem.solve(replace(case, t_end=t_end), n_elements=256, dt=1e-4)
-        peaks.append(tracemalloc.get_traced_memory()[1])
+        out = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    assert peaks[1] < 1.2 * peaks[0] and peaks[1] < 125e6      # measured 62 MB
+        return out
+
+    default = peak(0.08)                                     # one chunk of 800 steps
+    monkeypatch.setattr(integrate, "CHUNK_BYTES", 2e6)       # 100 steps
+    short, long = peak(0.02), peak(0.08)
+    assert long < 1.1 * short and default < 60e6             # measured: +0.7 %, 27 MB
 
 
 def test_fem_bad_inputs():
