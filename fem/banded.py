@@ -173,7 +173,7 @@ class LazyBandedOps(BandedOps):
         self._blocks, self._cache = {}, {}
         self._pool = pool if pool is not None else Pool()
         n = F.shape[1]
-        self.block = int(np.clip(BLOCK_BYTES // (8 * n * (3 * (2 * u + 1) + 3 * u + 1)), 1, 64))
+        self.block = int(np.clip(BLOCK_BYTES // (8 * n * (3 * (2 * u + 1) + 3 * u + 1)), 1, 128))
 
     def release(self):
         """Hand this batch's matrices back to the pool for the next batch; the ops is unusable after."""
@@ -237,6 +237,9 @@ class LazyBandedOps(BandedOps):
             return BandedStep(self, times[0])
         return BandedOps(self.M[i], self.C[i], self.K[i], self.F[i], self.u)
 
+    def step(self, i):
+        return BandedStep(self, i)
+
     def solver(self, a_m, a_c, a_k, schur=False):
         return self[:].solver(a_m, a_c, a_k)     # on whole-batch matrices: a block serves one time at a time
 
@@ -270,11 +273,11 @@ _NO_BLOCK = (0, ())
 class BandedStep:
     """One time of a :class:`BandedOps` batch, with the same methods on vectors (1, n, k)."""
 
-    __slots__ = ("ops", "t", "F", "u")
+    __slots__ = ("ops", "t", "u", "n")
     paired = False
 
     def __init__(self, ops, t):
-        self.ops, self.t, self.u, self.F = ops, t, ops.u, ops.F[t:t + 1]
+        self.ops, self.t, self.u, self.n = ops, t, ops.u, ops.F.shape[1]
 
     def __len__(self):
         return 1
@@ -282,20 +285,20 @@ class BandedStep:
     M = property(lambda self: self.ops.band("M", self.t)[None])
     C = property(lambda self: self.ops.band("C", self.t)[None])
     K = property(lambda self: self.ops.band("K", self.t)[None])
-    n = property(lambda self: self.F.shape[1])
+    F = property(lambda self: self.ops.F[self.t:self.t + 1])
     dense = BandedOps.dense
     force = BandedOps.force
 
     def residual(self, x=None, v=None, a=None, w=1.0):
         """M a + C v + K x + F w, accumulated by dgbmv in one vector when it can (one state, w a number)."""
-        u, n = self.u, self.F.shape[1]
+        u, n, ops, t = self.u, self.n, self.ops, self.t
         terms = [(op, y) for op, y in (("M", a), ("C", v), ("K", x)) if y is not None]
-        if n < 2 * u + 1 or not isinstance(w, float) or any(y.shape[-1] != 1 for _, y in terms):
+        if n < 2 * u + 1 or type(w) is not float or any(y.shape != (1, n, 1) for _, y in terms):
             return BandedOps.residual(self, x, v, a, w)
-        out = self.F[0] * w
+        out = ops.F[t] * w
         for op, y in terms:
-            out = dgbmv(n, n, u, u, 1.0, self.ops.band(op, self.t).T, y[0, :, 0], beta=1.0, y=out, overwrite_y=1)
-        return out[None, :, None]
+            out = dgbmv(n, n, u, u, 1.0, ops.band(op, t).T, y.reshape(n), beta=1.0, y=out, overwrite_y=1)
+        return out.reshape(1, n, 1)
 
     def mv(self, which, x):
         A, u = self.ops.band(which, self.t), self.u
@@ -309,4 +312,4 @@ class BandedStep:
     def solver(self, a_m, a_c, a_k, schur=False):
         u = self.u
         lu, piv = self.ops.factors(a_m, a_c, a_k, self.t)
-        return lambda rhs: dgbtrs(lu, u, u, rhs[0], piv)[0][None]
+        return lambda rhs: dgbtrs(lu, u, u, rhs[0], piv)[0].reshape(rhs.shape)
