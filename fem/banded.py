@@ -156,8 +156,8 @@ class LazyBandedOps(BandedOps):
 
     parts: ``{op: (coefs (nt, P), pieces (P, n, 2u + 1))}`` for op in "MCK", the distributed
     terms as coefficients times constant bands; prefix: (columns (nt,), coefficient (nt,), band
-    (n, 2u + 1)), K's term coefficient times the band's first columns[t] columns (band
-    storage: rows); local: ``{op: (nt, 16, 4)}``, the matrices of elements ``cells`` (nt,),
+    (n, 2u + 1)), K's term coefficient times the band's first columns[t] matrix columns (rows
+    of the band storage), the others zero; local: ``{op: (nt, 16, 4)}``, the matrices of elements ``cells`` (nt,),
     entries [t, (a, b), (d, e)] placed by ``index(width) -> (n_cells, 64)``
     (:meth:`fem.mesh.Mesh.local_index`).
 
