@@ -130,9 +130,9 @@ class Mesh:
         return out[CLAMPED:]
 
     def slope_left_of(self, cells):
-        """int_0^{x_c} u' v' dx, c = cells, as the band of int_0^L u' v' dx in its first 4c columns
-        (the unknowns up to and including node c; in band storage the first 4c rows) and an 8 x 8 correction
-        in element c: (nt, 4, 4) per direction, to be added with the identity pattern.
+        """int_0^{x_c} u' v' dx, c = cells: the band of int_0^L u' v' dx kept in its first 4c
+        columns (the unknowns up to and including node c; the first 4c rows of band storage),
+        and a correction in element c, (nt, 4, 4) per direction (with the identity pattern).
 
         The whole-arm matrix's columns of nodes < c hold only elements < c. Node c's columns
         also hold element c, whose share there (its left node's columns) the correction removes.
