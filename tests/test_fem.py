@@ -16,6 +16,7 @@ from arm import PAPER_ARM, Formulation, ParameterError, cases, integrate
 from arm.cases import Case
 from arm.motion import Kinematics, segments
 from compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
+from fem import banded
 from fem.mesh import Mesh, bending, inertia
 from fem.system import FemSystem
 from modal.basis import integrals
@@ -159,6 +160,22 @@ def test_fem_weak_forms_equal_the_modal_matrices_on_the_same_basis(rng, formulat
         e = e[:, order][:, :, order] if e.ndim == 3 else e[:, order]
         scale = np.abs(e).max(axis=tuple(range(1, e.ndim)), keepdims=True)
         assert np.max(np.abs(g - e) / scale) < 2e-13, name         # measured 2.0e-14
+
+
+@pytest.mark.parametrize("integrator, dt, tol", [("newmark", 1e-3, 1e-12), ("generalized-alpha", 1e-3, 1e-12),
+                                                 ("central-difference", 2e-4, 1e-10)])
+def test_blocks_and_kernels_give_the_same_run(monkeypatch, integrator, dt, tol):
+    """The direct kernel forms the matrices a block of steps at a time; blocks of 3 steps (every
+    block edge, pool reuse and refactorization exercised) must give the default run, and the
+    transition kernel, which forms a chunk's matrices whole, the same to round-off
+    (measured: blocks 0, transition 1e-13 and, for central difference, 7e-12)."""
+    case = replace(cases.get("case3"), t_end=0.3)
+    run = dict(n_elements=4, dt=dt, integrator=integrator)
+    default, transition = fem.solve(case, **run), fem.solve(case, kernel="transition", **run)
+    monkeypatch.setattr(banded, "BLOCK_BYTES", 3 * 8 * 12 * 67)       # 3 steps of 12 unknowns
+    small = fem.solve(case, **run)
+    for r, bound in ((small, 1e-14), (transition, tol)):
+        assert relative_difference(r, default) < bound
 
 
 def test_rate_step_jump_converges_to_the_rigid_value():
