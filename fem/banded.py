@@ -163,7 +163,9 @@ class LazyBandedOps(BandedOps):
 
     A time's matrices are formed with those of its block of times, one matrix product per
     run of times in one element and one scatter, sized to stay in cache until the steps use
-    them (:data:`BLOCK_BYTES`).
+    them (:data:`BLOCK_BYTES`). What a time's :class:`BandedStep` hands out (its bands, its
+    solver's factors) is a view of the block: valid until a time of another block of the same
+    matrix is used, or :meth:`release`; the schemes use each at once.
     """
 
     def __init__(self, parts, prefix, local, cells, index, F, u, pool=None):
@@ -182,7 +184,7 @@ class LazyBandedOps(BandedOps):
 
     def _pieces(self, used, width):
         """The pieces of ops ``used``, padded to the width: (P, n * width), with one more row
-        for K's prefix term."""
+        for K's prefix term, which :meth:`_form` rewrites for each run of times."""
         key = (used, width)
         if key not in self._cache:
             pieces = np.concatenate([self._parts[op][1] for op in used])
@@ -246,7 +248,7 @@ class LazyBandedOps(BandedOps):
     def _block(self, key, weights, width, t):
         """The block of times holding t of matrix key, formed now (the previous block of the
         same matrix goes back to the pool): (first time, array)."""
-        first, array = self._blocks.get(key, (0, None))
+        _, array = self._blocks.pop(key, (0, None))
         if array is not None:
             self._pool.give([array])
         first = t - t % self.block

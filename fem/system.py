@@ -72,7 +72,7 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
     distributed = [
         ("M", "inertia", I, rA * one),
         ("C", "inertia", J, -2 * wx * rA),
-        ("K", "bending", V, arm.EI_z * one), ("K", "bending", W, arm.EI_y * one),
+        ("K", "bending", ((arm.EI_z, 0.0), (0.0, arm.EI_y)), one),          # EI_z v_xx, EI_y w_xx
         ("K", "inertia", V, -soft_v * rA), ("K", "inertia", W, -soft_w * rA),
         ("K", "inertia", VW, couple_vw * rA), ("K", "inertia", WV, couple_wv * rA),
         ("K", "axial_rotation", I, rA * Wa2),
