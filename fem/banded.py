@@ -239,34 +239,33 @@ class LazyBandedOps(BandedOps):
             return BandedStep(self, times[0])
         return BandedOps(self.M[i], self.C[i], self.K[i], self.F[i], self.u)
 
-    def step(self, i):
-        return BandedStep(self, i)
-
     def solver(self, a_m, a_c, a_k, schur=False):
         return self[:].solver(a_m, a_c, a_k)     # on whole-batch matrices: a block serves one time at a time
 
-    def _block(self, key, weights, width, t):
-        """The block of times holding t of matrix key, formed now (the previous block of the
-        same matrix goes back to the pool): (first time, array)."""
+    def _at(self, key, t):
+        """Time t of matrix key: an op ('M', 'C' or 'K', band (n, 2u + 1)) or a combination
+        (a_m, a_c, a_k) laid out for dgbtrf (n, 3u + 1); its block is formed when first needed."""
+        first, array = self._blocks.get(key, _NO_BLOCK)
+        if not first <= t < first + len(array):
+            first, array = self._block(key, t)
+        return array[t - first]
+
+    band = lu_band = _at
+
+    def _block(self, key, t):
+        """Form the block of times holding t of matrix key (the previous block of the same
+        matrix goes back to the pool): (first time, array)."""
         _, array = self._blocks.pop(key, (0, None))
         if array is not None:
             self._pool.give([array])
+        if isinstance(key, str):
+            weights, width = {key: 1.0}, 2 * self.u + 1
+        else:
+            weights, width = dict(zip("MCK", key)), 3 * self.u + 1
         first = t - t % self.block
         block = self._blocks[key] = (first, self._form(weights, width, first, min(first + self.block, len(self))))
         self._pivots.pop(key, None)
         return block
-
-    def band(self, op, t):
-        first, array = self._blocks.get(op, _NO_BLOCK)
-        if not first <= t < first + len(array):
-            first, array = self._block(op, {op: 1.0}, 2 * self.u + 1, t)
-        return array[t - first]
-
-    def lu_band(self, key, t):
-        first, array = self._blocks.get(key, _NO_BLOCK)
-        if not first <= t < first + len(array):
-            first, array = self._block(key, dict(zip("MCK", key)), 3 * self.u + 1, t)
-        return array[t - first]
 
 
 _NO_BLOCK = (0, ())
