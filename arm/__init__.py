@@ -1,11 +1,13 @@
-"""flexarm's shared problem definition: the arm, its prescribed motion, the cases, the
-erratum switches, the time integrators and the Response. Nothing of either discretization."""
+"""flexarm's problem definition: the arm, its prescribed motion, the cases, the erratum
+switches, the run specification and the Response. Nothing of either discretization."""
 
-from . import cases, integrate, motion, schemes
+from . import cases, motion
+from .cases import Case
 from .errors import NonFiniteError, ParameterError
 from .formulation import CONSISTENT, PAPER, SWITCHES, Formulation
 from .properties import PAPER_ARM, Arm
-from .response import Response
+from .response import Response, Snapshots
+from .spec import RunSpec
 
-__all__ = ["Arm", "PAPER_ARM", "Formulation", "PAPER", "CONSISTENT", "SWITCHES", "Response",
-           "ParameterError", "NonFiniteError", "cases", "motion", "schemes", "integrate"]
+__all__ = ["Arm", "PAPER_ARM", "Case", "Formulation", "PAPER", "CONSISTENT", "SWITCHES", "RunSpec", "Response",
+           "Snapshots", "ParameterError", "NonFiniteError", "cases", "motion"]

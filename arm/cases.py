@@ -7,12 +7,14 @@ t = 0 pose) and ``beam_weight`` (False: a weightless arm, the mass keeps its wei
 
 import math
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 
 from .errors import ParameterError, one_of, positive
-from .motion import Motion, segments, yau_fung
+from .motion import Motion, Profile, segments, yau_fung
 from .properties import PAPER_ARM, Arm
 
 if sys.version_info >= (3, 11):
@@ -46,7 +48,7 @@ class Case:
 
     def _check_mass_on_arm(self):
         """s(t) in [0, L] over the run: sampled densely, and on both sides of the knots of s."""
-        knots = [k for k in getattr(self.motion.s, "knots", ()) if k <= self.t_end]
+        knots = [k for k in self.motion.s.knots if k <= self.t_end]
         t = np.unique(np.concatenate([np.linspace(0.0, self.t_end, 20001), knots]))
         for left in (False, True):
             s = self.motion.evaluate(t, np.full(t.shape, left)).s
@@ -121,16 +123,84 @@ def names():
     return tuple(_REGISTRY)
 
 
+@cache
+def _registered(name):
+    """The registered case ``name``, built once (so that equal requests give equal cases)."""
+    return _REGISTRY[name]()
+
+
 def get(name, ramp=None, start=None, beam_weight=None):
-    """A registered case (or a Case), with options: ``ramp`` (s) replaces its rate steps by
-    cosine ramps, ``start`` and ``beam_weight`` override the case's own (None keeps them)."""
+    """A case by name, from a file, or as given, with options.
+
+    Parameters
+    ----------
+    name : str, path or Case
+        A registered name (:func:`names`), the path of a TOML case file (:func:`load`), or a
+        :class:`Case`, which passes through.
+    ramp : float, optional
+        Replace the case's rate steps by cosine ramps of this duration (s).
+    start : {'straight', 'static'}, optional
+        Override the case's start.
+    beam_weight : bool, optional
+        Override the case's beam weight.
+
+    Returns
+    -------
+    Case
+
+    Examples
+    --------
+    >>> from flexarm.arm import cases
+    >>> c = cases.get("case3", ramp=0.5, start="static")
+    >>> c.t_end, c.ramp, c.start
+    (10.0, 0.5, 'static')
+    >>> sorted(c.motion.rate_steps)          # the ramps have replaced every rate step
+    []
+    """
     if isinstance(name, Case):
         case = name
-    elif name in _REGISTRY:
-        case = _REGISTRY[name]()
+    elif isinstance(name, str) and name in _REGISTRY:
+        case = _registered(name)
+    elif isinstance(name, (str, Path)) and Path(name).suffix.lower() == ".toml":
+        case = load(name)
     else:
-        raise ParameterError("case", name, "one of " + ", ".join(_REGISTRY) + ", or a .toml case file")
+        raise ParameterError("case", name, "one of " + ", ".join(_REGISTRY) + ", a .toml case file, or a Case")
     return case.with_options(ramp=ramp, start=start, beam_weight=beam_weight)
+
+
+def to_dict(case):
+    """The case as JSON-ready data that :func:`from_dict` turns back into an equal Case.
+
+    A registered case with its options is written by name; any other case (from a file, or
+    built in Python) in full: arm, profiles, end time and options. A case with a profile
+    given by a function (other than the registered ones) is written with ``motion = None``,
+    which :func:`from_dict` refuses.
+    """
+    if case.name in _REGISTRY:
+        named = {"case": case.name, "ramp": case.ramp, "start": case.start, "beam_weight": case.beam_weight}
+        if from_dict(named) == case:
+            return named
+    profiles = (case.motion.s, case.motion.alpha, case.motion.theta)
+    motion = None
+    if all(isinstance(p, Profile) for p in profiles):
+        motion = {c: {"q0": p.q0, "knots": list(p.knots), "accel": list(p.accel), "rate_steps": list(p.rate_steps),
+                      "ramps": [list(r) for r in p.ramps]} for c, p in zip(_COORDS, profiles)}
+    return {"case": {"name": case.name, "description": case.description, "t_end": case.t_end, "start": case.start,
+                     "beam_weight": case.beam_weight, "ramp": case.ramp, "arm": asdict(case.arm), "motion": motion}}
+
+
+def from_dict(data):
+    """The Case of :func:`to_dict`'s data."""
+    case = data["case"]
+    if isinstance(case, str):
+        return get(case, ramp=data.get("ramp"), start=data.get("start"), beam_weight=data.get("beam_weight"))
+    if case.get("motion") is None:
+        raise ParameterError("case", case.get("name"), "a registered case or one of piecewise profiles: "
+                             "this one's motion is given by functions and was not recorded")
+    motion = Motion(*(Profile(m["q0"], tuple(m["knots"]), tuple(m["accel"]), tuple(m["rate_steps"]),
+                              tuple(tuple(r) for r in m["ramps"])) for m in (case["motion"][c] for c in _COORDS)))
+    return Case(case["name"], Arm(**case["arm"]), motion, case["t_end"], case["description"], case["start"],
+                case["beam_weight"], case["ramp"])
 
 
 # -- users' cases in TOML -----------------------------------------------------------------

@@ -56,26 +56,27 @@ class Profile:
     """One coordinate q(t), t >= 0: piecewise constant acceleration, rate steps, cosine ramps.
 
     knots: segment starts, ``knots[0] = 0``; the last segment runs on without end.
-    accel: constant acceleration on each segment. jumps: the rate step at each knot
-    (``jumps[0]`` is the step at t = 0, from rest). ramps: ``(t_start, tau, jump)`` cosine
+    accel: constant acceleration on each segment. rate_steps: the step of the rate at each
+    knot (``rate_steps[0]`` is the step at t = 0, from rest; 0 for none). ramps:
+    ``(t_start, tau, step)`` cosine
     ramps of the rate (THEORY 5.2 in docs/theory.md). q0: the value at t = 0.
     """
 
     q0: float = 0.0
     knots: tuple = (0.0,)
     accel: tuple = (0.0,)
-    jumps: tuple = (0.0,)
+    rate_steps: tuple = (0.0,)
     ramps: tuple = ()
 
     def __post_init__(self):
         k = np.asarray(self.knots, float)
         if k.ndim != 1 or len(k) == 0 or k[0] != 0.0 or np.any(np.diff(k) <= 0):
             raise ParameterError("knots", self.knots, "increasing times starting at 0")
-        if not (len(self.accel) == len(self.jumps) == len(k)):
-            raise ParameterError("accel/jumps", (self.accel, self.jumps), f"{len(k)} values each")
+        if not (len(self.accel) == len(self.rate_steps) == len(k)):
+            raise ParameterError("accel/rate_steps", (self.accel, self.rate_steps), f"{len(k)} values each")
         # rate just after each knot and value at each knot (exact integrals)
         dur = np.diff(k)
-        a, j = np.asarray(self.accel, float), np.asarray(self.jumps, float)
+        a, j = np.asarray(self.accel, float), np.asarray(self.rate_steps, float)
         rate0, q_start = np.empty(len(k)), np.empty(len(k))
         rate, q = 0.0, float(self.q0)
         for i in range(len(k)):
@@ -107,21 +108,16 @@ class Profile:
         q = np.where(before, self.q0, q_start[i] + rate0[i] * tau + 0.5 * a[i] * tau**2)
         dq = np.where(before, 0.0, rate0[i] + a[i] * tau)
         ddq = np.where(before, 0.0, a[i])
-        for t_start, dt, jump in self.ramps:
-            frac, integral, slope = _rate_ramp((t - t_start) / dt)
-            q, dq, ddq = q + jump * dt * integral, dq + jump * frac, ddq + jump * slope / dt
+        for t_start, tau, step in self.ramps:
+            frac, integral, slope = _rate_ramp((t - t_start) / tau)
+            q, dq, ddq = q + step * tau * integral, dq + step * frac, ddq + step * slope / tau
         return q, dq, ddq
-
-    @property
-    def steps(self):
-        """The rate steps that remain: ((t, jump), ...)."""
-        return tuple((t, j) for t, j in zip(self.knots, self.jumps) if j != 0.0)
 
     @property
     def breaks(self):
         """Knots after t = 0 where the rate or the acceleration is discontinuous."""
         return tuple(self.knots[i] for i in range(1, len(self.knots))
-                     if self.jumps[i] != 0.0 or self.accel[i] != self.accel[i - 1])
+                     if self.rate_steps[i] != 0.0 or self.accel[i] != self.accel[i - 1])
 
     def ramped(self, tau):
         """Every rate step replaced by a cosine ramp of duration ``tau`` inside the moving segment.
@@ -132,7 +128,7 @@ class Profile:
         _, _, rate0, _ = self._table
         k = self.knots
         after, before = {}, {}
-        for i, jump in enumerate(self.jumps):
+        for i, jump in enumerate(self.rate_steps):
             if jump == 0.0:
                 continue
             if i > 0 and rate0[i] == 0.0 and self.accel[i] == 0.0:
@@ -155,20 +151,20 @@ class Profile:
                                      f"step at t = {k[i]:g} s must fit in its segment"
                                      + (", beside the ramp at its start)" if shared else ")"))
         ramps = [(k[i], tau, j) for i, j in after.items()] + [(k[i] - tau, tau, j) for i, j in before.items()]
-        return replace(self, jumps=(0.0,) * len(k), ramps=self.ramps + tuple(sorted(ramps)))
+        return replace(self, rate_steps=(0.0,) * len(k), ramps=self.ramps + tuple(sorted(ramps)))
 
 
 @dataclass(frozen=True)
 class FunctionProfile:
-    """A smooth coordinate given by ``fn(t) -> (q, dq, ddq)``, vectorised; no steps, no breaks."""
+    """A smooth coordinate given by ``fn(t) -> (q, dq, ddq)``, vectorised; no rate steps, no breaks."""
 
     fn: object = field(repr=False)
-    label: str = "function"
 
     def evaluate(self, t, left=None):
         return self.fn(np.asarray(t, float))
 
-    steps = ()
+    knots = ()
+    rate_steps = ()
     breaks = ()
 
     def ramped(self, tau):
@@ -190,12 +186,13 @@ class Motion:
                           *self.theta.evaluate(t, left))
 
     @property
-    def steps(self):
+    def rate_steps(self):
         """Rate steps by time: {t: (d_s, d_alpha, d_theta)} (the impulses of E6)."""
         out = {}
         for n, profile in enumerate((self.s, self.alpha, self.theta)):
-            for t, jump in profile.steps:
-                out.setdefault(t, [0.0, 0.0, 0.0])[n] = jump
+            for t, step in zip(profile.knots, profile.rate_steps):
+                if step != 0.0:
+                    out.setdefault(t, [0.0, 0.0, 0.0])[n] = step
         return {t: tuple(v) for t, v in sorted(out.items())}
 
     @property
@@ -225,23 +222,23 @@ def segments(rows, initial=(0.0, 0.0, 0.0)):
         start = t_end
     profiles = []
     for n, name in enumerate(names):
-        accel, jumps, rate = [], [], 0.0
+        accel, steps, rate = [], [], 0.0
         for i, (_, spec) in enumerate(rows):
             kind, value = spec.get(name, ("accel", 0.0))
             if kind == "rate":
-                jumps.append(float(value) - rate)
+                steps.append(float(value) - rate)
                 accel.append(0.0)
                 rate = float(value)
             elif kind == "accel":
-                jumps.append(0.0)
+                steps.append(0.0)
                 accel.append(float(value))
                 rate += float(value) * (knots[i + 1] - knots[i])
             else:
                 raise ParameterError(f"{name} kind", kind, "rate or accel")
         # after the last segment the coordinate rests (its rate drops to zero)
-        jumps.append(-rate if abs(rate) > 0.0 else 0.0)
+        steps.append(-rate if abs(rate) > 0.0 else 0.0)
         accel.append(0.0)
-        profiles.append(Profile(float(initial[n]), tuple(knots), tuple(accel), tuple(jumps)))
+        profiles.append(Profile(float(initial[n]), tuple(knots), tuple(accel), tuple(steps)))
     return Motion(*profiles)
 
 
@@ -283,5 +280,5 @@ def yau_fung(tau0, L, start=(0.025, 0.2), end=(0.8, 0.1), T_travel=5.0):
         deta = (f * ddg - ddf * g) / r2 - 2 * (f * dg - df * g) * (f * df + g * dg) / r2**2
         return -(np.arctan2(g, f) - phi0), -eta / tau0, -deta / tau0**2
 
-    return Motion(FunctionProfile(s_of, "yau-fung s"), FunctionProfile(alpha_of, "yau-fung alpha"),
+    return Motion(FunctionProfile(s_of), FunctionProfile(alpha_of),
                   Profile.constant(0.0))

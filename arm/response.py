@@ -1,4 +1,5 @@
-"""A run's result: tip and under-mass deflections against time, and the run's parameters."""
+"""A run's result: tip and under-mass deflections against time, the run's specification, and
+optionally the deflected arm at output times."""
 
 import json
 from dataclasses import dataclass, field
@@ -7,17 +8,49 @@ import numpy as np
 
 from .errors import ParameterError
 from .files import atomic_path
+from .spec import RunSpec
 
 COLUMNS = ("t", "v_tip", "w_tip", "v_mass", "w_mass")
+TITLE = "flexarm response: SI units s and m"
+
+
+@dataclass(frozen=True)
+class Snapshots:
+    """The deflected arm at output times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Output times (s).
+    x : ndarray, shape (n_points,)
+        Points along the undeformed arm (m), from the root to the tip.
+    v, w : ndarray, shape (k, n_points)
+        Deflections there (m), in the frame turning with the root.
+    alpha, theta : ndarray, shape (k,)
+        The arm's pose (rad).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    alpha: np.ndarray
+    theta: np.ndarray
 
 
 @dataclass(frozen=True)
 class Response:
-    """Deflections (m) at times t (s), all arrays of shape (nt,).
+    """A run's deflections (m) at times t (s).
 
-    tip_v, tip_w: at x = L along y (horizontal plane) and z (vertical plane);
-    mass_v, mass_w: under the mass, at x = s(t). params: the run's parameters.
-    snapshots: optional field snapshots (FEM), not written to CSV.
+    Attributes
+    ----------
+    t, tip_v, tip_w, mass_v, mass_w : ndarray, shape (nt,)
+        Times, and the deflections at the tip (x = L) and under the mass (x = s(t)), v along y
+        (horizontal plane) and w along z (vertical plane), in the frame turning with the root.
+    params : RunSpec
+        The run's specification (:class:`flexarm.arm.spec.RunSpec`): how to recompute it.
+    snapshots : Snapshots or None
+        The deflected arm at output times, if the run kept it; not written to CSV.
     """
 
     t: np.ndarray
@@ -25,35 +58,37 @@ class Response:
     tip_w: np.ndarray
     mass_v: np.ndarray
     mass_w: np.ndarray
-    params: dict = field(default_factory=dict)
-    snapshots: object = field(default=None, repr=False, compare=False)
+    params: RunSpec | None = None
+    snapshots: Snapshots | None = field(default=None, repr=False, compare=False)
 
     def to_csv(self, path):
-        """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units), parameters as ``# key = json`` lines."""
+        """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units) with the run's specification as
+        ``# key = json`` comment lines above; returns the path. The file is written whole or
+        not at all."""
         data = np.column_stack([self.t, self.tip_v, self.tip_w, self.mass_v, self.mass_w])
-        header = "\n".join(["flexarm response; SI units (s, m)"]
-                           + [f"{k} = {json.dumps(v)}" for k, v in self.params.items()])
+        spec = self.params.to_dict() if self.params is not None else {}
+        lines = [TITLE] + [f"{k} = {json.dumps(v)}" for k, v in spec.items()]
         with atomic_path(path) as tmp:
             with open(tmp, "w") as f:
-                f.write("".join(f"# {line}\n" for line in header.splitlines()))
+                f.write("".join(f"# {line}\n" for line in lines))
                 f.write(",".join(COLUMNS) + "\n")
                 np.savetxt(f, data, delimiter=",", fmt="%.17g")
         return path
 
     @classmethod
     def from_csv(cls, path):
-        """Read a file written by :meth:`to_csv`."""
-        params, columns = {}, None
+        """Read a file written by :meth:`to_csv`; ``params`` is its RunSpec again."""
+        spec, columns = {}, None
         with open(path) as f:
             for line in f:
                 if line.startswith("#"):
                     key, sep, value = line[1:].strip().partition(" = ")
                     if sep:
-                        params[key] = json.loads(value)
+                        spec[key] = json.loads(value)
                     continue
                 columns = tuple(line.strip().split(","))
                 break
             if columns != COLUMNS:
                 raise ParameterError("CSV header", columns, ",".join(COLUMNS))
             data = np.loadtxt(f, delimiter=",", ndmin=2)
-        return cls(*data.T, params=params)
+        return cls(*data.T, params=RunSpec.from_dict(spec) if spec else None)

@@ -11,12 +11,8 @@ import argparse
 import statistics
 import time
 
-from arm import cases
-from compare.imports import flexarm_modal
-
-import fem
-
-modal = flexarm_modal()
+from flexarm import fem, modal
+from flexarm.arm import cases
 
 
 def median_time(fn, repeat):

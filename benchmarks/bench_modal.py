@@ -16,12 +16,12 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from arm import cases, schemes
-from compare.imports import flexarm_modal
-from arm.integrate import grid
-from modal.system import ModalSystem
+from flexarm import modal
+from flexarm.arm import cases
+from flexarm.timestep import schemes
+from flexarm.timestep.driver import grid
+from flexarm.modal.system import ModalSystem
 
-modal = flexarm_modal()
 
 
 def median_time(fn, repeat):

@@ -1,5 +1,4 @@
-"""Runs both discretizations, measures their agreement and convergence, reports, and the CLI.
+"""Runs both discretizations, measures their agreement and convergence, and draws the figures.
 
-compare is the one layer that imports both ``modal`` and ``fem``; it takes ``modal`` through
-:func:`compare.imports.flexarm_modal`, which refuses an unrelated package of that name.
+compare is the one layer that imports both :mod:`flexarm.modal` and :mod:`flexarm.fem`.
 """

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from arm.files import atomic_path
+from ..arm.files import atomic_path
 
 
 def save(fig, path):
@@ -25,8 +25,8 @@ def response(responses, title=""):
     fig = Figure(figsize=(8, 5.5), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for r in responses:
-        label = r.params.get("label") or ", ".join(
-            str(r.params[k]) for k in ("case", "solver", "formulation", "integrator") if k in r.params)
+        p = r.params
+        label = f"{p.case.name}, {p.solver}, {p.formulation}, {p.integrator}" if p is not None else ""
         axes[0].plot(r.t, 1e3 * r.tip_v, lw=1, label=label)
         axes[1].plot(r.t, 1e3 * r.tip_w, lw=1, label=label)
     axes[0].set_ylabel("tip v (mm)\nhorizontal plane")

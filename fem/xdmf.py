@@ -3,8 +3,8 @@
 import numpy as np
 import meshio
 
-from arm.errors import ParameterError
-from arm.files import atomic_path
+from ..arm.errors import ParameterError
+from ..arm.files import atomic_path
 
 
 def rotation(alpha, theta):
@@ -17,7 +17,7 @@ def rotation(alpha, theta):
 
 
 def write_xdmf(snapshots, path):
-    """Write a :class:`fem.Snapshots` as an XDMF time series (data inline, one file).
+    """Write :class:`flexarm.arm.Snapshots` as an XDMF time series (data inline, one file).
 
     The mesh is the undeformed arm along X (points padded to 3-D); point data per time: v, w
     (m) and ``displacement``, the deformed centreline A(t) (x, v, w) minus the mesh point, so

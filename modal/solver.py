@@ -1,50 +1,67 @@
 """modal.solve and modal.frequencies: the assumed-mode method run on a case."""
 
-import numpy as np
-
-from arm import cases
-from arm.errors import ParameterError, checked
-from arm.guard import as_frequencies, check_central_difference, frozen_eigenvalues, sample_times
-from arm.run import prepare, run
-
+from ..arm import cases
+from ..arm.run import run as run_system
+from ..arm.spec import RunSpec
 from .system import ModalSystem
 
-MAX_MODES = 40          # mode shapes and integrals are verified to round-off up to here
+
+def system(spec):
+    """The :class:`ModalSystem` of a modal RunSpec."""
+    return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving)
 
 
-def _n_modes(n_modes):
-    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or not 1 <= n_modes <= MAX_MODES:
-        raise ParameterError("n_modes", n_modes, f"an integer from 1 to {MAX_MODES}")
-    return int(n_modes)
+def run(spec, kernel="auto"):
+    """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response."""
+    return run_system(spec, system(spec), kernel=kernel)
+
+
+def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
+          rho_inf=None, kernel="auto"):
+    """Run the assumed-mode method (paper Eqs. 23-24) on a case.
+
+    Parameters
+    ----------
+    case : str, path or Case
+        A registered case, a TOML case file or a Case (:func:`flexarm.arm.cases.get`).
+    n_modes : int
+        Cantilever modes per direction, 1 to 40.
+    dt : float
+        The largest time step (s); steps end exactly at the motion's breaks.
+    formulation : str or Formulation
+        ``paper``, ``consistent`` or a mix (:meth:`flexarm.arm.Formulation.parse`).
+    integrator : {'newmark', 'generalized-alpha', 'central-difference'}
+        Central difference is the paper's scheme; it is refused past its stability limit.
+    moving : {'mass', 'load'}
+    rho_inf : float, optional
+        Generalized-alpha's rho_inf in [0, 1] (default 0.9); only with that integrator.
+    kernel : {'auto', 'transition', 'direct'}
+        How the driver steps (the numbers agree to round-off).
+
+    Returns
+    -------
+    Response
+        Tip and under-the-mass deflections (m) against t (s); ``params`` is the RunSpec.
+
+    Examples
+    --------
+    >>> from flexarm import modal
+    >>> r = modal.solve("case5", n_modes=3, dt=1e-2)
+    >>> r.t.shape, r.params.solver, r.params.n_modes
+    ((1201,), 'modal', 3)
+    >>> bool(abs(r.tip_w).max() < 0.1)          # metres, on a 2 m arm
+    True
+    """
+    spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
+                   rho_inf=rho_inf, moving=moving)
+    return run(spec, kernel)
 
 
 def frequencies(case, t, n_modes=5, formulation="consistent", moving="mass"):
-    """Frozen-time natural frequencies (rad/s) at time t, shape (2 n_modes,).
+    """Frozen-time natural frequencies (rad/s) at time t, ascending: shape (2 n_modes,).
 
     The coefficients are frozen at t (the limit from after t at a break) and the
     quadratic eigenproblem M l^2 + C l + K = 0 is solved, gyroscopic terms included.
     """
-    system = ModalSystem(cases.get(case), _n_modes(n_modes), formulation, moving)
-    t = checked("t", t, lambda v: 0.0 <= v <= system.case.t_end, f"0 <= t <= t_end = {system.case.t_end:g} s")
-    return as_frequencies(frozen_eigenvalues(system.operators([t]))[0])
-
-
-def highest_frequency(system, t_end, dt):
-    """max |l| of the frozen-time eigenproblem over the run (rad/s)."""
-    return float(np.max(np.abs(frozen_eigenvalues(system.operators(*sample_times(system, t_end, dt))))))
-
-
-def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=0.9, kernel="auto"):
-    """Run the assumed-mode method on a case and return its :class:`arm.Response`.
-
-    case: a Case or a registered name; n_modes: modes per direction (1..40); dt: the
-    largest time step (s; steps end exactly at the motion's breaks); formulation: see
-    :meth:`arm.Formulation.parse`; integrator: central-difference (the paper's),
-    newmark or generalized-alpha (with ``rho_inf``); moving: mass or load.
-    """
-    case, dt, scheme = prepare(case, dt, integrator, rho_inf)
-    system = ModalSystem(case, _n_modes(n_modes), formulation, moving)
-    guard = lambda s: check_central_difference(s, case.t_end, dt, highest_frequency(s, case.t_end, dt),
-                                               f"{s.basis.n} modes", "as modes are added, like 1/n^2")
-    return run(system, dt, scheme, {"solver": "modal", "n_modes": system.basis.n}, guard, kernel)
+    spec = RunSpec(case, "modal", n_modes=n_modes, formulation=formulation, moving=moving)
+    return system(spec).frequencies(t)

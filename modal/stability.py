@@ -1,7 +1,7 @@
 """Stability of the paper's central-difference scheme (paper section 3.2, Eqs. 41-45).
 
 The amplification matrix is built from the scheme itself: one step of
-:class:`arm.schemes.CentralDifference` applied to the four unit states, not the printed
+:class:`flexarm.timestep.schemes.CentralDifference` applied to the four unit states, not the printed
 Eq. 44 (which has typos). Defaults are the paper's single-DOF example,
 m = c = c1 = 1, kp = kq = 5000, k1 = k2 = 1, whose limit is dt = 0.0283 s (paper Fig. 2).
 """
@@ -9,9 +9,9 @@ m = c = c1 = 1, kp = kq = 5000, k1 = k2 = 1, whose limit is dt = 0.0283 s (paper
 import numpy as np
 from scipy.optimize import brentq
 
-from arm.integrate import transition_matrices
-from arm.linalg import DenseOps
-from arm.schemes import CentralDifference
+from ..timestep.driver import transition_matrices
+from ..timestep.operators import PairedOps
+from ..timestep.schemes import CentralDifference
 
 PAPER_EXAMPLE = dict(m=1.0, c=1.0, c1=1.0, kp=5000.0, kq=5000.0, k1=1.0, k2=1.0)
 
@@ -21,9 +21,8 @@ def amplification_matrix(dt, m=1.0, c=1.0, c1=1.0, kp=5000.0, kq=5000.0, k1=1.0,
 
     The pair is m p'' + c p' + kp p + c1 q' + k1 q = 0, m q'' + c q' + kq q - c1 p' + k2 p = 0.
     """
-    a = lambda rows: np.array(rows, float)[None]
-    ops = DenseOps(a([[m, 0], [0, m]]), a([[c, c1], [-c1, c]]), a([[kp, k1], [k2, kq]]),
-                   np.zeros((1, 2)), paired=True)
+    a = lambda value: np.full((1, 1, 1), float(value))
+    ops = PairedOps(a(m), a(c), a(c1), a(kp), a(k1), a(k2), a(kq), np.zeros((1, 1)), np.zeros((1, 1)))
     T = transition_matrices(CentralDifference(), ops, float(dt), 2)[0, :4, :4]
     order = [0, 2, 1, 3]               # scheme state (p_i, q_i, p_{i-1}, q_{i-1}) -> Eq. 43's
     return T[np.ix_(order, order)]

@@ -2,30 +2,38 @@
 
 import numpy as np
 
-from arm.system import ArmSystem
-
+from ..arm.errors import integer_in
+from ..arm.spec import MAX_MODES
+from ..arm.system import ArmSystem
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
 
 
 class ModalSystem(ArmSystem):
-    """The assumed-mode system of paper Eqs. 23-24 for a case (v = phi p, w = phi q)."""
+    """The assumed-mode system of paper Eqs. 23-24 for a case (v = phi p, w = phi q).
 
-    paired = True
+    basis: any basis (:mod:`flexarm.modal.basis`) in place of ``n_modes`` cantilever modes.
+    """
+
+    limit_scaling = "as modes are added, like 1/n^2"
 
     def __init__(self, case, n_modes=5, formulation="consistent", moving="mass", basis=None):
         super().__init__(case, formulation, moving)
-        self.basis = basis if basis is not None else CantileverModes(n_modes, case.arm.L)
+        if basis is None:
+            basis = CantileverModes(integer_in("n_modes", n_modes, 1, MAX_MODES), case.arm.L)
+        self.basis = basis
         self.integrals = integrals(self.basis)
         self.n_dof = 2 * self.basis.n
+        self.resolution = f"{self.basis.n} modes"
         self._tip = self.basis.evaluate([case.arm.L])[0][0]
 
     def blocks(self, kin):
-        """The paper-notation :class:`~modal.matrices.Blocks` for kinematics ``kin``."""
+        """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``."""
         return blocks(self.basis, self.integrals, self.case.arm, kin, self.formulation,
                       self.moving, self.case.beam_weight)
 
     def coefficients(self, kin):
+        """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns)."""
         return paired_ops(self.blocks(kin))
 
     def observe(self, t, left, X):

@@ -1,11 +1,7 @@
-"""Shared fixtures. Importing flexarm's modal through the guard makes a shadowing package loud."""
+"""Shared fixtures."""
 
 import numpy as np
 import pytest
-
-from compare.imports import flexarm_modal
-
-flexarm_modal()
 
 
 @pytest.fixture
@@ -20,9 +16,9 @@ def spinning_vertical_arm(spin=5.0):
     import math
     from dataclasses import replace
 
-    from arm import PAPER_ARM
-    from arm.cases import Case
-    from arm.motion import segments
+    from flexarm.arm import PAPER_ARM
+    from flexarm.arm.cases import Case
+    from flexarm.arm.motion import segments
     arm = replace(PAPER_ARM, m=0.0, g=0.0)
     case = Case("spin-up", arm, segments([(1.0, {"alpha": ("rate", spin)})], (0.0, 0.0, math.pi / 2)), 1.0)
     lam = np.array([1.8751040687, 4.6940911330])

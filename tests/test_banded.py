@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fem.banded import BandedOps, dense_from_band
+from flexarm.timestep.banded import BandedOps, dense_from_band
 
 
 def random_band(rng, nt, n, u):
@@ -30,22 +30,22 @@ def test_banded_ops_equal_dense_algebra(rng, n, u):
     assert np.allclose(ops.mv("C", x), C @ x, atol=1e-12)
     assert np.allclose(ops.residual(x, v), C @ v + K @ x + F[..., None], atol=1e-12)
     S = 1.0 * M + 0.3 * C + 0.02 * K
-    assert np.allclose(ops.solver(1.0, 0.3, 0.02)(x), np.linalg.solve(S, x), atol=1e-12)
+    assert np.allclose(ops.factorize(1.0, 0.3, 0.02)(x), np.linalg.solve(S, x), atol=1e-12)
     step = ops[1:2]                                              # one time, as the direct kernel uses it
     assert np.allclose(step.mv("K", x[1:2, :, :1]), K[1] @ x[1, :, :1], atol=1e-12)
-    assert np.allclose(step.solver(1.0, 0.3, 0.02)(x[1:2, :, :1]), np.linalg.solve(S[1], x[1, :, :1]), atol=1e-12)
+    assert np.allclose(step.factorize(1.0, 0.3, 0.02)(x[1:2, :, :1]), np.linalg.solve(S[1], x[1, :, :1]), atol=1e-12)
     # the factors are computed once and reused: a second solver gives the same answer
-    assert np.allclose(ops[1:2].solver(1.0, 0.3, 0.02)(x[1:2, :, :1]), np.linalg.solve(S[1], x[1, :, :1]), atol=1e-12)
+    assert np.allclose(ops[1:2].factorize(1.0, 0.3, 0.02)(x[1:2, :, :1]), np.linalg.solve(S[1], x[1, :, :1]), atol=1e-12)
 
 
 def test_lazy_blocks_in_any_order(rng, monkeypatch):
     """The FEM's ops form a block of times at a time; going back to an earlier block forms it
     again, unfactored, and its solves and products must still be right."""
-    from arm import cases
-    from fem import banded
-    from fem.system import FemSystem
+    from flexarm.arm import cases
+    from flexarm.fem import assembly
+    from flexarm.fem.system import FemSystem
 
-    monkeypatch.setattr(banded, "BLOCK_BYTES", 2 * 8 * 20 * 67)       # 2 times of 20 unknowns
+    monkeypatch.setattr(assembly, "BLOCK_BYTES", 2 * 8 * 20 * 67)       # 2 times of 20 unknowns
     system = FemSystem(cases.get("case3"), 5)
     t = np.linspace(0.0, 3.0, 7)
     ops = system.operators(t, np.zeros(len(t), bool))
@@ -53,7 +53,7 @@ def test_lazy_blocks_in_any_order(rng, monkeypatch):
     M, C, K = ops[:].dense()                                         # the whole batch at once
     x = rng.normal(size=(1, system.n_dof, 1))
     for i in (0, 5, 1, 4, 0, 6, 5):
-        step = ops.step(i)
+        step = ops.at(i)
         S = M[i] + 0.3 * C[i] + 0.02 * K[i]
-        assert np.allclose(step.solver(1.0, 0.3, 0.02)(x)[0], np.linalg.solve(S, x[0]), rtol=1e-10, atol=0)
+        assert np.allclose(step.factorize(1.0, 0.3, 0.02)(x)[0], np.linalg.solve(S, x[0]), rtol=1e-10, atol=0)
         assert np.allclose(step.mv("K", x)[0], K[i] @ x[0], rtol=1e-12, atol=1e-12 * np.abs(K[i]).max())

@@ -4,7 +4,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from modal.basis import CantileverModes, cantilever_roots, gauss, integrals, partial_gram
+from flexarm.modal.basis import CantileverModes, cantilever_roots, gauss, integrals, partial_gram
 
 L = 2.0
 PRINTED_ROOTS = [1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349, 14.1371683910]

@@ -1,13 +1,17 @@
 """The flexarm command: outputs, and one-line refusals with exit code 2."""
 
+import os
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
 import pytest
 
-from arm import Response
-from compare.cli import main
+from flexarm.arm import Response
+from flexarm.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_cases_lists_the_registry(capsys):
@@ -22,7 +26,7 @@ def test_run_writes_csv_and_plot(tmp_path, capsys):
     assert main(["run", "case2", "--modes", "3", "--dt", "0.005", "--formulation", "paper+E1",
                  "--integrator", "generalized-alpha", "--rho-inf", "0.7", "--out", str(csv), "--plot", str(png)]) == 0
     r = Response.from_csv(csv)
-    assert r.params["formulation"] == "paper+E1" and r.params["rho_inf"] == 0.7 and r.params["n_modes"] == 3
+    assert str(r.params.formulation) == "paper+E1" and r.params.rho_inf == 0.7 and r.params.n_modes == 3
     assert len(r.t) == 2001 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -31,7 +35,7 @@ def test_run_options_reach_the_solver(tmp_path):
     assert main(["run", "case3", "--modes", "2", "--dt", "0.01", "--ramp", "0.5", "--start", "static",
                  "--no-beam-weight", "--moving", "load", "--out", str(csv)]) == 0
     p = Response.from_csv(csv).params
-    assert (p["ramp"], p["start"], p["beam_weight"], p["moving"]) == (0.5, "static", False, "load")
+    assert (p.case.ramp, p.case.start, p.case.beam_weight, p.moving) == (0.5, "static", False, "load")
 
 
 def test_stability_prints_the_critical_dt_and_draws_fig2(tmp_path, capsys):
@@ -52,7 +56,7 @@ def test_stability_prints_the_critical_dt_and_draws_fig2(tmp_path, capsys):
     (["run", "case1", "--solver", "modal", "--elements", "8"], "--elements"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, named):
-    p = subprocess.run([sys.executable, "-m", "compare.cli", *argv], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "flexarm", *argv], capture_output=True, text=True)
     assert p.returncode == 2 and p.stdout == ""
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and named in lines[0] and "Traceback" not in p.stderr
@@ -88,11 +92,11 @@ def test_a_case_files_options_are_kept_unless_overridden(tmp_path, capsys):
     csv = tmp_path / "r.csv"
     assert main(["run", str(case), "--modes", "2", "--dt", "0.01", "--out", str(csv)]) == 0
     p = Response.from_csv(csv).params
-    assert (p["start"], p["beam_weight"]) == ("static", False)
+    assert (p.case.start, p.case.beam_weight) == ("static", False)
     assert main(["run", str(case), "--modes", "2", "--dt", "0.01", "--out", str(csv),
                  "--start", "straight", "--beam-weight"]) == 0
     p = Response.from_csv(csv).params
-    assert (p["start"], p["beam_weight"]) == ("straight", True)
+    assert (p.case.start, p.case.beam_weight) == ("straight", True)
 
 
 @pytest.mark.parametrize("argv, named", [
@@ -105,36 +109,44 @@ def test_a_case_files_options_are_kept_unless_overridden(tmp_path, capsys):
     (["run", "case1.csv"], "case"),
 ])
 def test_outputs_and_options_are_checked_before_any_work(tmp_path, argv, named):
-    p = subprocess.run([sys.executable, "-m", "compare.cli", *argv], capture_output=True, text=True, cwd=tmp_path)
+    p = subprocess.run([sys.executable, "-m", "flexarm", *argv], capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 2 and p.stdout == "" and named in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("flag", [["--xdmf", "a.xdmf"], ["--snapshots", "0.1"], ["--elements", "4"]])
 def test_fem_options_are_refused_for_the_modal_solver(flag):
-    p = subprocess.run([sys.executable, "-m", "compare.cli", "run", "case1", *flag], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "flexarm", "run", "case1", *flag], capture_output=True, text=True)
     assert p.returncode == 2 and flag[0] in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
 def test_fem_does_not_import_modal():
     """The FEM is an independent second opinion: it shares arm/ with modal, nothing else."""
-    code = "import sys, fem; fem.solve('case1', n_elements=2, dt=0.01); print('modal' in sys.modules)"
+    code = "import sys; from flexarm import fem; fem.solve('case1', n_elements=2, dt=0.01); print('flexarm.modal' in sys.modules)"
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "False"
 
 
-def test_a_shadowing_modal_package_fails_loudly(tmp_path):
-    """Another package importable as 'modal' (the Modal cloud client's name) is refused, never used."""
+def test_another_modal_package_does_not_matter(tmp_path):
+    """A package importable as bare 'modal' (the Modal cloud client's name) is not flexarm's
+    concern: flexarm's solver is flexarm.modal, and the command line runs beside the other."""
     fake = tmp_path / "modal"
     fake.mkdir()
     (fake / "__init__.py").write_text("NAME = 'a cloud client'\n")
-    import os
     env = dict(os.environ, PYTHONPATH=str(tmp_path))
     run = lambda *argv: subprocess.run([sys.executable, *argv], capture_output=True, text=True, env=env, cwd=tmp_path)
-    p = run("-c", "import modal; print(modal.NAME)")                       # the shadow really shadows
-    assert p.stdout.strip() == "a cloud client"
-    p = run("-c", "from compare.imports import flexarm_modal; flexarm_modal()")
-    assert p.returncode != 0 and "ImportError" in p.stderr and "not flexarm's modal" in p.stderr
-    p = run("-m", "compare.cli", "run", "case1", "--modes", "2")
-    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
-    assert "not flexarm's modal" in p.stderr and "virtual environment" in p.stderr
+    p = run("-c", "import modal; import flexarm.modal as m; print(modal.NAME); print(m.solve.__module__)")
+    assert p.stdout.split("\n")[:2] == ["a cloud client", "flexarm.modal.solver"], p.stderr
+    p = run("-m", "flexarm", "run", "case5", "--modes", "2", "--dt", "0.01")
+    assert p.returncode == 0 and "max |tip w|" in p.stdout, p.stderr
+
+
+@pytest.mark.parametrize("where", ["root", "elsewhere"])
+def test_flexarm_imports_from_the_repository_root_and_from_elsewhere(tmp_path, where):
+    """The repository's top-level folders (modal/, fem/, ...) are installed as flexarm.modal, ...;
+    run from the root, where those folders sit on sys.path, the package is still flexarm's."""
+    cwd = ROOT if where == "root" else tmp_path
+    code = ("import flexarm, flexarm.arm, flexarm.timestep, flexarm.modal, flexarm.fem, flexarm.compare; "
+            "from flexarm import modal; print(modal.solve('case5', n_modes=1, dt=0.1).params.solver)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd)
+    assert p.returncode == 0 and p.stdout.strip() == "modal", p.stderr

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import modal
-from arm import CONSISTENT, PAPER, PAPER_ARM, Formulation, ParameterError, Response, cases
+from flexarm import modal
+from flexarm.arm import CONSISTENT, PAPER, PAPER_ARM, Formulation, ParameterError, Response, cases
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "custom_case.toml"
 
@@ -60,7 +60,7 @@ def test_response_csv_round_trip(tmp_path):
     back = Response.from_csv(path)
     for name in ("t", "tip_v", "tip_w", "mass_v", "mass_w"):
         assert np.array_equal(getattr(back, name), getattr(r, name))
-    assert back.params == r.params and back.params["formulation"] == "consistent"
+    assert back.params == r.params and str(back.params.formulation) == "consistent"
     assert [p.name for p in path.parent.iterdir()] == ["r.csv"]           # no temporary left
 
 

@@ -10,17 +10,19 @@ import numpy as np
 import pytest
 from skfem import Basis
 
-import fem
-import modal
-from arm import PAPER_ARM, Formulation, ParameterError, cases, integrate
-from arm.cases import Case
-from arm.motion import Kinematics, segments
-from compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
-from fem import banded
-from fem.mesh import Mesh, bending, inertia
-from fem.system import FemSystem
-from modal.basis import integrals
-from modal.matrices import blocks, paired_ops
+from flexarm import fem
+from flexarm import modal
+from flexarm.arm import PAPER_ARM, Formulation, ParameterError, cases
+from flexarm.timestep import driver
+from flexarm.arm.cases import Case
+from flexarm.arm.motion import Kinematics, segments
+from flexarm.compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
+from flexarm.fem import assembly, points
+from flexarm.fem.forms import bending, inertia
+from flexarm.fem.mesh import Mesh
+from flexarm.fem.system import FemSystem
+from flexarm.modal.basis import integrals
+from flexarm.modal.matrices import blocks, paired_ops
 
 from conftest import spinning_vertical_arm
 
@@ -84,7 +86,7 @@ def test_basis_at_the_mass_at_nodes_inside_and_at_the_tip(grading):
     dofs = np.zeros(mesh.n_dir)
     dofs[0::2], dofs[1::2] = u(mesh.nodes), du(mesh.nodes)
     s = np.concatenate([mesh.nodes, [0.1234, 0.9, 1.61, 1.999999]])
-    cells, N, N1, N2 = mesh.at_mass(s)
+    cells, N, N1, N2 = points.at_mass(mesh, s)
     local = dofs[mesh.basis.element_dofs[:, cells].T]
     assert np.allclose(np.sum(N * local, 1), u(s), atol=1e-13)
     assert np.allclose(np.sum(N1 * local, 1), du(s), atol=1e-12)
@@ -98,8 +100,8 @@ def test_partial_axial_integral_against_a_refined_skfem_quadrature():
     skfem Basis restricted to that element, with 20 Gauss points mapped into [x_e, s]."""
     mesh = Mesh(2.0, 6, grading=0.5)
     for s in (0.05, 0.77, 1.31, 2.0):
-        e = int(mesh.cells([s])[0])
-        got = mesh.slope_to(np.array([s]), np.array([e]))[0]
+        e = int(points.cells(mesh, [s])[0])
+        got = points.slope_to(mesh, np.array([s]), np.array([e]))[0]
         a, h = mesh.nodes[e], mesh.nodes[e + 1] - mesh.nodes[e]
         u, w = np.polynomial.legendre.leggauss(20)
         X = ((0.5 * (a + s) + 0.5 * (s - a) * u) - a) / h        # reference coordinates in [0, 1]
@@ -120,9 +122,9 @@ class HermiteBasis:
 
     def evaluate(self, x):
         x = np.asarray(x, float).ravel()
-        cells = self.mesh.cells(x)
+        cells = points.cells(self.mesh, x)
         out = []
-        for shape in self.mesh.shape(x, cells):
+        for shape in points.shape(self.mesh, x, cells):
             full = np.zeros((len(x), self.mesh.n_dir))
             np.put_along_axis(full, self.mesh.basis.element_dofs[:, cells].T, shape, axis=1)
             out.append(full[:, 2:])
@@ -172,7 +174,7 @@ def test_blocks_and_kernels_give_the_same_run(monkeypatch, integrator, dt, tol):
     case = replace(cases.get("case3"), t_end=0.3)
     run = dict(n_elements=4, dt=dt, integrator=integrator)
     default, transition = fem.solve(case, **run), fem.solve(case, kernel="transition", **run)
-    monkeypatch.setattr(banded, "BLOCK_BYTES", 3 * 8 * 12 * 67)       # 3 steps of 12 unknowns
+    monkeypatch.setattr(assembly, "BLOCK_BYTES", 3 * 8 * 12 * 67)       # 3 steps of 12 unknowns
     small = fem.solve(case, **run)
     for r, bound in ((small, 1e-14), (transition, tol)):
         assert relative_difference(r, default) < bound
@@ -180,7 +182,7 @@ def test_blocks_and_kernels_give_the_same_run(monkeypatch, integrator, dt, tol):
 
 def test_rate_step_jump_converges_to_the_rigid_value():
     expected = -0.4 * math.pi * PAPER_ARM.L
-    jumps = [FemSystem(cases.get("case1"), n).jump(5.0, np.zeros(4 * n))[-4] for n in (4, 16)]
+    jumps = [FemSystem(cases.get("case1"), n).velocity_jump(5.0, np.zeros(4 * n))[-4] for n in (4, 16)]
     # measured: 9.0e-4 relative with 4 elements, 6e-11 with 16
     assert abs(jumps[0] / expected - 1) < 2e-3 and abs(jumps[1] / expected - 1) < 1e-9
 
@@ -231,7 +233,7 @@ def test_memory_does_not_grow_with_the_number_of_steps(monkeypatch):
         return out
 
     default = peak(0.08)                                     # one chunk of 800 steps
-    monkeypatch.setattr(integrate, "CHUNK_BYTES", 2e6)       # 100 steps
+    monkeypatch.setattr(driver, "CHUNK_BYTES", 2e6)       # 100 steps
     short, long = peak(0.02), peak(0.08)
     assert long < 1.1 * short and default < 60e6             # measured: +0.7 %, 27 MB
 

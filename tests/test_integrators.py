@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from arm import schemes
-from arm.integrate import integrate
-from arm.linalg import DenseOps
+from flexarm.timestep import schemes
+from flexarm.timestep.driver import System, integrate
+from flexarm.timestep.operators import DenseOps
 
 SCHEMES = {"central-difference": schemes.CentralDifference(), "newmark": schemes.newmark(),
            "generalized-alpha": schemes.generalized_alpha(0.8)}
 
 
-class LinearSystem:
+class LinearSystem(System):
     """M x'' + C x' + K(t) x + F(t) = 0 for the driver: constant M, C; K and F may switch at t_b.
 
     breaks: declared to the driver (False hides the switch, to show what that costs);
@@ -28,7 +28,7 @@ class LinearSystem:
         self.F_after = self.F if F_after is None else np.asarray(F_after, float)
         self.breaks = (t_b,) if (t_b is not None and breaks) else ()
         self._jumps = jumps or {}
-        self.jumps = tuple(self._jumps)
+        self.jump_times = tuple(self._jumps)
 
     def operators(self, t, left=None):
         t = np.asarray(t, float)
@@ -40,7 +40,7 @@ class LinearSystem:
         return DenseOps(np.broadcast_to(self.M, (nt,) + self.M.shape), np.broadcast_to(self.C, (nt,) + self.C.shape),
                         K, F)
 
-    def jump(self, t, x):
+    def velocity_jump(self, t, x):
         return np.asarray(self._jumps[t], float)
 
     def exact(self, t_end, x0, v0):

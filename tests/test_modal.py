@@ -6,13 +6,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import modal
-from arm import PAPER_ARM, Formulation, cases, schemes
-from arm.cases import Case
-from arm.integrate import integrate
-from arm.motion import segments
-from modal.matrices import blocks
-from modal.system import ModalSystem
+from flexarm import modal
+from flexarm.arm import PAPER_ARM, Formulation, cases
+from flexarm.timestep import schemes
+from flexarm.arm import RunSpec
+from flexarm.arm.cases import Case
+from flexarm.arm.run import run
+from flexarm.timestep.driver import integrate
+from flexarm.arm.motion import segments
+from flexarm.modal.matrices import blocks
+from flexarm.modal.system import ModalSystem
 
 from conftest import spinning_vertical_arm
 
@@ -78,20 +81,22 @@ def test_rate_step_jump_of_case1_at_t5():
     relative = {}
     for n in (5, 40):
         system = ModalSystem(cases.get("case1"), n)
-        relative[n] = system.jump(5.0, np.zeros(2 * n))[:n] @ system._tip / expected - 1
+        relative[n] = system.velocity_jump(5.0, np.zeros(2 * n))[:n] @ system._tip / expected - 1
     # measured: 7.4e-3 at n = 5, 1.2e-4 at n = 40 (the modes represent x slowly: it has no free end)
     assert abs(relative[5]) < 1e-2 and abs(relative[40]) < 2e-4
     # the state reached at t = 5 adds the s-step's share, m f^T f1 x: small beside the rotation's
     system = ModalSystem(cases.get("case1"), 5)
     _, X = integrate(system, 5.0, 1e-3, *system.initial_state(), schemes.newmark(), lambda t, l, X: X)
-    jump = system.jump(5.0, X[-1])[:5] @ system._tip
-    assert abs(jump / expected - 1) < 2e-2 and jump != system.jump(5.0, np.zeros(10))[:5] @ system._tip
+    jump = system.velocity_jump(5.0, X[-1])[:5] @ system._tip
+    assert abs(jump / expected - 1) < 2e-2 and jump != system.velocity_jump(5.0, np.zeros(10))[:5] @ system._tip
 
 
 def test_paper_elimination_equals_direct_solve():
     case = cases.get("case3")
-    schur = modal.solve(case, formulation="paper", integrator=schemes.CentralDifference(schur=True))
-    direct = modal.solve(case, formulation="paper", integrator=schemes.CentralDifference(schur=False))
+    spec = RunSpec(case, formulation="paper", integrator="central-difference")
+    system = ModalSystem(case, 5, "paper")
+    schur = run(spec, system, schemes.CentralDifference(elimination=True))
+    direct = run(spec, system, schemes.CentralDifference(elimination=False))
     scale = np.max(np.abs(direct.tip_w))
     # measured 8e-13 of the largest deflection after 10 000 steps
     assert np.max(np.abs(schur.tip_w - direct.tip_w)) < 1e-11 * scale
@@ -99,7 +104,7 @@ def test_paper_elimination_equals_direct_solve():
 
 
 def _random_kinematics(rng, nt=3):
-    from arm.motion import Kinematics
+    from flexarm.arm.motion import Kinematics
     u = lambda lo, hi: rng.uniform(lo, hi, nt)
     return Kinematics(u(0.1, 1.9), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
                       u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
@@ -121,7 +126,7 @@ def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, 
     weightless = b(replace(arm, m=0.0), "load")
     f_s = system.basis.evaluate(kin.s)[0]
     assert np.allclose(load.Fq - weightless.Fq, (arm.m * arm.g * np.cos(kin.theta))[:, None] * f_s, rtol=1e-12)
-    from modal.basis import partial_gram
+    from flexarm.modal.basis import partial_gram
     axial = -(arm.m * arm.g * np.sin(kin.theta))[:, None, None] * partial_gram(system.basis, kin.s)
     assert np.allclose(load.Kp - weightless.Kp, axial, rtol=1e-12, atol=1e-9)
     assert np.max(np.abs(mass.Cv - load.Cv)) > 0 and np.max(np.abs(mass.M - load.M)) > 0

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from arm import PAPER_ARM, ParameterError, cases
-from arm.motion import Profile, segments
+from flexarm.arm import PAPER_ARM, ParameterError, cases
+from flexarm.arm.motion import Profile, segments
 
 PI = math.pi
 
@@ -33,7 +33,7 @@ def test_one_sided_values_at_a_rate_step():
     assert kin.dalpha.tolist() == [0.4 * PI, 0.0, 0.0, 0.4 * PI]
     assert kin.ds.tolist() == [0.25, 0.0, 0.0, 0.25]
     assert np.all(kin.s[:2] == 1.25) and np.all(kin.alpha[:2] == 2 * PI)
-    assert m.steps == {0.0: (0.25, 0.4 * PI, 0.0), 5.0: (-0.25, -0.4 * PI, 0.0)}
+    assert m.rate_steps == {0.0: (0.25, 0.4 * PI, 0.0), 5.0: (-0.25, -0.4 * PI, 0.0)}
     assert m.breaks == (5.0,)
 
 
@@ -67,13 +67,13 @@ def test_case5_accelerates_then_decelerates_to_rest_at_the_tip():
     end = c.motion.evaluate([8.0])
     assert end.s[0] == PAPER_ARM.L and end.ds[0] == 0.0 and end.dalpha[0] == 0.0
     assert np.isclose(end.alpha[0], PI / 16 * 16) and np.isclose(end.theta[0], PI / 48 * 16)
-    assert c.motion.steps == {} and c.motion.breaks == (4.0, 8.0)
+    assert c.motion.rate_steps == {} and c.motion.breaks == (4.0, 8.0)
 
 
 def test_ramps_follow_the_cosine_law_and_remove_the_steps():
     tau = 0.5
     c = cases.get("case3", ramp=tau)
-    assert c.motion.steps == {} and c.ramp == tau
+    assert c.motion.rate_steps == {} and c.ramp == tau
     t = np.array([0.1, 0.3, 0.5, 2.0, 4.6, 4.9, 5.0, 6.0])
     kin = c.motion.evaluate(t)
     R = 0.4 * PI
@@ -90,7 +90,7 @@ def test_ramps_follow_the_cosine_law_and_remove_the_steps():
     with pytest.raises(ParameterError) as e:
         cases.get("case3", ramp=3.0)
     assert e.value.name == "ramp" and "<= 2.5 s" in str(e.value)     # up and down share (0, 5]
-    assert cases.get("case3", ramp=2.5).motion.steps == {}
+    assert cases.get("case3", ramp=2.5).motion.rate_steps == {}
 
 
 def test_yau_fung_path():
@@ -117,4 +117,4 @@ def test_yau_fung_path():
 
 def test_profile_validation():
     with pytest.raises(ParameterError):
-        Profile(knots=(0.0, 2.0, 1.0), accel=(0, 0, 0), jumps=(0, 0, 0))
+        Profile(knots=(0.0, 2.0, 1.0), accel=(0, 0, 0), rate_steps=(0, 0, 0))

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-import modal
-from arm import ParameterError
-from modal import stability
+from flexarm import modal
+from flexarm.arm import ParameterError
+from flexarm.modal import stability
 
 
 def test_critical_dt_of_the_paper_example():
@@ -42,9 +42,10 @@ def test_central_difference_refuses_an_unstable_dt_and_says_why():
 
 def test_a_dt_past_the_true_limit_goes_non_finite_without_the_guard():
     """The guard is not decorative: past 2/omega_max the paper's scheme blows up."""
-    from arm import NonFiniteError, cases, schemes
-    from arm.integrate import integrate
-    from modal.system import ModalSystem
+    from flexarm.arm import NonFiniteError, cases
+    from flexarm.timestep import schemes
+    from flexarm.timestep.driver import integrate
+    from flexarm.modal.system import ModalSystem
     system = ModalSystem(cases.get("case3"), 6)
     with pytest.raises(NonFiniteError) as e:
         integrate(system, 10.0, 1e-3, *system.initial_state(), schemes.CentralDifference(), system.observe)

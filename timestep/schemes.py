@@ -1,37 +1,101 @@
 """Time-stepping schemes for ``M(t) x'' + C(t) x' + K(t) x + F(t) = 0``.
 
-A scheme is written once, on ops objects (:mod:`arm.linalg`) and states of shape
-(nt, n, k), so the same lines serve a run (k = 1), the transition matrix of a step
-(unit states, k = state size + 1, the last column carrying the forcing) and the
-amplification matrix of the stability analysis. A state is a tuple of (nt, n, k) arrays
-whose first entry is the displacement at the current step.
-
-``offset`` says which time's coefficients a step uses: 0, those at t_n (explicit
-central difference); 1, those at t_{n+1} (the implicit schemes).
+A scheme is written once, on operators (:class:`~flexarm.timestep.operators.Operators`)
+and states of shape (nt, n, k), so the same lines serve a run (k = 1), the transition
+matrix of a step (unit states, k = state size + 1, the last column carrying the forcing)
+and the amplification matrix of a stability analysis. A state is a tuple of ``n_state``
+arrays (nt, n, k) whose first entry is the displacement at the current step.
 """
 
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 from .errors import ParameterError, checked
+
+
+class Scheme(Protocol):
+    """What the driver (:mod:`flexarm.timestep.driver`) needs of a scheme.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`INTEGRATORS`.
+    explicit : bool
+        True if the step is conditionally stable (the driver's caller checks the time step).
+    offset : {0, 1}
+        Which time's coefficients a step from t_n uses: 0, those at t_n (central
+        difference); 1, those at t_{n+1} (the implicit schemes).
+    n_state : int
+        The number of arrays in a state.
+    """
+
+    name: str
+    explicit: bool
+    offset: int
+    n_state: int
+
+    def start(self, ops, h, x, v):
+        """The state at the start of a segment.
+
+        Parameters
+        ----------
+        ops : Operators
+            The coefficients at the segment's first time (one time).
+        h : float
+            The segment's step (s).
+        x, v : ndarray, shape (1, n, k)
+            Displacement and velocity there.
+
+        Returns
+        -------
+        tuple of ``n_state`` arrays (1, n, k)
+        """
+
+    def step(self, ops, h, state, w):
+        """One step: the state at t_{n+1} from the state at t_n.
+
+        Parameters
+        ----------
+        ops : Operators
+            The coefficients at t_{n + offset}, for nt times at once or for one.
+        h : float
+            The step (s).
+        state : tuple of arrays (nt or 1, n, k)
+        w : float or ndarray (1, 1, k)
+            The weight of the forcing F (1 for a run; the unit states' last column for a
+            transition matrix).
+
+        Returns
+        -------
+        tuple of ``n_state`` arrays (nt, n, k)
+        """
+
+    def finish(self, ops, h, state):
+        """Displacement and velocity (1, n, k) each at the end of a segment.
+
+        ops: the coefficients at the segment's last time (limit from inside) when
+        ``offset == 0``, else None.
+        """
 
 
 @dataclass(frozen=True)
 class CentralDifference:
     """The paper's central-difference scheme (Eqs. 25-40), conditionally stable.
 
-    schur: solve each step by the paper's elimination of p (Eqs. 31-32) when the system
-    is paired; otherwise (or if False) by a direct solve of the coupled system.
+    elimination: solve each step by the paper's elimination of p (Eqs. 31-32) when the
+    operators are in the paired block form; otherwise (or if False) by a direct solve of the
+    coupled system. The state is (x_n, x_{n-1}).
     """
 
-    schur: bool = True
-    name = "central-difference"
-    explicit = True
-    offset = 0
-    n_state = 2                       # (x_n, x_{n-1})
+    elimination: bool = True
+    name: ClassVar[str] = "central-difference"
+    explicit: ClassVar[bool] = True
+    offset: ClassVar[int] = 0
+    n_state: ClassVar[int] = 2
 
     def start(self, ops, h, x, v):
         """Eqs. 35-40: the initial acceleration from the equations, then x_{-1}."""
-        a = ops.solver(1.0, 0.0, 0.0)(-ops.residual(x, v))
+        a = ops.factorize(1.0, 0.0, 0.0)(-ops.residual(x, v))
         return x, x - h * v + 0.5 * h * h * a
 
     def step(self, ops, h, state, w):
@@ -39,7 +103,7 @@ class CentralDifference:
         x, x_prev = state
         rhs = (ops.mv("M", 4.0 * x - 2.0 * x_prev) + h * ops.mv("C", x_prev)
                - 2.0 * h * h * (ops.mv("K", x) + ops.force(w)))
-        solve = ops.solver(2.0, h, 0.0, schur=self.schur and getattr(ops, "paired", False))
+        solve = ops.eliminate(2.0, h) if self.elimination and ops.paired else ops.factorize(2.0, h, 0.0)
         return solve(rhs), x
 
     def finish(self, ops, h, state):
@@ -63,18 +127,21 @@ class NewmarkFamily:
     alpha_f: float = 0.0
     name: str = "newmark"
     rho_inf: float | None = None
-    explicit = False
-    offset = 1
+    explicit: ClassVar[bool] = False
+    offset: ClassVar[int] = 1
 
     @property
     def n_state(self):
-        return 3 if self.alpha_m == self.alpha_f == 0.0 else 4   # (x, v, a[, A])
+        """3 for Newmark, (x, v, a); 4 for generalized-alpha, (x, v, a, A)."""
+        return 3 if self.alpha_m == self.alpha_f == 0.0 else 4
 
     def start(self, ops, h, x, v):
-        a = ops.solver(1.0, 0.0, 0.0)(-ops.residual(x, v))
+        """(x, v, a[, A]) with a from the equations of motion at the start."""
+        a = ops.factorize(1.0, 0.0, 0.0)(-ops.residual(x, v))
         return (x, v, a) if self.n_state == 3 else (x, v, a, a)
 
     def step(self, ops, h, state, w):
+        """Predict, solve (M + gamma' h C + beta' h^2 K) a_{n+1} = -residual(predictor), correct."""
         x, v, a = state[:3]
         b, g, am, af = self.beta, self.gamma, self.alpha_m, self.alpha_f
         if self.n_state == 3:                            # Newmark: A = a
@@ -87,12 +154,13 @@ class NewmarkFamily:
             c = (1.0 - af) / (1.0 - am)
             x_pred = x + h * v + h * h * ((0.5 - b) * A + b * A_part)
             v_pred = v + h * ((1.0 - g) * A + g * A_part)
-        solve = ops.solver(1.0, h * g * c, h * h * b * c)
+        solve = ops.factorize(1.0, h * g * c, h * h * b * c)
         a_new = solve(-ops.residual(x_pred, v_pred, w=w))
         new = (x_pred + h * h * b * c * a_new, v_pred + h * g * c * a_new, a_new)
         return new if self.n_state == 3 else new + (A_part + c * a_new,)
 
     def finish(self, ops, h, state):
+        """(x, v) of the state."""
         return state[0], state[1]
 
 

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from arm import NonFiniteError, ParameterError, cases, schemes
-from arm.errors import positive
-
-from .imports import flexarm_modal
+from . import __version__
+from .arm import NonFiniteError, ParameterError, cases
+from .arm.errors import positive
+from .timestep.schemes import INTEGRATORS
 
 PROG = "flexarm"
 PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
@@ -22,15 +22,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
-
-
-def _case(name, ramp=None, start=None, beam_weight=None):
-    """A registered case, or a case file (.toml); options given override the case's own."""
-    if name in cases.names():
-        return cases.get(name, ramp=ramp, start=start, beam_weight=beam_weight)
-    if not name.endswith(".toml"):
-        raise ParameterError("case", name, "one of " + ", ".join(cases.names()) + ", or a .toml case file")
-    return cases.get(cases.load(name), ramp=ramp, start=start, beam_weight=beam_weight)
 
 
 def _output(flag, path, formats=None):
@@ -61,24 +52,25 @@ def cmd_run(args):
     out = _output("--out", args.out, ("csv",))
     plot = _output("--plot", args.plot, PLOT_FORMATS)
     xdmf = _output("--xdmf", args.xdmf, ("xdmf",))
-    case = _case(args.case, args.ramp, args.start, args.beam_weight)
+    case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
     if args.rho_inf is not None and args.integrator != "generalized-alpha":
         raise ParameterError("--rho-inf", args.rho_inf, "unset unless --integrator generalized-alpha")
     common = dict(dt=args.dt, formulation=args.formulation, integrator=args.integrator, moving=args.moving,
-                  rho_inf=0.9 if args.rho_inf is None else args.rho_inf)
+                  rho_inf=args.rho_inf)
     if args.solver == "modal":
         for flag, value in (("--elements", args.elements), ("--xdmf", args.xdmf), ("--snapshots", args.snapshots)):
             if value is not None:
                 raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
-        response = flexarm_modal().solve(case, n_modes=5 if args.modes is None else args.modes, **common)
+        from . import modal
+        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, **common)
     else:
         if args.modes is not None:
             raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
-        import fem
+        from . import fem
         snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
         response = fem.solve(case, n_elements=32 if args.elements is None else args.elements,
                              snapshots=snapshots, **common)
-    from . import plots
+    from .compare import plots
     print(f"{case.name}: {len(response.t)} steps to t = {response.t[-1]:g} s; "
           f"max |tip v| = {np.max(np.abs(response.tip_v)):.6g} m, max |tip w| = {np.max(np.abs(response.tip_w)):.6g} m")
     if case.name == "yau-fung":
@@ -91,20 +83,20 @@ def cmd_run(args):
         print(f"wrote {out}")
     if plot:
         p = response.params
-        plots.save(plots.response(response, f"{case.name}: {p['solver']}, {p['formulation']}, "
-                                            f"{p['integrator']}, dt = {p['dt']:g} s"), plot)
+        plots.save(plots.response(response, f"{case.name}: {p.solver}, {p.formulation}, "
+                                            f"{p.integrator}, dt = {p.dt:g} s"), plot)
         print(f"wrote {plot}")
     if xdmf:
-        import fem
-        fem.write_xdmf(response.snapshots, xdmf)
+        from .fem import write_xdmf
+        write_xdmf(response.snapshots, xdmf)
         print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots)")
 
 
 def cmd_stability(args):
     plot = _output("--plot", args.plot, PLOT_FORMATS)
     dt_max = positive("--dt-max", args.dt_max, " s")
-    from modal import stability
-    from . import plots
+    from .compare import plots
+    from .modal import stability
     critical = stability.critical_dt()
     print(f"critical dt of the paper's central difference, single-DOF example "
           f"(m = c = c1 = 1, kp = kq = 5000, k1 = k2 = 1): {critical:.5f} s")
@@ -117,6 +109,7 @@ def cmd_stability(args):
 def parser():
     p = _Parser(prog=PROG, description="Dynamics of a space flexible arm with a moving mass "
                 "(Zhao 2023): the paper's assumed-mode method and an independent FEM check.")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("cases", help="list the registered cases")
@@ -130,7 +123,7 @@ def parser():
     s.add_argument("--dt", type=float, default=1e-3, help="largest time step (s), default 0.001")
     s.add_argument("--formulation", default="consistent",
                    help="paper, consistent, or a preset with switches: paper+E1+E4, consistent-E5")
-    s.add_argument("--integrator", choices=schemes.INTEGRATORS, default="newmark")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark")
     s.add_argument("--rho-inf", type=float, help="generalized-alpha's rho_inf in [0, 1] (default 0.9)")
     s.add_argument("--moving", choices=("mass", "load"), default="mass")
     s.add_argument("--ramp", type=float, nargs="?", const=0.5, metavar="TAU",

@@ -1,11 +1,12 @@
-"""The driver: steps a system over [0, t_end], restarting at breaks and applying rate-step jumps.
+"""The driver: steps a system over [0, t_end], restarting at breaks and applying velocity jumps.
 
-A *system* provides ``n_dof``, ``breaks`` (times where its coefficients jump), ``jumps``
-(the subset where the velocity jumps), ``operators(t, left) -> ops`` and
-``jump(t, x) -> dv``. Between breaks the grid is uniform with steps <= dt; a break ends
-a segment exactly, the coefficients there are the one-sided limits from inside the
-segment, and the next segment restarts from the state reached (plus the jump). This is
-what keeps every scheme second order across a break (docs/theory.md section 5).
+A :class:`System` gives its coefficients at any times as operators
+(:mod:`flexarm.timestep.operators`), the times where they are discontinuous (``breaks``)
+and where its velocity jumps (``jump_times``). Between breaks the grid is uniform with steps
+<= dt; a break ends a segment exactly, the coefficients there are the one-sided limits from
+inside the segment, and the next segment restarts from the state reached (plus the jump).
+This is what keeps every scheme second order across a break (docs/theory.md,
+section 5).
 
 Two kernels run a segment. ``transition`` (small dense systems): the scheme is applied
 to unit states for a whole chunk of steps at once, giving each step as one matrix, so
@@ -20,6 +21,48 @@ import numpy as np
 from .errors import NonFiniteError, ParameterError
 
 CHUNK_BYTES = 32e6      # the direct kernel evaluates about this much of coefficients at a time
+KERNELS = ("transition", "direct")
+
+
+class System:
+    """``M(t) x'' + C(t) x' + K(t) x + F(t) = 0`` with ``n_dof`` unknowns, as the driver sees it.
+
+    A subclass sets ``n_dof`` and implements :meth:`operators` (and :meth:`velocity_jump` if
+    it has ``jump_times``); the other attributes have working defaults.
+
+    Attributes
+    ----------
+    n_dof : int
+        The number of unknowns.
+    breaks : tuple of float
+        Times (s) where the coefficients are discontinuous; segments end there.
+    jump_times : tuple of float
+        The subset of ``breaks`` (and possibly 0) where the velocity jumps.
+    kernel : {'transition', 'direct'} or None
+        The kernel to use; None chooses by size (transition up to 24 unknowns).
+    """
+
+    n_dof: int
+    breaks = ()
+    jump_times = ()
+    kernel = None
+
+    @property
+    def step_bytes(self):
+        """Bytes of coefficients per time of a batch; sets how many times the direct kernel
+        evaluates at once (about :data:`CHUNK_BYTES`). Default: three dense matrices."""
+        return 24 * self.n_dof ** 2
+
+    def operators(self, t, left):
+        """The coefficients at times t (nt,), as operators of nt times.
+
+        ``left`` (bool (nt,)) asks for the one-sided limit from before t (at a break).
+        """
+        raise NotImplementedError
+
+    def velocity_jump(self, t, x):
+        """The jump of the velocity (n_dof,) at a time of ``jump_times``, displacement x (n_dof,)."""
+        raise NotImplementedError
 
 
 def grid(t_end, dt, breaks=()):
@@ -35,28 +78,54 @@ def grid(t_end, dt, breaks=()):
     return out
 
 
-def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto"):
-    """Integrate from (x0, v0) at t = 0 to t_end.
+def times(t_end, dt, breaks=()):
+    """Every time of the grid of :func:`grid`, in order, each once: shape (nt,)."""
+    return np.concatenate([np.zeros(1)] + [t[1:] for _, t in grid(t_end, dt, breaks)])
 
-    observe(t, left, X) -> (nt, k): what to keep of the displacements X (nt, n_dof) at
-    times t (``left`` flags the one-sided limits at segment ends).
-    Returns (t, Y): times (nt,) and observations (nt, k). Raises NonFiniteError.
+
+def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto"):
+    """Integrate a :class:`System` from (x0, v0) at t = 0 to t_end with a scheme.
+
+    Parameters
+    ----------
+    system : System
+    t_end, dt : float
+        End time and largest step (s).
+    x0, v0 : ndarray, shape (n_dof,)
+        Displacement and velocity at t = 0 (before a velocity jump there).
+    scheme : Scheme
+    observe : callable
+        ``observe(t, left, X) -> (nt, k)``: what to keep of the displacements X (nt, n_dof)
+        at times t (nt,); ``left`` (nt,) flags the one-sided limits at segment ends.
+    kernel : {'auto', 'transition', 'direct'}
+
+    Returns
+    -------
+    t : ndarray, shape (nt,)
+        The times of :func:`times`.
+    Y : ndarray, shape (nt, k)
+        The observations.
+
+    Raises
+    ------
+    NonFiniteError
+        When the displacements overflow; its ``t`` is the first time they do.
     """
     if kernel == "auto":
-        kernel = getattr(system, "kernel", None) or ("transition" if system.n_dof <= 24 else "direct")
-    if kernel not in ("transition", "direct"):
+        kernel = system.kernel or ("transition" if system.n_dof <= 24 else "direct")
+    if kernel not in KERNELS:
         raise ParameterError("kernel", kernel, "auto, transition or direct")
     x, v = np.asarray(x0, float), np.asarray(v0, float)
-    if 0.0 in system.jumps:
-        v = v + system.jump(0.0, x)
+    if 0.0 in system.jump_times:
+        v = v + system.velocity_jump(0.0, x)
     times, out = [np.zeros(1)], [observe(np.zeros(1), np.zeros(1, bool), x[None])]
     for h, t in grid(t_end, dt, system.breaks):
         left = np.zeros(len(t), bool)
         left[-1] = True
         x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel)
         times.append(t[1:])
-        if t[-1] in system.jumps and t[-1] < t_end:
-            v = v + system.jump(t[-1], x)
+        if t[-1] in system.jump_times and t[-1] < t_end:
+            v = v + system.velocity_jump(t[-1], x)
     return np.concatenate(times), np.concatenate(out)
 
 
@@ -65,13 +134,15 @@ def _col(x):
 
 
 def _segment(system, scheme, h, t, left, x, v, observe, out, kernel):
+    """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
+    observations at t[1:] to ``out`` chunk by chunk and return (x, v) at t[-1]."""
     n_steps, n = len(t) - 1, system.n_dof
     state = scheme.start(system.operators(t[:1], left[:1]), h, _col(x), _col(v))
     d = scheme.n_state * n
     if kernel == "transition":
         chunk = int(np.clip(4_000_000 // (d + 1) ** 2, 64, 8192))
     else:                                   # about CHUNK_BYTES of coefficients at a time
-        chunk = int(np.clip(CHUNK_BYTES // getattr(system, "step_bytes", 24 * n * n), 16, 4096))
+        chunk = int(np.clip(CHUNK_BYTES // system.step_bytes, 16, 4096))
     for i0 in range(0, n_steps, chunk):
         i1 = min(i0 + chunk, n_steps)
         k = np.arange(i0, i1) + scheme.offset
@@ -86,8 +157,7 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel):
             raise NonFiniteError(t[i0 + 1 + bad], "the displacements overflowed; the time step may "
                                  "be unstable for this integrator, or the system diverges")
         out.append(observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X))
-        if hasattr(ops, "release"):         # its memory serves the next chunk
-            ops.release()
+        ops.release()                       # its memory serves the next chunk
         del ops
     ops_end = system.operators(t[-1:], left[-1:]) if scheme.offset == 0 else None
     x, v = scheme.finish(ops_end, h, state)
@@ -112,6 +182,9 @@ def transition_matrices(scheme, ops, h, n):
 
 
 def _run_transition(scheme, ops, h, state, n, d, sub=1024, check=256):
+    """The transition kernel on a chunk of nt steps: each step's matrix (:func:`transition_matrices`,
+    ``sub`` at a time), then one matrix-vector product a step. Returns the final state and
+    the displacements (nt, n), NaN after a non-finite one (checked every ``check`` steps)."""
     Z = np.full((len(ops) + 1, d + 1), np.nan)
     Z[0, :d] = np.concatenate([s[0, :, 0] for s in state])
     Z[0, d] = 1.0
@@ -127,10 +200,12 @@ def _run_transition(scheme, ops, h, state, n, d, sub=1024, check=256):
 
 
 def _run_direct(scheme, ops, h, state, check=64):
+    """The direct kernel on a chunk of nt steps: the scheme on each time's operators
+    (:meth:`Operators.at`). Returns the final state and the displacements (nt, n), NaN after
+    a non-finite one (checked every ``check`` steps)."""
     X = np.full((len(ops), state[0].shape[1]), np.nan)
-    at = getattr(ops, "step", None) or (lambda i: ops[i:i + 1])      # one time of the batch
     for i in range(len(ops)):
-        state = scheme.step(at(i), h, state, 1.0)
+        state = scheme.step(ops.at(i), h, state, 1.0)
         X[i] = state[0][0, :, 0]
         if i % check == check - 1 and not np.isfinite(X[i]).all():
             break                                    # stop: the caller reports the first bad step

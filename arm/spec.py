@@ -1,0 +1,128 @@
+"""The run specification: everything that determines a run's numbers, built and checked before
+the run, recorded with its Response, and enough to recompute it."""
+
+from dataclasses import dataclass, fields
+
+from ..timestep.schemes import INTEGRATORS, get as get_scheme
+from . import cases
+from .cases import Case
+from .errors import ParameterError, checked, integer_in, one_of, positive
+from .formulation import Formulation
+from .system import MOVING
+
+#: Mode shapes and their integrals are verified to round-off up to this many modes.
+MAX_MODES = 40
+#: The Hermite mesh's limit (skfem's global-monomial basis loses digits on long meshes).
+MAX_ELEMENTS = 4096
+#: Per solver: its resolution parameter, default and range.
+SOLVERS = {"modal": ("n_modes", 5, MAX_MODES), "fem": ("n_elements", 32, MAX_ELEMENTS)}
+#: Per solver: its own options and their defaults.
+SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": 1.0}}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run, fully specified; checked when built (a :class:`ParameterError` names what is wrong).
+
+    Parameters
+    ----------
+    case : str, path or Case
+        A registered case, a TOML case file or a Case (:func:`flexarm.arm.cases.get`); its
+        options (ramp, start, beam_weight) are the case's.
+    solver : {'modal', 'fem'}
+    n_modes : int, optional
+        Modes per direction, 1 to :data:`MAX_MODES` (modal only; default 5).
+    n_elements : int, optional
+        Hermite elements, 1 to :data:`MAX_ELEMENTS` (fem only; default 32).
+    grading : float, optional
+        Last/first element length (fem only; default 1, uniform).
+    dt : float
+        The largest time step (s), 0 < dt <= t_end; steps end exactly at the motion's breaks.
+    formulation : str or Formulation
+        See :meth:`Formulation.parse`.
+    integrator : {'central-difference', 'newmark', 'generalized-alpha'}
+    rho_inf : float, optional
+        Generalized-alpha's spectral radius at infinite frequency, in [0, 1] (default 0.9);
+        only with that integrator.
+    moving : {'mass', 'load'}
+
+    Examples
+    --------
+    >>> spec = RunSpec("case3", "fem", dt=1e-4)
+    >>> spec.n_elements, spec.resolution, str(spec.formulation)
+    (32, 32, 'consistent')
+    >>> RunSpec.from_dict(spec.to_dict()) == spec
+    True
+    """
+
+    case: Case
+    solver: str = "modal"
+    n_modes: int | None = None
+    n_elements: int | None = None
+    grading: float | None = None
+    dt: float = 1e-3
+    formulation: Formulation = Formulation()
+    integrator: str = "newmark"
+    rho_inf: float | None = None
+    moving: str = "mass"
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)
+        set_("case", cases.get(self.case))
+        one_of("solver", self.solver, tuple(SOLVERS))
+        for solver, (name, default, high) in SOLVERS.items():
+            value = getattr(self, name)
+            if solver == self.solver:
+                set_(name, integer_in(name, default if value is None else value, 1, high))
+            elif value is not None:
+                raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
+        for solver, options in SOLVER_OPTIONS.items():
+            for name, default in options.items():
+                value = getattr(self, name)
+                if solver == self.solver:
+                    set_(name, positive(name, default if value is None else value))
+                elif value is not None:
+                    raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
+        t_end = self.case.t_end
+        set_("dt", checked("dt", self.dt, lambda v: 0.0 < v <= t_end, f"0 < dt <= t_end = {t_end:g} s"))
+        set_("formulation", Formulation.parse(self.formulation))
+        one_of("integrator", self.integrator, INTEGRATORS)
+        if self.integrator == "generalized-alpha":
+            set_("rho_inf", checked("rho_inf", 0.9 if self.rho_inf is None else self.rho_inf,
+                                    lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"))
+        elif self.rho_inf is not None:
+            raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
+        one_of("moving", self.moving, MOVING)
+
+    @property
+    def resolution(self):
+        """The solver's resolution: n_modes (modal) or n_elements (fem)."""
+        return getattr(self, SOLVERS[self.solver][0])
+
+    def scheme(self):
+        """The integrator as a :class:`~flexarm.timestep.schemes.Scheme`."""
+        return get_scheme(self.integrator, self.rho_inf)
+
+    def to_dict(self):
+        """JSON-ready data, the case's included (:func:`flexarm.arm.cases.to_dict`); only the
+        solver's own options appear."""
+        out = cases.to_dict(self.case)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name != "case" and value is not None:
+                out[f.name] = str(value) if f.name == "formulation" else value
+        return out
+
+    @classmethod
+    def from_dict(cls, data):
+        """The RunSpec of :meth:`to_dict`'s data."""
+        data = dict(data)
+        known = {f.name for f in fields(cls)} | {"ramp", "start", "beam_weight"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError("run specification key", unknown[0], "one of " + ", ".join(sorted(known)))
+        case = cases.from_dict(data)
+        for key in ("ramp", "start", "beam_weight"):
+            data.pop(key, None)
+        data["case"] = case
+        return cls(**data)

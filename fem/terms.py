@@ -1,0 +1,106 @@
+"""The arm's equations as weak forms on the Hermite mesh, in the rotating frame's own terms.
+
+Test function psi, trial (v, w). Per unit mass, a point of the beam at x has the acceleration
+(in the arm's frame, omega its angular velocity, docs/theory.md section 1)
+
+    a_y = v_tt - 2 wx w_t - (wx^2 + wz^2) v + (wz wy - wx') w + (wz' + wx wy) x
+    a_z = w_tt + 2 wx v_t - (wx^2 + wy^2) w + (wx' + wy wz) v + (wx wz - wy') x
+
+and the mass has the same at x = s with the total derivatives D v = v_t + s' v_x,
+D^2 v = v_tt + 2 s' v_xt + s'' v_x + s'^2 v_xx, and the Coriolis force of its radial
+speed, 2 wz s' and -2 wy s'. With bending, the axial force Fx u' psi' and gravity, the weak
+form is the sum of the terms listed by :func:`weak_form`; the printed paper differs from it
+by the switches E1..E5 (E6 acts in time: :meth:`flexarm.arm.system.ArmSystem.velocity_jump`).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# 2 x 2 patterns: rows are the equation (v, w), columns the unknown (v, w)
+BOTH = ((1, 0), (0, 1))      # the same term in both directions
+GYRO = ((0, 1), (-1, 0))     # gyroscopic: +1 in the v equation on w, -1 in the w equation on v
+V_ONLY = ((1, 0), (0, 0))
+W_ONLY = ((0, 0), (0, 1))
+V_ON_W = ((0, 1), (0, 0))    # the v equation's term in w
+W_ON_V = ((0, 0), (1, 0))    # the w equation's term in v
+
+VALUE, SLOPE, CURVATURE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class WeakForm:
+    """The terms of the weak form at nt times; every coefficient is an array (nt,).
+
+    distributed: (operator, form, pattern, coefficient), form a name in
+    :data:`flexarm.fem.forms.MATRICES`; axial_to_s: coefficient of int_0^s u' v' dx (both
+    directions), in K; point: (operator, (test, trial), pattern, coefficient), test and trial
+    derivative orders of the Hermite functions at the mass; loads: (form, direction,
+    coefficient), form a name in :data:`flexarm.fem.forms.VECTORS`; point_loads: (test,
+    direction, coefficient).
+    """
+
+    distributed: list
+    axial_to_s: np.ndarray
+    point: list
+    loads: list
+    point_loads: list
+
+
+def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
+    """The weak form's terms for kinematics ``kin`` (arrays (nt,)).
+
+    arm: the Arm; formulation: a :class:`flexarm.arm.Formulation`; moving: "mass" or "load"
+    (the mass's weight without its inertia); beam_weight: False drops every rho A g term.
+    """
+    S, C = np.sin(kin.theta), np.cos(kin.theta)
+    s, ds, dds = kin.s, kin.ds, kin.dds
+    dalpha, ddalpha, dtheta, ddtheta = kin.dalpha, kin.ddalpha, kin.dtheta, kin.ddtheta
+    wx, wy, wz = -dalpha * S, -dtheta, -dalpha * C                   # the frame's angular velocity
+    dwx, dwy, dwz = -(ddalpha * S + dalpha * dtheta * C), -ddtheta, -(ddalpha * C - dalpha * dtheta * S)
+    rA, g = arm.rho_A, arm.g
+    m_i = arm.m if moving == "mass" else 0.0                         # inertia of the mass
+    m_g = arm.m                                                      # weight of the mass
+    g_b = g if beam_weight else 0.0
+    soft_v, soft_w = wx**2 + wz**2, wx**2 + wy**2                    # centrifugal softening
+    couple_vw, couple_wv = wz * wy - dwx, dwx + wy * wz               # cross terms of a_y, a_z
+    rigid_v, rigid_w = dwz + wx * wy, wx * wz - dwy                   # accelerations of the undeformed arm
+    Wa2 = wy**2 + wz**2 if formulation.E4 else dtheta**2 + dalpha**2   # centripetal factor along the arm
+    one = np.ones_like(s)
+
+    distributed = [
+        ("M", "inertia", BOTH, rA * one),
+        ("C", "inertia", GYRO, -2 * wx * rA),
+        ("K", "bending", ((arm.EI_z, 0.0), (0.0, arm.EI_y)), one),          # EI_z v_xx, EI_y w_xx
+        ("K", "inertia", V_ONLY, -soft_v * rA), ("K", "inertia", W_ONLY, -soft_w * rA),
+        ("K", "inertia", V_ON_W, couple_vw * rA), ("K", "inertia", W_ON_V, couple_wv * rA),
+        ("K", "axial_rotation", BOTH, rA * Wa2),
+        ("K", "axial_weight", BOTH, -rA * g_b * S),
+    ]
+    euler_v = rigid_v if formulation.E3 else rigid_v - ddalpha * C   # printed: alpha'' counted twice
+    loads = [("moment_arm", 0, rA * euler_v), ("moment_arm", 1, rA * rigid_w)]
+    if formulation.E5:
+        loads.append(("weight", 1, rA * g_b * C))
+
+    N, N1, N2 = VALUE, SLOPE, CURVATURE
+    point = [
+        ("M", (N, N), BOTH, m_i * one),
+        ("C", (N, N), GYRO, -2 * wx * m_i),
+        ("K", (N, N), V_ONLY, -soft_v * m_i), ("K", (N, N), W_ONLY, -soft_w * m_i),
+        ("K", (N, N), W_ON_V, couple_wv * m_i),
+        ("K", (N, N1), BOTH, m_i * dds),
+    ]
+    if formulation.E1:      # D^2 v of the moving mass: 2 s' v_xt and s'^2 v_xx
+        point += [("C", (N, N1), BOTH, 2 * m_i * ds), ("K", (N, N2), BOTH, m_i * ds**2)]
+    else:                   # printed: phi(s) differentiated as if s stood still
+        point += [("C", (N1, N), BOTH, m_i * ds), ("C", (N, N1), BOTH, -m_i * ds),
+                  ("K", (N1, N1), BOTH, -m_i * ds**2)]
+    if formulation.E2:      # the mass's own share of the cross terms, and the convective part of -2 wx D w
+        point += [("K", (N, N), V_ON_W, couple_vw * m_i),
+                  ("K", (N, N1), V_ON_W, -2 * wx * ds * m_i), ("K", (N, N1), W_ON_V, 2 * wx * ds * m_i)]
+    point_loads = [(N, 0, m_i * (rigid_v * s + 2 * wz * ds)),
+                   (N, 1, m_i * (rigid_w * s - 2 * wy * ds) + m_g * g * C)]
+    if not formulation.E1:
+        point_loads += [(N1, 0, m_i * s * ds * dalpha * C), (N1, 1, -m_i * s * ds * dtheta)]
+    axial_to_s = m_i * Wa2 * s - m_g * g * S
+    return WeakForm(distributed, axial_to_s, point, loads, point_loads)

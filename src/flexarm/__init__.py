@@ -1,0 +1,39 @@
+"""flexarm: the dynamics of a flexible arm turning in two planes while a mass slides along it.
+
+It implements the assumed-mode method of L. Zhao, "Dynamic response of a space flexible arm
+with a moving mass", J. Vibroengineering 25(3), 2023 (:mod:`flexarm.modal`), checks it with
+an independent Hermite-beam FEM (:mod:`flexarm.fem`), and carries two formulations of the
+equations, the paper's as printed and a consistent one, switchable erratum by erratum.
+
+    >>> from flexarm import arm, modal, fem
+    >>> spec = arm.RunSpec("case3", "modal", n_modes=5, dt=1e-3)
+    >>> response = flexarm.run(spec)                      # doctest: +SKIP
+
+Subpackages: :mod:`~flexarm.arm` (the problem), :mod:`~flexarm.timestep` (time stepping),
+:mod:`~flexarm.modal`, :mod:`~flexarm.fem`, :mod:`~flexarm.compare`. They are imported on
+first use, so ``import flexarm`` stays cheap.
+"""
+
+import importlib
+
+__version__ = "0.1.0"
+__all__ = ["arm", "timestep", "modal", "fem", "compare", "run", "__version__"]
+_SUBPACKAGES = ("arm", "timestep", "modal", "fem", "compare")
+
+
+def run(spec, **options):
+    """Run a :class:`~flexarm.arm.RunSpec` with its solver; returns its Response.
+
+    options go to the solver's ``run`` (``kernel``; for fem also ``snapshots``).
+    """
+    return importlib.import_module(f"{__name__}.{spec.solver}").run(spec, **options)
+
+
+def __getattr__(name):
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_SUBPACKAGES))

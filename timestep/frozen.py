@@ -1,0 +1,91 @@
+"""Frozen-time analysis: the system's coefficients held at one time, and what follows from them.
+
+Natural frequencies come from the full quadratic eigenproblem ``(M l^2 + C l + K) x = 0``
+(gyroscopic terms included). The central-difference limit comes from the highest frequency
+of the symmetric pencil ``(K_s, M_s)`` (the symmetric parts of K and M): for C = 0 and a
+symmetric K, ``2/omega_max`` of that pencil is the scheme's exact limit, and a skew
+(gyroscopic) C treated by central differences only moves the limit up (for an isotropic
+pair seen from a frame turning at W, from ``2/sqrt(w^2 - W^2)`` to ``2 w/(w^2 - W^2)``),
+whereas the quadratic eigenproblem's largest ``|l|``, ``w + W``, would refuse steps that are
+stable. The tests check the pencil's limit against the spectral radius of the actual step.
+"""
+
+import numpy as np
+from scipy.linalg import eigh
+from scipy.sparse import csr_matrix
+from scipy.sparse.linalg import eigsh
+
+from .errors import ParameterError
+
+#: Central difference is refused past this fraction of 2/omega_max.
+STABILITY_MARGIN = 0.9
+DENSE_UP_TO = 600       # unknowns; a larger pencil goes to the sparse eigensolver
+
+
+def eigenvalues(ops):
+    """Eigenvalues l of ``(M l^2 + C l + K) x = 0`` at each time of ``ops``: shape (nt, 2n)."""
+    M, C, K = ops.dense()
+    nt, n = M.shape[:2]
+    A = np.zeros((nt, 2 * n, 2 * n))
+    A[:, :n, n:] = np.eye(n)
+    A[:, n:, :n] = -np.linalg.solve(M, K)
+    A[:, n:, n:] = -np.linalg.solve(M, C)
+    return np.linalg.eigvals(A)
+
+
+def frequencies(ops):
+    """Natural frequencies (rad/s) at each time of ``ops``, ascending: shape (nt, n).
+
+    One per conjugate pair of :func:`eigenvalues`, ``|Im l|``; 0 marks a non-oscillating mode.
+    """
+    return np.sort(np.abs(eigenvalues(ops).imag), axis=-1)[..., ::2]
+
+
+def highest_frequency(ops):
+    """The highest frequency (rad/s) of the symmetric pencil (K_s, M_s) at each time: (nt,).
+
+    It sets central difference's step, 2/omega_max (see the module's docstring).
+    """
+    M, _, K = ops.dense()
+    out = []
+    for Mt, Kt in zip(M, K):
+        Ms, Ks = 0.5 * (Mt + Mt.T), 0.5 * (Kt + Kt.T)
+        n = len(Ms)
+        if n <= DENSE_UP_TO:
+            lam = eigh(Ks, Ms, eigvals_only=True, subset_by_index=[n - 1, n - 1])[0]
+        else:
+            lam = eigsh(csr_matrix(Ks), k=1, M=csr_matrix(Ms), which="LA", return_eigenvectors=False)[0]
+        out.append(np.sqrt(max(lam, 0.0)))
+    return np.array(out)
+
+
+def check_central_difference(dt, omega_max, what, shrinks):
+    """Refuse a central-difference step past ``STABILITY_MARGIN * 2/omega_max``.
+
+    Parameters
+    ----------
+    dt : float
+        The step (s).
+    omega_max : float
+        The system's highest frequency over the run (rad/s), :func:`highest_frequency`.
+    what, shrinks : str
+        The discretization ("5 modes") and how the limit scales ("as modes are added"),
+        for the message.
+
+    Returns
+    -------
+    float
+        The limit (s).
+
+    Raises
+    ------
+    ParameterError
+        If dt exceeds it; the message gives the limit and suggests an implicit integrator.
+    """
+    limit = STABILITY_MARGIN * 2.0 / omega_max
+    if dt > limit:
+        raise ParameterError("dt", dt, f"<= {limit:.4g} s for central difference on this system "
+                             f"({STABILITY_MARGIN} x 2/omega_max, omega_max = {omega_max:.5g} rad/s with "
+                             f"{what}; the limit shrinks {shrinks}): use a smaller dt, or an implicit "
+                             "integrator (newmark or generalized-alpha), which has no limit")
+    return limit

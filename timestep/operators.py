@@ -1,0 +1,218 @@
+"""Coefficients of ``M x'' + C x' + K x + F = 0`` at a batch of times, and solves with them.
+
+An *operators* object is what a scheme sees of a discretization: matrix-vector products,
+the forcing, and solves with ``a_m M + a_c C + a_k K``. Vectors have shape (nt, n, k): a
+batch of k columns at each of nt times (k = 1 for a run; the transition kernel passes unit
+states to build a step's matrix, and a shared vector has nt = 1). :class:`Operators` is the
+contract; :class:`DenseOps` holds dense stacks, :class:`PairedOps` the paper's block form of
+two coupled directions, and :mod:`flexarm.timestep.banded` band storage.
+"""
+
+import numpy as np
+
+
+def stack_mv(A, x):
+    """A @ x for a stack A (nt, m, n) and x (nt or 1, n, k). A shared x (the unit states of
+    the transition kernel) is one matrix product (nt m, n) @ (n, k), not nt small ones."""
+    if x.shape[0] == 1 and A.shape[0] > 1:
+        nt, m, n = A.shape
+        return (A.reshape(nt * m, n) @ x[0]).reshape(nt, m, x.shape[-1])
+    return A @ x
+
+
+class Operators:
+    """The coefficients M, C, K (n x n) and F (n,) at nt times.
+
+    A subclass stores ``F`` (nt, n) and implements :meth:`__len__`, :meth:`__getitem__`,
+    :attr:`n`, :meth:`mv`, :meth:`dense` and :meth:`factorize`; :meth:`force`,
+    :meth:`residual`, :meth:`at` and :meth:`release` are shared.
+
+    Attributes
+    ----------
+    paired : bool
+        True when the unknowns are ``x = [p; q]`` in the paper's block form (Eqs. 23-24), so
+        that :meth:`eliminate` can solve as the paper does. False here.
+    """
+
+    __slots__ = ()
+    paired = False
+
+    def __len__(self):
+        """The number of times nt."""
+        raise NotImplementedError
+
+    def __getitem__(self, i):
+        """The operators at a slice ``i`` of the times."""
+        raise NotImplementedError
+
+    @property
+    def n(self):
+        """The number of unknowns."""
+        raise NotImplementedError
+
+    def mv(self, which, x):
+        """``which`` ('M', 'C' or 'K') times x.
+
+        Parameters
+        ----------
+        which : {'M', 'C', 'K'}
+        x : ndarray, shape (nt or 1, n, k)
+
+        Returns
+        -------
+        ndarray, shape (nt, n, k)
+        """
+        raise NotImplementedError
+
+    def dense(self):
+        """M, C, K as dense stacks, each of shape (nt, n, n)."""
+        raise NotImplementedError
+
+    def factorize(self, a_m, a_c, a_k):
+        """Factorize ``S = a_m M + a_c C + a_k K`` once for all nt times.
+
+        Returns
+        -------
+        solve : callable
+            ``solve(rhs) -> S^-1 rhs`` for rhs of shape (nt or 1, n, k).
+        """
+        raise NotImplementedError
+
+    def eliminate(self, a_m, a_c):
+        """Like :meth:`factorize` with a_k = 0, by the paper's elimination of p (Eqs. 29-32).
+
+        Only operators with ``paired = True`` have it.
+        """
+        raise NotImplementedError("the paper's elimination needs the paired block form")
+
+    def force(self, w):
+        """F scaled by the homogeneous weight w (a number, or shape (1, 1, k)): (nt, n, k)."""
+        return self.F[..., None] * w
+
+    def residual(self, x=None, v=None, a=None, w=1.0):
+        """``M a + C v + K x + F w``: the left side of the equations of motion, (nt, n, k).
+
+        A term left out (None) is zero.
+        """
+        out = self.force(w)
+        for which, y in (("M", a), ("C", v), ("K", x)):
+            if y is not None:
+                out = out + self.mv(which, y)
+        return out
+
+    def at(self, i):
+        """Time i of the batch as operators of one time (the direct kernel's unit of work)."""
+        return self[i:i + 1]
+
+    def release(self):
+        """Hand back memory held for the batch; called by the driver once the batch is done."""
+
+
+class DenseOps(Operators):
+    """Dense stacks M, C, K of shape (nt, n, n) and F of shape (nt, n)."""
+
+    def __init__(self, M, C, K, F):
+        self.M, self.C, self.K, self.F = M, C, K, F
+
+    def __len__(self):
+        return self.M.shape[0]
+
+    def __getitem__(self, i):
+        return DenseOps(self.M[i], self.C[i], self.K[i], self.F[i])
+
+    @property
+    def n(self):
+        return self.M.shape[-1]
+
+    def dense(self):
+        return self.M, self.C, self.K
+
+    def mv(self, which, x):
+        return stack_mv(getattr(self, which), x)
+
+    def factorize(self, a_m, a_c, a_k):
+        S = a_m * self.M + a_c * self.C
+        if a_k:
+            S = S + a_k * self.K
+        return _inverse(S)
+
+
+class PairedOps(Operators):
+    """The paper's block form (Eqs. 23-24) for x = [p; q], each block of shape (nt, n, n):
+
+        M p'' + Cv p' + Kp p + C1 q' + K1 q + Fp = 0
+        M q'' + Cv q' + Kq q - C1 p' + K2 p + Fq = 0
+
+    The coupled 2n x 2n matrices are never formed except to solve with a K term (the
+    implicit schemes) or when :meth:`dense` is asked for.
+    """
+
+    paired = True
+
+    def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq):
+        self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq = M, Cv, C1, Kp, K1, K2, Kq
+        self.F = np.concatenate([Fp, Fq], axis=-1)
+
+    def __len__(self):
+        return self.M.shape[0]
+
+    def __getitem__(self, i):
+        n = self.M.shape[-1]
+        return PairedOps(self.M[i], self.Cv[i], self.C1[i], self.Kp[i], self.K1[i], self.K2[i],
+                         self.Kq[i], self.F[i, ..., :n], self.F[i, ..., n:])
+
+    @property
+    def n(self):
+        return 2 * self.M.shape[-1]
+
+    def mv(self, which, x):
+        n = self.M.shape[-1]
+        p, q = x[:, :n], x[:, n:]
+        mv = stack_mv
+        if which == "M":
+            top, bottom = mv(self.M, p), mv(self.M, q)
+        elif which == "C":
+            top, bottom = mv(self.Cv, p) + mv(self.C1, q), mv(self.Cv, q) - mv(self.C1, p)
+        else:
+            top, bottom = mv(self.Kp, p) + mv(self.K1, q), mv(self.K2, p) + mv(self.Kq, q)
+        return np.concatenate([top, bottom], axis=1)
+
+    def dense(self):
+        """The coupled M, C, K of shape (nt, 2n, 2n)."""
+        zero = np.zeros_like(self.M)
+        return (_blocks(self.M, zero, zero, self.M), _blocks(self.Cv, self.C1, -self.C1, self.Cv),
+                _blocks(self.Kp, self.K1, self.K2, self.Kq))
+
+    def factorize(self, a_m, a_c, a_k):
+        if a_k:
+            M, C, K = self.dense()
+            return _inverse(a_m * M + a_c * C + a_k * K)
+        A, B = a_m * self.M + a_c * self.Cv, a_c * self.C1
+        return _inverse(_blocks(A, B, -B, A))
+
+    def eliminate(self, a_m, a_c):
+        """Solve [[A, B], [-B, A]] [p; q] = [F1; F2], A = a_m M + a_c Cv, B = a_c C1, as the paper
+        does (Eqs. 29-32)."""
+        A, B = a_m * self.M + a_c * self.Cv, a_c * self.C1
+        n = A.shape[-1]
+        A_inv = np.linalg.inv(A)
+        K_star_inv = np.linalg.inv(A + B @ A_inv @ B)          # K* = A + B A^-1 B (Eq. 32)
+
+        def solve(rhs):
+            F1, F2 = rhs[:, :n], rhs[:, n:]
+            A_inv_F1 = A_inv @ F1
+            q = K_star_inv @ (F2 + B @ A_inv_F1)                # K* q+ = F2 + B A^-1 F1 (Eq. 32)
+            p = A_inv_F1 - A_inv @ (B @ q)                      # p+ = A^-1 (F1 - B q+) (Eq. 31)
+            return np.concatenate([p, q], axis=1)
+
+        return solve
+
+
+def _blocks(a, b, c, d):
+    """[[a, b], [c, d]] of stacks (nt, n, n): (nt, 2n, 2n)."""
+    return np.concatenate([np.concatenate([a, b], -1), np.concatenate([c, d], -1)], -2)
+
+
+def _inverse(S):
+    S_inv = np.linalg.inv(S)
+    return lambda rhs: S_inv @ rhs
