@@ -29,9 +29,32 @@ class Formulation:
 
     @classmethod
     def parse(cls, spec):
-        """``paper``, ``consistent``, or a preset with switches flipped: ``paper+E1+E4``, ``consistent-E5``.
+        """A Formulation from its name.
 
-        A Formulation passes through unchanged.
+        Parameters
+        ----------
+        spec : str or Formulation
+            ``paper``, ``consistent``, or a preset with switches flipped (``paper+E1+E4``,
+            ``consistent-E5``); a Formulation passes through unchanged.
+
+        Returns
+        -------
+        Formulation
+
+        Raises
+        ------
+        ParameterError
+            For anything else, or a flip that repeats the preset (``paper-E1``).
+
+        Examples
+        --------
+        >>> f = Formulation.parse("paper+E1+E4")
+        >>> f.E1, f.E2, f.E4
+        (True, False, True)
+        >>> str(f), str(Formulation.parse("consistent-E5"))
+        ('paper+E1+E4', 'consistent-E5')
+        >>> Formulation.parse("consistent") == CONSISTENT
+        True
         """
         if isinstance(spec, cls):
             return spec

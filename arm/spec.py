@@ -94,6 +94,12 @@ class RunSpec:
             raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
         one_of("moving", self.moving, MOVING)
 
+    def __repr__(self):
+        data = self.to_dict()
+        if isinstance(data["case"], dict):          # defined in full: show its name only
+            data["case"] = f"<{self.case.name}>"
+        return f"RunSpec({', '.join(f'{k}={v!r}' for k, v in data.items())})"
+
     @property
     def resolution(self):
         """The solver's resolution: n_modes (modal) or n_elements (fem)."""

@@ -1,6 +1,5 @@
 """modal.solve and modal.frequencies: the assumed-mode method run on a case."""
 
-from ..arm import cases
 from ..arm.run import run as run_system
 from ..arm.spec import RunSpec
 from .system import ModalSystem

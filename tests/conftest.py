@@ -24,3 +24,18 @@ def spinning_vertical_arm(spin=5.0):
     lam = np.array([1.8751040687, 4.6940911330])
     omega = lam**2 * np.sqrt(arm.EI_z / (arm.rho_A * arm.L**4))
     return case, np.sort(np.concatenate([omega - spin, omega + spin]))
+
+
+def resting(arm, s0, t_end=1.0, **options):
+    """A case with the mass parked at s0 and the arm at rest; options go to Case."""
+    from flexarm.arm.cases import Case
+    from flexarm.arm.motion import segments
+    return Case("resting", arm, segments([(t_end, {"s": ("rate", 0.0)})], (s0, 0.0, 0.0)), t_end, **options)
+
+
+def random_kinematics(rng, s):
+    """Kinematics at len(s) times with the mass at s and random rates and accelerations."""
+    from flexarm.arm.motion import Kinematics
+    u = lambda lo, hi: rng.uniform(lo, hi, len(s))
+    return Kinematics(np.asarray(s, float), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
+                      u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))

@@ -15,7 +15,7 @@ from flexarm import modal
 from flexarm.arm import PAPER_ARM, Formulation, ParameterError, cases
 from flexarm.timestep import driver
 from flexarm.arm.cases import Case
-from flexarm.arm.motion import Kinematics, segments
+
 from flexarm.compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
 from flexarm.fem import assembly, points
 from flexarm.fem.forms import bending, inertia
@@ -24,11 +24,7 @@ from flexarm.fem.system import FemSystem
 from flexarm.modal.basis import integrals
 from flexarm.modal.matrices import blocks, paired_ops
 
-from conftest import spinning_vertical_arm
-
-
-def resting(arm, s0, t_end=1.0, **kw):
-    return Case("resting", arm, segments([(t_end, {"s": ("rate", 0.0)})], (s0, 0.0, 0.0)), t_end, **kw)
+from conftest import random_kinematics, resting, spinning_vertical_arm
 
 
 def test_element_matrices_are_the_hermite_closed_forms():
@@ -131,12 +127,6 @@ class HermiteBasis:
         return tuple(out)
 
 
-def _kinematics(rng, s):
-    u = lambda lo, hi: rng.uniform(lo, hi, len(s))
-    return Kinematics(np.asarray(s, float), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
-                      u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
-
-
 FORMULATIONS = ["paper", "consistent"] + [f"paper+E{k}" for k in range(1, 6)]
 
 
@@ -151,7 +141,7 @@ def test_fem_weak_forms_equal_the_modal_matrices_on_the_same_basis(rng, formulat
     system = FemSystem(case, 5, formulation, moving, grading=1.7)
     basis = HermiteBasis(system.mesh)
     nodes = system.mesh.nodes        # the mass in every element, at the root, at a node, at the tip
-    kin = _kinematics(rng, np.concatenate([0.5 * (nodes[:-1] + nodes[1:]), [0.0, nodes[2], 2.0]]))
+    kin = random_kinematics(rng, np.concatenate([0.5 * (nodes[:-1] + nodes[1:]), [0.0, nodes[2], 2.0]]))
     b = blocks(basis, integrals(basis), arm, kin, Formulation.parse(formulation), moving, beam_weight)
     expected = paired_ops(b).dense() + (np.concatenate([b.Fp, b.Fq], 1),)
     ops = system.coefficients(kin)

@@ -17,12 +17,7 @@ from flexarm.arm.motion import segments
 from flexarm.modal.matrices import blocks
 from flexarm.modal.system import ModalSystem
 
-from conftest import spinning_vertical_arm
-
-
-def resting(arm, s0, t_end=1.0, **kw):
-    """A case with the mass parked at s0 and the arm at rest."""
-    return Case("resting", arm, segments([(t_end, {"s": ("rate", 0.0)})], (s0, 0.0, 0.0)), t_end, **kw)
+from conftest import random_kinematics, resting, spinning_vertical_arm
 
 
 # Static tip deflection, mass at the tip (docs/theory.md section 7). With n modes the error
@@ -103,17 +98,10 @@ def test_paper_elimination_equals_direct_solve():
     assert np.max(np.abs(schur.tip_v - direct.tip_v)) < 1e-11 * scale
 
 
-def _random_kinematics(rng, nt=3):
-    from flexarm.arm.motion import Kinematics
-    u = lambda lo, hi: rng.uniform(lo, hi, nt)
-    return Kinematics(u(0.1, 1.9), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
-                      u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
-
-
 @pytest.mark.parametrize("formulation", ["paper", "consistent"])
 def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, formulation):
     system = ModalSystem(cases.get("case3"), 4, formulation)
-    kin = _random_kinematics(rng)
+    kin = random_kinematics(rng, rng.uniform(0.1, 1.9, 3))
     f = Formulation.parse(formulation)
     b = lambda arm, moving: blocks(system.basis, system.integrals, arm, kin, f, moving)
     arm, no_g = PAPER_ARM, replace(PAPER_ARM, g=0.0)

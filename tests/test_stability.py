@@ -50,3 +50,36 @@ def test_a_dt_past_the_true_limit_goes_non_finite_without_the_guard():
     with pytest.raises(NonFiniteError) as e:
         integrate(system, 10.0, 1e-3, *system.initial_state(), schemes.CentralDifference(), system.observe)
     assert 0.0 < e.value.t < 5.0 and f"t = {e.value.t:.6g} s" in str(e.value) and "unstable" in str(e.value)
+
+
+def _true_limit(ops, n, h_guess):
+    """The largest dt for which one central-difference step of the frozen system ``ops`` grows
+    no faster than the physics, exp(max Re l dt) (the frozen rotating arm may grow slowly)."""
+    from scipy.optimize import brentq
+    from flexarm.timestep import frozen
+    from flexarm.timestep.driver import transition_matrices
+    from flexarm.timestep.schemes import CentralDifference
+    growth = max(float(np.max(frozen.eigenvalues(ops).real)), 0.0)
+    excess = lambda h: (np.max(np.abs(np.linalg.eigvals(transition_matrices(CentralDifference(), ops, h, n)[0, :-1, :-1])))
+                        - np.exp(growth * h) - 1e-6)
+    hs = np.linspace(0.5 * h_guess, 1.5 * h_guess, 201)
+    i = int(np.argmax([excess(h) > 0 for h in hs]))
+    return brentq(excess, hs[i - 1], hs[i], xtol=1e-12 * h_guess)
+
+
+@pytest.mark.parametrize("solver, n", [("modal", 5), ("fem", 2), ("fem", 3)])
+@pytest.mark.parametrize("t", [0.0, 2.5, 4.9])
+def test_the_guards_limit_is_the_steps_true_limit(solver, n, t):
+    """The guard's 2/omega_max (symmetric pencil) against the frozen step's spectral radius, case 3:
+    measured equal to 1e-6 but at fem 2 elements, t = 4.9 (0.8 % above the true limit), so the
+    guard's margin of 0.9 never admits an unstable step; bound: 1 % (measured 0.8 %, margin 1.25x)."""
+    from flexarm.arm import cases
+    from flexarm.fem.system import FemSystem
+    from flexarm.modal.system import ModalSystem
+    from flexarm.timestep.frozen import STABILITY_MARGIN, highest_frequency
+    case = cases.get("case3")
+    system = ModalSystem(case, n) if solver == "modal" else FemSystem(case, n)
+    ops = system.operators([t])
+    pencil = 2.0 / highest_frequency(ops)[0]
+    true = _true_limit(ops, system.n_dof, pencil)
+    assert abs(pencil / true - 1) < 1e-2 and STABILITY_MARGIN * pencil < true

@@ -3,11 +3,14 @@
 Natural frequencies come from the full quadratic eigenproblem ``(M l^2 + C l + K) x = 0``
 (gyroscopic terms included). The central-difference limit comes from the highest frequency
 of the symmetric pencil ``(K_s, M_s)`` (the symmetric parts of K and M): for C = 0 and a
-symmetric K, ``2/omega_max`` of that pencil is the scheme's exact limit, and a skew
-(gyroscopic) C treated by central differences only moves the limit up (for an isotropic
-pair seen from a frame turning at W, from ``2/sqrt(w^2 - W^2)`` to ``2 w/(w^2 - W^2)``),
-whereas the quadratic eigenproblem's largest ``|l|``, ``w + W``, would refuse steps that are
-stable. The tests check the pencil's limit against the spectral radius of the actual step.
+symmetric K, ``2/omega_max`` of that pencil is the scheme's exact limit. With the arm's
+gyroscopic, Coriolis and circulatory terms it stays close: against the true limit of the
+frozen step (where the spectral radius of one step first exceeds the physical growth
+``exp(max Re l dt)``), measured on cases 1 and 3, it agrees to 1e-6 relative for 3 and 5 modes
+and 3 elements, and is 0.8 % above it at worst (2 elements, the mass at 1.2 m), inside the
+guard's margin (:data:`STABILITY_MARGIN`). The quadratic eigenproblem's ``max |l|`` gives a
+limit within 0.1 % of the pencil's; the pencil is used because it is a symmetric-definite
+problem, for which a sparse eigensolver serves large meshes.
 """
 
 import numpy as np

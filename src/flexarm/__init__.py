@@ -5,9 +5,11 @@ with a moving mass", J. Vibroengineering 25(3), 2023 (:mod:`flexarm.modal`), che
 an independent Hermite-beam FEM (:mod:`flexarm.fem`), and carries two formulations of the
 equations, the paper's as printed and a consistent one, switchable erratum by erratum.
 
-    >>> from flexarm import arm, modal, fem
-    >>> spec = arm.RunSpec("case3", "modal", n_modes=5, dt=1e-3)
-    >>> response = flexarm.run(spec)                      # doctest: +SKIP
+    >>> import flexarm
+    >>> spec = flexarm.arm.RunSpec("case5", "fem", n_elements=4, dt=0.01)
+    >>> response = flexarm.run(spec)
+    >>> response.params is spec, response.tip_w.shape
+    (True, (1201,))
 
 Subpackages: :mod:`~flexarm.arm` (the problem), :mod:`~flexarm.timestep` (time stepping),
 :mod:`~flexarm.modal`, :mod:`~flexarm.fem`, :mod:`~flexarm.compare`. They are imported on
