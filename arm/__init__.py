@@ -3,11 +3,11 @@ switches, the run specification and the Response. Nothing of either discretizati
 
 from . import cases, motion
 from .cases import Case
-from .errors import NonFiniteError, ParameterError
+from .errors import ModelWarning, NonFiniteError, ParameterError
 from .formulation import CONSISTENT, PAPER, SWITCHES, Formulation
 from .properties import PAPER_ARM, Arm
 from .response import Response, Snapshots
 from .spec import RunSpec
 
 __all__ = ["Arm", "PAPER_ARM", "Case", "Formulation", "PAPER", "CONSISTENT", "SWITCHES", "RunSpec", "Response",
-           "Snapshots", "ParameterError", "NonFiniteError", "cases", "motion"]
+           "Snapshots", "ParameterError", "NonFiniteError", "ModelWarning", "cases", "motion"]

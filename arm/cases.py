@@ -28,7 +28,25 @@ PI = math.pi
 
 @dataclass(frozen=True)
 class Case:
-    """A run's problem: arm, motion over [0, t_end] (s), start and beam-weight options."""
+    """A run's problem: an arm, its prescribed motion over [0, t_end], and options.
+
+    Parameters
+    ----------
+    name : str
+    arm : Arm
+    motion : Motion
+        The prescribed s(t), alpha(t), theta(t) (m, rad).
+    t_end : float
+        End time (s), > 0; the mass must stay on the arm, 0 <= s <= L, up to it.
+    description : str
+    start : {'straight', 'static'}
+        The paper's straight arm at rest, or the static sag under gravity at the t = 0 pose.
+    beam_weight : bool
+        False: a weightless arm (the mass keeps its weight).
+    ramp : float or None
+        The duration (s) of the cosine ramps that replaced the rate steps, if any (a record:
+        use :meth:`with_options` to ramp a case).
+    """
 
     name: str
     arm: Arm
@@ -60,11 +78,27 @@ class Case:
                                      f"(the mass leaves the arm at t = {t[i]:.6g} s)")
 
     def with_options(self, ramp=None, start=None, beam_weight=None):
-        """The same case with ramps (s), another start, or the beam weight switched."""
+        """The same case with options changed.
+
+        Parameters
+        ----------
+        ramp : float, optional
+            Replace every rate step by a cosine ramp of this duration (s), at least
+            :data:`flexarm.arm.motion.MIN_RAMP` and fitting in its segment; refused for a case
+            already ramped or with no rate step.
+        start : {'straight', 'static'}, optional
+        beam_weight : bool, optional
+
+        Returns
+        -------
+        Case
+        """
         case = self
         if ramp is not None:
             if self.ramp is not None:
                 raise ParameterError("ramp", ramp, "unset: this case is ramped already")
+            if not self.motion.rate_steps:
+                raise ParameterError("ramp", ramp, f"unset: case {self.name} has no rate step to ramp")
             case = replace(case, motion=case.motion.ramped(ramp), ramp=float(ramp))
         if start is not None:
             case = replace(case, start=start)
@@ -212,15 +246,46 @@ _SEGMENT = {"until"} | {f"{c}_{k}" for c in _COORDS for k in ("rate", "accel")}
 
 
 def load(path):
-    """A case from a TOML file (format in the README; an example is examples/custom_case.toml)."""
+    """A case from a TOML file (format in the README; an example is examples/custom_case.toml).
+
+    Parameters
+    ----------
+    path : str or path
+        The case file.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    ParameterError
+        For an unreadable file, invalid TOML, an unknown key, or a value out of range; the
+        message names the file and the key.
+    """
+    if not isinstance(path, (str, Path)):
+        raise ParameterError("case file", path, "a path (str or pathlib.Path) of a .toml file")
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
     except OSError as e:
         raise ParameterError("case file", str(path), f"a readable TOML file ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError("case file", str(path), f"valid TOML ({e})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ParameterError("case file", str(path), f"valid TOML in UTF-8 ({e})") from None
     where = f"case file {path}"
+
+    def within(build, *args, prefix="", **kwargs):
+        """build(*args, **kwargs), its ParameterError naming the file (and the table, prefix)."""
+        try:
+            return build(*args, **kwargs)
+        except ParameterError as e:
+            raise ParameterError(f"{where}: {prefix}{e.name}", e.value, e.valid) from None
+
+    def text(key):
+        value = doc.get(key, "")
+        if not isinstance(value, str):
+            raise ParameterError(f"{where}: {key}", value, "a string")
+        return value
 
     def keys(table, allowed, label):
         if not isinstance(table, dict):
@@ -231,14 +296,14 @@ def load(path):
                                      table[k], "one of the keys " + ", ".join(sorted(allowed)))
 
     def number(value, label):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"{where}: {label}", value, "a number")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ParameterError(f"{where}: {label}", value, "a finite number")
         return float(value)
 
     keys(doc, _TOP, "")
     arm_table = doc.get("arm", {})
     keys(arm_table, _ARM, "arm")
-    arm = replace(PAPER_ARM, **{k: number(v, f"arm.{k}") for k, v in arm_table.items()})
+    arm = within(replace, PAPER_ARM, **{k: number(v, f"arm.{k}") for k, v in arm_table.items()}, prefix="arm.")
     initial = doc.get("initial", {})
     keys(initial, set(_COORDS), "initial")
     rows = doc.get("segment")
@@ -258,15 +323,16 @@ def load(path):
             if given:
                 spec[c] = (given[0], number(row[f"{c}_{given[0]}"], f"segment[{i}].{c}_{given[0]}"))
         motion_rows.append((number(row["until"], f"segment[{i}].until"), spec))
-    motion = segments(motion_rows, tuple(number(initial.get(c, 0.0), f"initial.{c}") for c in _COORDS))
-    t_end = number(doc.get("t_end", motion_rows[-1][0]), "t_end")
-    if t_end > motion_rows[-1][0]:
-        raise ParameterError(f"{where}: t_end", t_end, f"<= the last segment's end, {motion_rows[-1][0]:g} s")
-    name = doc.get("name", str(path))
+    motion = within(segments, motion_rows, tuple(number(initial.get(c, 0.0), f"initial.{c}") for c in _COORDS))
+    last = motion_rows[-1][0]
+    t_end = number(doc.get("t_end", last), "t_end")
+    if not 0.0 < t_end <= last:
+        raise ParameterError(f"{where}: t_end", t_end, f"0 < t_end <= the last segment's end, {last:g} s")
     beam_weight = doc.get("beam_weight", True)
     if not isinstance(beam_weight, bool):
         raise ParameterError(f"{where}: beam_weight", beam_weight, "true or false")
-    case = Case(str(name), arm, motion, t_end, str(doc.get("description", "")),
-                one_of(f"{where}: start", doc.get("start", "straight"), STARTS), beam_weight)
+    name = text("name") or str(path)
+    case = within(Case, name, arm, motion, t_end, text("description"),
+                  one_of(f"{where}: start", doc.get("start", "straight"), STARTS), beam_weight)
     ramp = doc.get("ramp")
-    return case.with_options(ramp=number(ramp, "ramp")) if ramp is not None else case
+    return within(case.with_options, number(ramp, "ramp")) if ramp is not None else case

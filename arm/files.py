@@ -1,6 +1,7 @@
 """Files are written whole or not at all: to a temporary name beside the target, then renamed."""
 
 import contextlib
+import errno
 import os
 import tempfile
 from pathlib import Path
@@ -10,9 +11,14 @@ from pathlib import Path
 def atomic_path(path):
     """Yield a temporary path beside ``path``; on success rename it to ``path``, else remove it.
 
-    The directory must exist: nothing is created on the way to a write that may fail.
+    The directory must exist: nothing is created on the way to a write that may fail. A
+    read-only file is not replaced. Errors name ``path``, not the temporary one.
     """
     path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(errno.ENOENT, "no such directory", str(path))
+    if path.exists() and not path.stat().st_mode & 0o222:
+        raise PermissionError(errno.EACCES, "the file is read-only", str(path))
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
     os.close(fd)
     try:

@@ -18,7 +18,14 @@ SWITCHES = {
 
 @dataclass(frozen=True)
 class Formulation:
-    """One choice per erratum switch: True takes the consistent form, False the printed one."""
+    """The six erratum switches (:data:`SWITCHES`): True takes the consistent form, False the
+    printed one. ``PAPER`` has all six False, ``CONSISTENT`` all True; build any mix with
+    :meth:`parse`.
+
+    Attributes
+    ----------
+    E1, E2, E3, E4, E5, E6 : bool
+    """
 
     E1: bool = True
     E2: bool = True
@@ -44,7 +51,8 @@ class Formulation:
         Raises
         ------
         ParameterError
-            For anything else, or a flip that repeats the preset (``paper-E1``).
+            For anything else, a flip that repeats the preset (``paper-E1``) or a switch
+            flipped twice (``paper+E1+E1``).
 
         Examples
         --------
@@ -64,9 +72,12 @@ class Formulation:
             raise ParameterError("formulation", spec, valid)
         preset = m.group(1) == "consistent"
         state = {f.name: preset for f in fields(cls)}
-        for sign, name in re.findall(r"([+-])(E[1-6])", m.group(2)):
+        flips = re.findall(r"([+-])(E[1-6])", m.group(2))
+        for sign, name in flips:
             if (sign == "+") == preset:
                 raise ParameterError("formulation", spec, valid + f" ({sign}{name} repeats the preset)")
+            if [n for _, n in flips].count(name) > 1:
+                raise ParameterError("formulation", spec, valid + f" ({name} flipped more than once)")
             state[name] = sign == "+"
         return cls(**state)
 

@@ -11,7 +11,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import ParameterError, positive
+from .errors import ParameterError, checked
+
+#: Largest |rate| (m/s, rad/s), |acceleration| (m/s^2, rad/s^2) and time (s) a motion may
+#: have: far past any physical arm, and small enough that no product in the equations overflows.
+MAX_RATE, MAX_ACCEL, MAX_TIME = 1e6, 1e9, 1e7
+#: The shortest cosine ramp (s): a shorter one is a rate step, whose impulse E6 applies exactly.
+MIN_RAMP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,9 @@ class Profile:
             raise ParameterError("knots", self.knots, "increasing times starting at 0")
         if not (len(self.accel) == len(self.rate_steps) == len(k)):
             raise ParameterError("accel/rate_steps", (self.accel, self.rate_steps), f"{len(k)} values each")
+        values = np.concatenate([[self.q0], k, self.accel, self.rate_steps, np.ravel(self.ramps)]).astype(float)
+        if not np.all(np.isfinite(values)):
+            raise ParameterError("profile", self, "finite values throughout")
         # rate just after each knot and value at each knot (exact integrals)
         dur = np.diff(k)
         a, j = np.asarray(self.accel, float), np.asarray(self.rate_steps, float)
@@ -115,9 +124,16 @@ class Profile:
 
     @property
     def breaks(self):
-        """Knots after t = 0 where the rate or the acceleration is discontinuous."""
-        return tuple(self.knots[i] for i in range(1, len(self.knots))
-                     if self.rate_steps[i] != 0.0 or self.accel[i] != self.accel[i - 1])
+        """Times after t = 0 where the rate or the acceleration is discontinuous, or a ramp
+        begins or ends."""
+        knots = [self.knots[i] for i in range(1, len(self.knots))
+                 if self.rate_steps[i] != 0.0 or self.accel[i] != self.accel[i - 1]]
+        return tuple(sorted(set(knots) | {t for a, b in self.ramp_intervals for t in (a, b) if t > 0.0}))
+
+    @property
+    def ramp_intervals(self):
+        """The cosine ramps as ((start, end), ...) (s)."""
+        return tuple((t0, t0 + tau) for t0, tau, _ in self.ramps)
 
     def ramped(self, tau):
         """Every rate step replaced by a cosine ramp of duration ``tau`` inside the moving segment.
@@ -166,6 +182,7 @@ class FunctionProfile:
     knots = ()
     rate_steps = ()
     breaks = ()
+    ramp_intervals = ()
 
     def ramped(self, tau):
         return self
@@ -197,12 +214,20 @@ class Motion:
 
     @property
     def breaks(self):
-        """Times after 0 where a rate or an acceleration is discontinuous, sorted."""
+        """Times after 0 where a rate or an acceleration is discontinuous or a ramp begins or
+        ends, sorted."""
         return tuple(sorted(set(self.s.breaks) | set(self.alpha.breaks) | set(self.theta.breaks)))
+
+    @property
+    def ramp_intervals(self):
+        """Every coordinate's cosine ramps as ((start, end), ...) (s), sorted."""
+        return tuple(sorted(set(self.s.ramp_intervals) | set(self.alpha.ramp_intervals)
+                            | set(self.theta.ramp_intervals)))
 
     def ramped(self, tau):
         """Every rate step replaced by a cosine ramp of duration ``tau`` (s)."""
-        tau = positive("ramp", tau, " s")
+        tau = checked("ramp", tau, lambda v: v >= MIN_RAMP, f"a duration >= {MIN_RAMP:g} s (a shorter ramp is "
+                      "a rate step: leave the case unramped and its impulse is applied exactly)")
         return Motion(self.s.ramped(tau), self.alpha.ramped(tau), self.theta.ramped(tau))
 
 
@@ -211,30 +236,38 @@ def segments(rows, initial=(0.0, 0.0, 0.0)):
 
     rows: ``(t_end, {"s": ("rate" | "accel", value), "alpha": ..., "theta": ...})`` for
     consecutive segments starting at t = 0; a coordinate left out holds its rate.
-    initial: (s, alpha, theta) at t = 0. Units m, rad, s.
+    initial: (s, alpha, theta) at t = 0. Units m, rad, s. Every value must be finite and
+    within :data:`MAX_RATE`, :data:`MAX_ACCEL`, :data:`MAX_TIME`; a ParameterError names the
+    offender as a case file does (``segment[2].alpha_rate``, ``initial.s``; segments count from 1).
     """
     names = ("s", "alpha", "theta")
+    limits = {"rate": (MAX_RATE, "m/s or rad/s"), "accel": (MAX_ACCEL, "m/s^2 or rad/s^2")}
+    initial = tuple(checked(f"initial.{c}", q, lambda v: abs(v) <= MAX_TIME, f"a finite number, |value| <= {MAX_TIME:g}")
+                    for c, q in zip(names, initial))
     knots, start = [0.0], 0.0
-    for t_end, _ in rows:
-        if not t_end > start:
-            raise ParameterError("segment end", t_end, f"a time > {start:g} s (segments must follow each other)")
-        knots.append(float(t_end))
+    for i, (t_end, _) in enumerate(rows, 1):
+        t_end = checked(f"segment[{i}].until", t_end, lambda v: start < v <= MAX_TIME,
+                        f"a time > {start:g} s (segments follow each other) and <= {MAX_TIME:g} s")
+        knots.append(t_end)
         start = t_end
     profiles = []
     for n, name in enumerate(names):
         accel, steps, rate = [], [], 0.0
         for i, (_, spec) in enumerate(rows):
             kind, value = spec.get(name, ("accel", 0.0))
+            if kind not in limits:
+                raise ParameterError(f"segment[{i + 1}].{name} kind", kind, "rate or accel")
+            high, unit = limits[kind]
+            value = checked(f"segment[{i + 1}].{name}_{kind}", value, lambda v: abs(v) <= high,
+                            f"a finite number, |value| <= {high:g} {unit}")
             if kind == "rate":
                 steps.append(float(value) - rate)
                 accel.append(0.0)
                 rate = float(value)
-            elif kind == "accel":
+            else:
                 steps.append(0.0)
                 accel.append(float(value))
                 rate += float(value) * (knots[i + 1] - knots[i])
-            else:
-                raise ParameterError(f"{name} kind", kind, "rate or accel")
         # after the last segment the coordinate rests (its rate drops to zero)
         steps.append(-rate if abs(rate) > 0.0 else 0.0)
         accel.append(0.0)

@@ -7,12 +7,25 @@ from .errors import nonnegative, positive
 
 @dataclass(frozen=True)
 class Arm:
-    """A uniform Euler-Bernoulli arm carrying a point mass.
+    """A uniform Euler-Bernoulli arm carrying a point mass; checked when built.
 
-    E: Young's modulus (Pa); rho: density (kg/m^3); A: section area (m^2);
-    I_y, I_z: second moments of area (m^4), I_y for bending in the vertical
-    plane (w), I_z in the horizontal plane (v); L: length (m); m: the moving
-    mass (kg, 0 for a bare arm); g: gravity (m/s^2, 0 for none).
+    Parameters
+    ----------
+    E : float
+        Young's modulus (Pa), > 0.
+    rho : float
+        Density (kg/m^3), > 0.
+    A : float
+        Section area (m^2), > 0.
+    I_y, I_z : float
+        Second moments of area (m^4), > 0: I_y for bending in the vertical plane (w), I_z in
+        the horizontal plane (v).
+    L : float
+        Length (m), > 0.
+    m : float
+        The moving mass (kg), >= 0 (0 is a bare arm).
+    g : float
+        Gravity (m/s^2), >= 0 (0 for none).
     """
 
     E: float

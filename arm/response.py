@@ -1,7 +1,9 @@
 """A run's result: tip and under-mass deflections against time, the run's specification, and
 optionally the deflected arm at output times."""
 
+import io
 import json
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,8 +65,9 @@ class Response:
 
     def to_csv(self, path):
         """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units) with the run's specification as
-        ``# key = json`` comment lines above; returns the path. The file is written whole or
-        not at all."""
+        ``# key = json`` comment lines above; returns the path. Numbers are written in the
+        shortest form that reads back exactly; ``pandas.read_csv(path, comment="#")`` reads the
+        file as a table. The file is written whole or not at all."""
         data = np.column_stack([self.t, self.tip_v, self.tip_w, self.mass_v, self.mass_w])
         spec = self.params.to_dict() if self.params is not None else {}
         lines = [TITLE] + [f"{k} = {json.dumps(v)}" for k, v in spec.items()]
@@ -72,23 +75,53 @@ class Response:
             with open(tmp, "w") as f:
                 f.write("".join(f"# {line}\n" for line in lines))
                 f.write(",".join(COLUMNS) + "\n")
-                np.savetxt(f, data, delimiter=",", fmt="%.17g")
+                f.writelines(",".join(map(repr, row)) + "\n" for row in data.tolist())   # shortest exact repr
         return path
 
     @classmethod
     def from_csv(cls, path):
-        """Read a file written by :meth:`to_csv`; ``params`` is its RunSpec again."""
+        """Read a file written by :meth:`to_csv`; ``params`` is its RunSpec again.
+
+        A header whose specification cannot be rebuilt (a case of functions, a file of an older
+        version) gives ``params = None`` and a warning; the data are read all the same.
+
+        Raises
+        ------
+        ParameterError
+            If the file is not such a file (its header, a row or the recorded spec is wrong);
+            the message names the file and the line.
+        """
         spec, columns = {}, None
         with open(path) as f:
-            for line in f:
+            for number, line in enumerate(f, 1):
                 if line.startswith("#"):
                     key, sep, value = line[1:].strip().partition(" = ")
                     if sep:
-                        spec[key] = json.loads(value)
+                        try:
+                            spec[key] = json.loads(value)
+                        except json.JSONDecodeError:
+                            raise ParameterError(f"CSV file {path}: line {number}", line.strip(),
+                                                 "a '# key = JSON value' line") from None
                     continue
                 columns = tuple(line.strip().split(","))
                 break
             if columns != COLUMNS:
-                raise ParameterError("CSV header", columns, ",".join(COLUMNS))
-            data = np.loadtxt(f, delimiter=",", ndmin=2)
-        return cls(*data.T, params=RunSpec.from_dict(spec) if spec else None)
+                raise ParameterError(f"CSV file {path}: header", columns, ",".join(COLUMNS))
+            rows = f.read()
+        valid = f"one or more rows of {len(COLUMNS)} numbers"
+        if not rows.strip():
+            raise ParameterError(f"CSV file {path}: data", "no rows", valid)
+        try:
+            data = np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2)
+        except ValueError as e:
+            raise ParameterError(f"CSV file {path}: data", str(e), valid) from None
+        if data.shape[1] != len(COLUMNS):
+            raise ParameterError(f"CSV file {path}: data", f"rows of {data.shape[1]} numbers", valid)
+        params = None
+        if spec:
+            try:
+                params = RunSpec.from_dict(spec)
+            except ParameterError as e:            # the data stand; how to recompute them does not
+                warnings.warn(f"{path}: the run specification in its header cannot be rebuilt ({e}); "
+                              "params is None", stacklevel=2)
+        return cls(*data.T, params=params)

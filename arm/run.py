@@ -1,11 +1,66 @@
 """Run a discretized case into a Response: what every solver's ``solve`` shares."""
 
-from ..timestep.driver import integrate
+import math
+import os
+import warnings
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ..timestep.driver import KERNELS, count_steps, integrate
 from ..timestep.frozen import check_central_difference
+from .errors import ModelWarning, ParameterError
 from .response import Response
 
+#: Bytes of memory per step of a run: the time and four observations, three copies of each
+#: while the chunks are joined. A run is refused if it needs more than half the machine's memory.
+BYTES_PER_STEP = 3 * 8 * 5
+#: The model is small-deflection: a tip deflection past this fraction of L is warned about. The
+#: paper's own cases reach 7-12 % of L with it and its validation case (Yau-Fung) 18 %, so the
+#: line sits just above what the paper itself computes with this model.
+SMALL_DEFLECTION = 0.2
+#: Fewer steps than this per period of the arm's lowest mode are warned about.
+STEPS_PER_PERIOD = 10
 
-def run(spec, system, scheme=None, observe=None, kernel="auto"):
+
+def _memory():
+    """The machine's physical memory (bytes)."""
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def check_cost(spec, system):
+    """Refuse, before any work, a run whose output cannot fit in memory; return its step count."""
+    steps = count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
+    need, have = steps * BYTES_PER_STEP, _memory()
+    if need > 0.5 * have:
+        raise ParameterError("dt", spec.dt, f"a step that gives a run that fits in memory: t_end = "
+                             f"{spec.case.t_end:g} s takes {steps:.3g} steps, whose output needs "
+                             f"{need / 2**30:.3g} GiB, more than half of this machine's {have / 2**30:.3g} GiB")
+    return int(steps)
+
+
+def lowest_period(arm):
+    """An estimate of the period (s) of the arm's lowest bending mode, not rotating: Rayleigh's
+    quotient of a cantilever with the mass at the tip (the lowest place for it), the softer
+    plane, ``omega^2 = 3 EI / (L^3 (m + 0.236 rho A L))``."""
+    EI = min(arm.EI_y, arm.EI_z)
+    return 2 * math.pi / math.sqrt(3 * EI / (arm.L**3 * (arm.m + 0.236 * arm.rho_A * arm.L)))
+
+
+def check_model(spec, response):
+    """Warn (:class:`ModelWarning`) when a run is outside the model or under-resolved in time."""
+    arm, period = spec.case.arm, lowest_period(spec.case.arm)
+    if spec.dt > period / STEPS_PER_PERIOD:
+        warnings.warn(f"dt = {spec.dt:g} s is more than 1/{STEPS_PER_PERIOD} of the period of the arm's lowest "
+                      f"mode (about {period:.3g} s): the response is not resolved in time", ModelWarning, stacklevel=3)
+    tip = float(np.max(np.hypot(response.tip_v, response.tip_w)))
+    if tip > SMALL_DEFLECTION * arm.L:
+        warnings.warn(f"the tip deflects by {tip:.3g} m, {tip / arm.L:.0%} of the arm's length: past "
+                      f"{SMALL_DEFLECTION:.0%} the small-deflection model does not describe it", ModelWarning,
+                      stacklevel=3)
+
+
+def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False):
     """Integrate a discretized case and return its Response.
 
     Parameters
@@ -15,20 +70,30 @@ def run(spec, system, scheme=None, observe=None, kernel="auto"):
     system : ArmSystem
         ``spec.case`` discretized as the spec says.
     scheme : Scheme, optional
-        Default: ``spec.scheme()``. An explicit scheme's time step is checked first against
-        the system's stability limit (before any work).
+        Default: ``spec.scheme()``; another (a variant of the spec's integrator) is not recorded
+        in ``params``. An explicit scheme's time step is checked first against the system's
+        stability limit (before any work).
     observe : callable, optional
         What to keep of each step (:func:`flexarm.timestep.driver.integrate`); default the
         system's own, the tip and under-the-mass deflections.
     kernel : {'auto', 'transition', 'direct'}
+    progress : bool
+        Show a progress bar (tqdm, on stderr) once the run has taken 2 s.
 
     Returns
     -------
     Response
     """
+    if kernel not in ("auto",) + KERNELS:
+        raise ParameterError("kernel", kernel, "auto, " + " or ".join(KERNELS))
     scheme = spec.scheme() if scheme is None else scheme
+    steps = check_cost(spec, system)
     if scheme.explicit:
         check_central_difference(spec.dt, system.highest_frequency(spec.dt), system.resolution, system.limit_scaling)
     x0, v0 = system.initial_state()
-    t, Y = integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, observe or system.observe, kernel)
-    return Response(t, *Y.T, params=spec)
+    with tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
+        t, Y = integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, observe or system.observe, kernel,
+                         bar.update)
+    response = Response(t, *Y.T, params=spec)
+    check_model(spec, response)
+    return response

@@ -6,18 +6,35 @@ from dataclasses import dataclass, fields
 from ..timestep.schemes import INTEGRATORS, get as get_scheme
 from . import cases
 from .cases import Case
-from .errors import ParameterError, checked, integer_in, one_of, positive
+from .errors import ParameterError, checked, integer_in, one_of
 from .formulation import Formulation
 from .system import MOVING
 
 #: Mode shapes and their integrals are verified to round-off up to this many modes.
 MAX_MODES = 40
-#: The Hermite mesh's limit (skfem's global-monomial basis loses digits on long meshes).
-MAX_ELEMENTS = 4096
-#: Per solver: its resolution parameter, default and range.
-SOLVERS = {"modal": ("n_modes", 5, MAX_MODES), "fem": ("n_elements", 32, MAX_ELEMENTS)}
-#: Per solver: its own options and their defaults.
-SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": 1.0}}
+#: The Hermite mesh's limit: skfem's Hermite basis is built from global monomials, whose
+#: round-off grows with the element count. Yau-Fung, dt = 0.01, tip deflection against 128
+#: elements: 4e-6 at 256 (the discretization error), 6e-6 at 512, 1.5e-4 at 1024, 1.3e-3 at 1536.
+MAX_ELEMENTS = 512
+#: Per solver: its resolution parameter, default, range and the reason for the range.
+SOLVERS = {"modal": ("n_modes", 5, MAX_MODES, "the modes are verified to round-off up to 40"),
+           "fem": ("n_elements", 32, MAX_ELEMENTS, "past 512 elements the round-off of skfem's global-monomial "
+                   "Hermite basis exceeds 1e-5 of the tip deflection")}
+#: Per solver: its own options, their defaults and ranges.
+SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": (1.0, 1e-3, 1e3, "the last/first element length; 1 is uniform")}}
+
+
+def resolution(solver, value):
+    """``value`` checked as the solver's resolution (n_modes or n_elements): the int, or ParameterError."""
+    name, _, high, why = SOLVERS[solver]
+    return integer_in(name, value, 1, high, why)
+
+
+def option(solver, name, value):
+    """``value`` checked as the solver's option ``name`` (:data:`SOLVER_OPTIONS`): the float, or
+    ParameterError."""
+    _, low, high, why = SOLVER_OPTIONS[solver][name]
+    return checked(name, value, lambda v: low <= v <= high, f"a number from {low:g} to {high:g} ({why})")
 
 
 @dataclass(frozen=True)
@@ -70,17 +87,17 @@ class RunSpec:
         set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("case", cases.get(self.case))
         one_of("solver", self.solver, tuple(SOLVERS))
-        for solver, (name, default, high) in SOLVERS.items():
+        for solver, (name, default, _, _) in SOLVERS.items():
             value = getattr(self, name)
             if solver == self.solver:
-                set_(name, integer_in(name, default if value is None else value, 1, high))
+                set_(name, resolution(solver, default if value is None else value))
             elif value is not None:
                 raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
         for solver, options in SOLVER_OPTIONS.items():
-            for name, default in options.items():
+            for name, (default, *_) in options.items():
                 value = getattr(self, name)
                 if solver == self.solver:
-                    set_(name, positive(name, default if value is None else value))
+                    set_(name, option(solver, name, default if value is None else value))
                 elif value is not None:
                     raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
         t_end = self.case.t_end
@@ -123,6 +140,8 @@ class RunSpec:
     def from_dict(cls, data):
         """The RunSpec of :meth:`to_dict`'s data."""
         data = dict(data)
+        if "case" not in data:
+            raise ParameterError("run specification", sorted(data), "a mapping with a 'case' key")
         known = {f.name for f in fields(cls)} | {"ramp", "start", "beam_weight"}
         unknown = sorted(set(data) - known)
         if unknown:

@@ -15,6 +15,11 @@ from .errors import checked, one_of
 from .formulation import Formulation
 
 MOVING = ("mass", "load")
+#: Steps across each cosine ramp at least, whatever dt: its acceleration is a half sine, which
+#: one step across the ramp does not see at all. Measured on case3, 5 modes, Newmark, dt = 1e-3,
+#: ramps of 1 and 10 ms, against 256 steps: 16 steps 2.8e-3, 32 steps 7e-4 of the peak tip
+#: deflection (second order), so 32 keeps a ramp's own error under 0.1 %.
+RAMP_STEPS = 32
 
 
 class ArmSystem(System):
@@ -45,6 +50,7 @@ class ArmSystem(System):
         self.moving = one_of("moving", moving, MOVING)
         self.breaks = case.motion.breaks
         self.jump_times = tuple(case.motion.rate_steps) if self.formulation.E6 else ()
+        self.min_steps = tuple((a, b, RAMP_STEPS) for a, b in case.motion.ramp_intervals)
 
     def coefficients(self, kin):
         """The operators at the kinematics ``kin`` (a :class:`~flexarm.arm.motion.Kinematics`
@@ -66,7 +72,7 @@ class ArmSystem(System):
         return self.coefficients(self.case.motion.evaluate(t, left))
 
     def velocity_jump(self, t, x):
-        """The velocity jump (n_dof,) of the rate step at t (docs/theory.md 5.1), x of shape (n_dof,).
+        """The velocity jump (n_dof,) of the rate step at t (docs/theory.md 5.3), x of shape (n_dof,).
 
         The coefficients are linear in the second derivatives of the motion, so
         K_a x + F_a etc. are differences of two evaluations: accelerations set to the
@@ -101,7 +107,7 @@ class ArmSystem(System):
         """The highest frequency (rad/s) of the symmetric pencil over a run with steps <= dt:
         at both ends of every segment and 16 times between (:func:`frozen.highest_frequency`)."""
         t, left = [], []
-        for _, tk in grid(self.case.t_end, dt, self.breaks):
+        for _, tk in grid(self.case.t_end, dt, self.breaks, self.min_steps):
             t += list(np.linspace(tk[0], tk[-1], 18))
             left += [False] * 17 + [True]
         return float(np.max(frozen.highest_frequency(self.operators(np.array(t), np.array(left)))))

@@ -23,7 +23,6 @@ from flexarm.timestep.driver import grid
 from flexarm.modal.system import ModalSystem
 
 
-
 def median_time(fn, repeat):
     times, out = [], None
     for _ in range(repeat):
@@ -39,10 +38,10 @@ def solve_ivp_run(case, n_modes, dt, formulation):
     system = ModalSystem(case, n_modes, formulation)
     x, v = system.initial_state()
     n = system.n_dof
-    if 0.0 in system.jumps:
-        v = v + system.jump(0.0, x)
+    if 0.0 in system.jump_times:
+        v = v + system.velocity_jump(0.0, x)
     tips, calls = [system.observe(np.zeros(1), np.zeros(1, bool), x[None])], [0]
-    for h, t in grid(case.t_end, dt, system.breaks):
+    for h, t in grid(case.t_end, dt, system.breaks, system.min_steps):
         end = t[-1]
 
         def rhs(time, y):
@@ -56,8 +55,8 @@ def solve_ivp_run(case, n_modes, dt, formulation):
         X = sol.y[:n].T
         tips.append(system.observe(t[1:], t[1:] >= end, X[1:]))
         x, v = sol.y[:n, -1], sol.y[n:, -1]
-        if end in system.jumps and end < case.t_end:
-            v = v + system.jump(end, x)
+        if end in system.jump_times and end < case.t_end:
+            v = v + system.velocity_jump(end, x)
     return np.concatenate(tips), calls[0]
 
 

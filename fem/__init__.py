@@ -2,6 +2,7 @@
 DOFs) for v and w, weak forms in the rotating frame's own terms, the moving mass as point
 terms. It shares only the problem definition, the integrators and the Response with modal."""
 
+from ..arm.response import Snapshots
 from . import forms, layout, points
 from .mesh import Mesh
 from .solver import frequencies, run, solve
@@ -9,5 +10,5 @@ from .system import FemSystem
 from .terms import weak_form
 from .xdmf import write_xdmf
 
-__all__ = ["solve", "run", "frequencies", "FemSystem", "Mesh", "weak_form", "write_xdmf", "forms", "layout",
-           "points"]
+__all__ = ["solve", "run", "frequencies", "FemSystem", "Mesh", "Snapshots", "weak_form", "write_xdmf", "forms",
+           "layout", "points"]

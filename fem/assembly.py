@@ -124,6 +124,8 @@ class FormedOps(BandedOps):
         return self._bands[op]
 
     def factorize(self, a_m, a_c, a_k):
+        if len(self) == 1:                          # one time: its block is the batch
+            return self.at(0).factorize(a_m, a_c, a_k)
         return self[:].factorize(a_m, a_c, a_k)     # on whole-batch matrices: a block serves one time at a time
 
     def _at(self, key, t):
@@ -134,7 +136,11 @@ class FormedOps(BandedOps):
             first, array = self._block(key, t)
         return array[t - first]
 
-    band = lu_band = _at
+    def band(self, op, t):
+        return self._at(op, t)
+
+    def lu_band(self, key, t):
+        return self._at(key, t)
 
     def _block(self, key, t):
         """Form the block of times holding t of matrix key (the previous block of the same

@@ -6,8 +6,7 @@ from functools import cached_property
 import numpy as np
 from skfem import Basis, ElementLineHermite, MeshLine
 
-from ..arm.errors import integer_in, positive
-from ..arm.spec import MAX_ELEMENTS
+from ..arm.spec import option, resolution
 from . import forms
 from .layout import CLAMPED
 
@@ -15,13 +14,29 @@ from .layout import CLAMPED
 class Mesh:
     """A MeshLine on [0, L] with n_elements Hermite elements, uniform or graded.
 
-    grading: the ratio of the last element's length to the first's (1: uniform; > 1
-    refines towards the root, < 1 towards the tip), a geometric progression.
+    Parameters
+    ----------
+    L : float
+        The arm's length (m).
+    n_elements : int
+        1 to :data:`flexarm.arm.spec.MAX_ELEMENTS`.
+    grading : float
+        The ratio of the last element's length to the first's (1: uniform; > 1 refines towards
+        the root, < 1 towards the tip), a geometric progression; 1e-3 to 1e3.
+
+    Attributes
+    ----------
+    nodes : ndarray, shape (n_elements + 1,)
+        Node positions (m).
+    basis : skfem.CellBasis
+        The Hermite basis of one direction (value and slope at each node).
+    n_dir, n : int
+        Unknowns per direction with the root, and of the coupled system without it.
     """
 
     def __init__(self, L, n_elements=32, grading=1.0):
-        n_elements = integer_in("n_elements", n_elements, 1, MAX_ELEMENTS)
-        grading = positive("grading", grading, " (the last/first element length; 1 is uniform)")
+        n_elements = resolution("fem", n_elements)
+        grading = option("fem", "grading", grading)
         self.L, self.n_elements = float(L), n_elements
         if grading == 1.0 or n_elements == 1:
             nodes = np.linspace(0.0, L, n_elements + 1)

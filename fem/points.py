@@ -6,7 +6,7 @@ from functools import lru_cache
 import numpy as np
 
 
-def cells(mesh, x, side="right"):
+def elements_at(mesh, x, side="right"):
     """The element holding each point x (n,): at a node, the one to its right (its left
     with side="left"); the tip belongs to the last element. (A search of the sorted nodes,
     like skfem's element_finder, but with the convention at nodes fixed.)"""
@@ -30,7 +30,7 @@ def at_mass(mesh, s):
     N and N' are continuous across nodes; N'' is not, and at a node the element to the
     right is used (the tip belongs to the last element).
     """
-    c = cells(mesh, s)
+    c = elements_at(mesh, s)
     return (c,) + shape(mesh, s, c)
 
 

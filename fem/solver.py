@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..arm.errors import positive
+from ..arm.errors import ParameterError, checked
 from ..arm.response import Snapshots
 from ..arm.run import run as run_system
 from ..arm.spec import RunSpec
@@ -42,28 +42,31 @@ class FieldRecorder:
         return Snapshots(t, self.system.mesh.nodes.copy(), v, w, kin.alpha, kin.theta)
 
 
-def snapshot_times(spec, interval):
+def snapshot_times(system, dt, interval):
     """The first time of the run's grid at or after each multiple of ``interval`` (s): (k,)."""
-    t = times(spec.case.t_end, spec.dt, spec.case.motion.breaks)
+    t = times(system.case.t_end, dt, system.breaks, system.min_steps)
     k = np.floor(t / interval + 1e-9).astype(int)
     return t[k > np.concatenate([[-1], k[:-1]])]
 
 
-def run(spec, snapshots=None, kernel="auto"):
+def run(spec, snapshots=None, kernel="auto", progress=False):
     """Run a fem :class:`~flexarm.arm.RunSpec`; with ``snapshots`` (s), keep the deflected arm
     every this many seconds (``Response.snapshots``)."""
+    if spec.solver != "fem":
+        raise ParameterError("spec.solver", spec.solver, "fem (run it with flexarm.run)")
     if snapshots is not None:
-        snapshots = positive("snapshots", snapshots, " s (the output interval)")
+        snapshots = checked("snapshots", snapshots, lambda v: spec.dt <= v <= spec.case.t_end,
+                            f"an output interval from dt = {spec.dt:g} s to t_end = {spec.case.t_end:g} s")
     fem_system = system(spec)
     if snapshots is None:
-        return run_system(spec, fem_system, kernel=kernel)
-    recorder = FieldRecorder(fem_system, snapshot_times(spec, snapshots))
-    response = run_system(spec, fem_system, observe=recorder, kernel=kernel)
+        return run_system(spec, fem_system, kernel=kernel, progress=progress)
+    recorder = FieldRecorder(fem_system, snapshot_times(fem_system, spec.dt, snapshots))
+    response = run_system(spec, fem_system, observe=recorder, kernel=kernel, progress=progress)
     return replace(response, snapshots=recorder.snapshots())
 
 
 def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, grading=1.0, snapshots=None, kernel="auto"):
+          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False):
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -71,12 +74,12 @@ def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="ne
     case : str, path or Case
         A registered case, a TOML case file or a Case (:func:`flexarm.arm.cases.get`).
     n_elements : int
-        Hermite elements on [0, L], 1 to 4096.
+        Hermite elements on [0, L], 1 to 512 (:data:`flexarm.arm.spec.MAX_ELEMENTS`).
     grading : float
-        Last/first element length (1: uniform; > 1 refines towards the root).
+        Last/first element length, 1e-3 to 1e3 (1: uniform; > 1 refines towards the root).
     snapshots : float, optional
         Keep the deflected arm every this many seconds (``Response.snapshots``).
-    dt, formulation, integrator, moving, rho_inf, kernel
+    dt, formulation, integrator, moving, rho_inf, kernel, progress
         As :func:`flexarm.modal.solve`. Central difference is allowed, with a stability
         limit that shrinks like the element size squared.
 
@@ -87,14 +90,29 @@ def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="ne
     """
     spec = RunSpec(case, "fem", n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
                    integrator=integrator, rho_inf=rho_inf, moving=moving)
-    return run(spec, snapshots, kernel)
+    return run(spec, snapshots, kernel, progress)
 
 
 def frequencies(case, t, n_elements=32, formulation="consistent", moving="mass"):
-    """Frozen-time natural frequencies (rad/s) at time t, ascending: shape (4 n_elements,).
+    """Frozen-time natural frequencies of the FEM system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
-    eigenproblem M l^2 + C l + K = 0 is solved, gyroscopic terms included.
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included.
+
+    Parameters
+    ----------
+    case : str, path or Case
+    t : float
+        The time (s), 0 <= t <= t_end.
+    n_elements : int
+        Hermite elements, 1 to 512 (a dense eigenproblem of 4 n_elements unknowns).
+    formulation, moving
+        As :func:`flexarm.modal.solve`.
+
+    Returns
+    -------
+    ndarray, shape (4 n_elements,)
+        One frequency (rad/s) per mode, ascending.
     """
     spec = RunSpec(case, "fem", n_elements=n_elements, formulation=formulation, moving=moving)
     return system(spec).frequencies(t)

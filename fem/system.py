@@ -68,9 +68,9 @@ class FemSystem(ArmSystem):
         nt, mesh = len(kin.s), self.mesh
         distributed = {}
         for op in "MCK":        # coefficients (nt, P) times the forms' bands (P, n, 15)
-            terms = [(form, pattern, c) for o, form, pattern, c in wf.distributed if o == op]
-            distributed[op] = Distributed(np.column_stack([c for *_, c in terms]),
-                                          self._bands(tuple(t[:2] for t in terms)))
+            terms = [term for term in wf.distributed if term.op == op]
+            distributed[op] = Distributed(np.column_stack([term.coef for term in terms]),
+                                          self._bands(tuple((term.form, term.pattern) for term in terms)))
         cells, *shapes = points.at_mass(mesh, kin.s)
         # the mass's share of the axial force on [0, s]: the whole elements left of s ...
         columns, correction = points.slope_left_of(mesh, cells)
@@ -79,22 +79,24 @@ class FemSystem(ArmSystem):
         # matrices sum_k c_k(t) outer_k(t) (x) pattern_k, grouped by the product of shapes
         outer = {"slope": (points.slope_to(mesh, kin.s, cells) + correction).reshape(nt, 16)}
         weights = {("K", "slope"): wf.axial_to_s[:, None] * np.ravel(BOTH)}
-        for op, (test, trial), pattern, c in wf.point:
-            if (test, trial) not in outer:
-                outer[test, trial] = (shapes[test][:, :, None] * shapes[trial][:, None, :]).reshape(nt, 16)
-            w = weights.setdefault((op, (test, trial)), np.zeros((nt, 4)))
-            w += c[:, None] * np.ravel(pattern)
+        for term in wf.point:   # shapes[order]: the Hermite functions' derivative of that order
+            pair = (term.test, term.trial)
+            if pair not in outer:
+                outer[pair] = (shapes[term.test][:, :, None] * shapes[term.trial][:, None, :]).reshape(nt, 16)
+            w = weights.setdefault((term.op, pair), np.zeros((nt, 4)))
+            w += term.coef[:, None] * np.ravel(term.pattern)
         matrices = {}                                        # [t, (a, b), (d, e)]: entry (2a + d, 2b + e)
         for op in "MCK":
             keys = [key for o, key in weights if o == op]
             matrices[op] = np.matmul(np.stack([outer[k] for k in keys], -1), np.stack([weights[op, k] for k in keys], 1))
         elements = ElementTerms(matrices, cells, lambda width: layout.local_index(mesh.n_elements, width))
-        F = np.column_stack([c for *_, c in wf.loads]) @ np.stack([self._loads[f, d] for f, d, _ in wf.loads])
+        F = (np.column_stack([load.coef for load in wf.loads])
+             @ np.stack([self._loads[load.form, load.direction] for load in wf.loads]))
         rows = layout.element_rows(cells)
-        for test, d, c in wf.point_loads:
-            r = rows + d
+        for load in wf.point_loads:
+            r = rows + load.direction
             keep = r >= 0
-            F[np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]] += (c[:, None] * shapes[test])[keep]
+            F[np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]] += (load.coef[:, None] * shapes[load.test])[keep]
         return FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool)
 
     def field(self, X):

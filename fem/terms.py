@@ -14,6 +14,7 @@ by the switches E1..E5 (E6 acts in time: :meth:`flexarm.arm.system.ArmSystem.vel
 """
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,17 +29,51 @@ W_ON_V = ((0, 0), (1, 0))    # the w equation's term in v
 VALUE, SLOPE, CURVATURE = 0, 1, 2
 
 
+class Term(NamedTuple):
+    """A distributed term: coef (nt,) times the form (a name in :data:`flexarm.fem.forms.MATRICES`)
+    with a 2 x 2 pattern, in operator op ('M', 'C' or 'K')."""
+
+    op: str
+    form: str
+    pattern: tuple
+    coef: np.ndarray
+
+
+class PointTerm(NamedTuple):
+    """A term at the mass: coef (nt,) times the Hermite functions' derivatives of orders test and
+    trial there (:data:`VALUE`, :data:`SLOPE`, :data:`CURVATURE`) with a pattern, in operator op."""
+
+    op: str
+    test: int
+    trial: int
+    pattern: tuple
+    coef: np.ndarray
+
+
+class Load(NamedTuple):
+    """A distributed load: coef (nt,) times the form (a name in :data:`flexarm.fem.forms.VECTORS`)
+    on direction 0 (v) or 1 (w)."""
+
+    form: str
+    direction: int
+    coef: np.ndarray
+
+
+class PointLoad(NamedTuple):
+    """A load at the mass: coef (nt,) times the Hermite functions' derivative of order test there,
+    on direction 0 (v) or 1 (w)."""
+
+    test: int
+    direction: int
+    coef: np.ndarray
+
+
 @dataclass(frozen=True)
 class WeakForm:
-    """The terms of the weak form at nt times; every coefficient is an array (nt,).
-
-    distributed: (operator, form, pattern, coefficient), form a name in
-    :data:`flexarm.fem.forms.MATRICES`; axial_to_s: coefficient of int_0^s u' v' dx (both
-    directions), in K; point: (operator, (test, trial), pattern, coefficient), test and trial
-    derivative orders of the Hermite functions at the mass; loads: (form, direction,
-    coefficient), form a name in :data:`flexarm.fem.forms.VECTORS`; point_loads: (test,
-    direction, coefficient).
-    """
+    """The terms of the weak form at nt times (every coefficient an array (nt,)): distributed
+    (:class:`Term`), point (:class:`PointTerm`), loads (:class:`Load`), point_loads
+    (:class:`PointLoad`), and axial_to_s, the coefficient of int_0^s u' v' dx (both
+    directions) in K: the mass's share of the axial force on [0, s]."""
 
     distributed: list
     axial_to_s: np.ndarray
@@ -48,10 +83,22 @@ class WeakForm:
 
 
 def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
-    """The weak form's terms for kinematics ``kin`` (arrays (nt,)).
+    """The weak form's terms at the kinematics of nt times.
 
-    arm: the Arm; formulation: a :class:`flexarm.arm.Formulation`; moving: "mass" or "load"
-    (the mass's weight without its inertia); beam_weight: False drops every rho A g term.
+    Parameters
+    ----------
+    kin : Kinematics
+        The motion at nt times (arrays (nt,), SI units).
+    arm : Arm
+    formulation : Formulation
+    moving : {'mass', 'load'}
+        The moving mass, or its weight without its inertia.
+    beam_weight : bool
+        False drops every rho A g term.
+
+    Returns
+    -------
+    WeakForm
     """
     S, C = np.sin(kin.theta), np.cos(kin.theta)
     s, ds, dds = kin.s, kin.ds, kin.dds
@@ -69,38 +116,38 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
     one = np.ones_like(s)
 
     distributed = [
-        ("M", "inertia", BOTH, rA * one),
-        ("C", "inertia", GYRO, -2 * wx * rA),
-        ("K", "bending", ((arm.EI_z, 0.0), (0.0, arm.EI_y)), one),          # EI_z v_xx, EI_y w_xx
-        ("K", "inertia", V_ONLY, -soft_v * rA), ("K", "inertia", W_ONLY, -soft_w * rA),
-        ("K", "inertia", V_ON_W, couple_vw * rA), ("K", "inertia", W_ON_V, couple_wv * rA),
-        ("K", "axial_rotation", BOTH, rA * Wa2),
-        ("K", "axial_weight", BOTH, -rA * g_b * S),
+        Term("M", "inertia", BOTH, rA * one),
+        Term("C", "inertia", GYRO, -2 * wx * rA),
+        Term("K", "bending", ((arm.EI_z, 0.0), (0.0, arm.EI_y)), one),          # EI_z v_xx, EI_y w_xx
+        Term("K", "inertia", V_ONLY, -soft_v * rA), Term("K", "inertia", W_ONLY, -soft_w * rA),
+        Term("K", "inertia", V_ON_W, couple_vw * rA), Term("K", "inertia", W_ON_V, couple_wv * rA),
+        Term("K", "axial_rotation", BOTH, rA * Wa2),
+        Term("K", "axial_weight", BOTH, -rA * g_b * S),
     ]
     euler_v = rigid_v if formulation.E3 else rigid_v - ddalpha * C   # printed: alpha'' counted twice
-    loads = [("moment_arm", 0, rA * euler_v), ("moment_arm", 1, rA * rigid_w)]
+    loads = [Load("moment_arm", 0, rA * euler_v), Load("moment_arm", 1, rA * rigid_w)]
     if formulation.E5:
-        loads.append(("weight", 1, rA * g_b * C))
+        loads.append(Load("weight", 1, rA * g_b * C))
 
     N, N1, N2 = VALUE, SLOPE, CURVATURE
     point = [
-        ("M", (N, N), BOTH, m_i * one),
-        ("C", (N, N), GYRO, -2 * wx * m_i),
-        ("K", (N, N), V_ONLY, -soft_v * m_i), ("K", (N, N), W_ONLY, -soft_w * m_i),
-        ("K", (N, N), W_ON_V, couple_wv * m_i),
-        ("K", (N, N1), BOTH, m_i * dds),
+        PointTerm("M", N, N, BOTH, m_i * one),
+        PointTerm("C", N, N, GYRO, -2 * wx * m_i),
+        PointTerm("K", N, N, V_ONLY, -soft_v * m_i), PointTerm("K", N, N, W_ONLY, -soft_w * m_i),
+        PointTerm("K", N, N, W_ON_V, couple_wv * m_i),
+        PointTerm("K", N, N1, BOTH, m_i * dds),
     ]
     if formulation.E1:      # D^2 v of the moving mass: 2 s' v_xt and s'^2 v_xx
-        point += [("C", (N, N1), BOTH, 2 * m_i * ds), ("K", (N, N2), BOTH, m_i * ds**2)]
+        point += [PointTerm("C", N, N1, BOTH, 2 * m_i * ds), PointTerm("K", N, N2, BOTH, m_i * ds**2)]
     else:                   # printed: phi(s) differentiated as if s stood still
-        point += [("C", (N1, N), BOTH, m_i * ds), ("C", (N, N1), BOTH, -m_i * ds),
-                  ("K", (N1, N1), BOTH, -m_i * ds**2)]
+        point += [PointTerm("C", N1, N, BOTH, m_i * ds), PointTerm("C", N, N1, BOTH, -m_i * ds),
+                  PointTerm("K", N1, N1, BOTH, -m_i * ds**2)]
     if formulation.E2:      # the mass's own share of the cross terms, and the convective part of -2 wx D w
-        point += [("K", (N, N), V_ON_W, couple_vw * m_i),
-                  ("K", (N, N1), V_ON_W, -2 * wx * ds * m_i), ("K", (N, N1), W_ON_V, 2 * wx * ds * m_i)]
-    point_loads = [(N, 0, m_i * (rigid_v * s + 2 * wz * ds)),
-                   (N, 1, m_i * (rigid_w * s - 2 * wy * ds) + m_g * g * C)]
+        point += [PointTerm("K", N, N, V_ON_W, couple_vw * m_i),
+                  PointTerm("K", N, N1, V_ON_W, -2 * wx * ds * m_i), PointTerm("K", N, N1, W_ON_V, 2 * wx * ds * m_i)]
+    point_loads = [PointLoad(N, 0, m_i * (rigid_v * s + 2 * wz * ds)),
+                   PointLoad(N, 1, m_i * (rigid_w * s - 2 * wy * ds) + m_g * g * C)]
     if not formulation.E1:
-        point_loads += [(N1, 0, m_i * s * ds * dalpha * C), (N1, 1, -m_i * s * ds * dtheta)]
+        point_loads += [PointLoad(N1, 0, m_i * s * ds * dalpha * C), PointLoad(N1, 1, -m_i * s * ds * dtheta)]
     axial_to_s = m_i * Wa2 * s - m_g * g * S
     return WeakForm(distributed, axial_to_s, point, loads, point_loads)

@@ -17,11 +17,22 @@ def rotation(alpha, theta):
 
 
 def write_xdmf(snapshots, path):
-    """Write :class:`flexarm.arm.Snapshots` as an XDMF time series (data inline, one file).
+    """Write the deflected arm as an XDMF time series (data inline, one file).
 
     The mesh is the undeformed arm along X (points padded to 3-D); point data per time: v, w
     (m) and ``displacement``, the deformed centreline A(t) (x, v, w) minus the mesh point, so
     that Warp By Vector plays the whole motion, rotation included.
+
+    Parameters
+    ----------
+    snapshots : Snapshots
+        ``Response.snapshots`` of a run with snapshots (``fem.solve(..., snapshots=0.05)``).
+    path : str or path
+        The .xdmf file, written whole or not at all.
+
+    Returns
+    -------
+    path
     """
     if snapshots is None:
         raise ParameterError("snapshots", None, "a run with snapshots (fem.solve(..., snapshots=0.05))")

@@ -1,5 +1,6 @@
 """modal.solve and modal.frequencies: the assumed-mode method run on a case."""
 
+from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
 from ..arm.spec import RunSpec
 from .system import ModalSystem
@@ -10,13 +11,16 @@ def system(spec):
     return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving)
 
 
-def run(spec, kernel="auto"):
-    """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response."""
-    return run_system(spec, system(spec), kernel=kernel)
+def run(spec, kernel="auto", progress=False):
+    """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response (``progress``: a progress
+    bar on stderr for a run that takes more than 2 s)."""
+    if spec.solver != "modal":
+        raise ParameterError("spec.solver", spec.solver, "modal (run it with flexarm.run)")
+    return run_system(spec, system(spec), kernel=kernel, progress=progress)
 
 
 def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, kernel="auto"):
+          rho_inf=None, kernel="auto", progress=False):
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -36,6 +40,8 @@ def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmar
         Generalized-alpha's rho_inf in [0, 1] (default 0.9); only with that integrator.
     kernel : {'auto', 'transition', 'direct'}
         How the driver steps (the numbers agree to round-off).
+    progress : bool
+        Show a progress bar (stderr) once the run has taken 2 s.
 
     Returns
     -------
@@ -53,14 +59,30 @@ def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmar
     """
     spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
                    rho_inf=rho_inf, moving=moving)
-    return run(spec, kernel)
+    return run(spec, kernel, progress)
 
 
 def frequencies(case, t, n_modes=5, formulation="consistent", moving="mass"):
-    """Frozen-time natural frequencies (rad/s) at time t, ascending: shape (2 n_modes,).
+    """Frozen-time natural frequencies of the assumed-mode system.
 
-    The coefficients are frozen at t (the limit from after t at a break) and the
-    quadratic eigenproblem M l^2 + C l + K = 0 is solved, gyroscopic terms included.
+    The coefficients are frozen at t (the limit from after t at a break) and the quadratic
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included.
+
+    Parameters
+    ----------
+    case : str, path or Case
+    t : float
+        The time (s), 0 <= t <= t_end.
+    n_modes : int
+        Modes per direction, 1 to 40.
+    formulation, moving
+        As :func:`solve`.
+
+    Returns
+    -------
+    ndarray, shape (2 n_modes,)
+        One frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
+        non-oscillating mode.
     """
     spec = RunSpec(case, "modal", n_modes=n_modes, formulation=formulation, moving=moving)
     return system(spec).frequencies(t)

@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from ..arm.errors import integer_in
-from ..arm.spec import MAX_MODES
+from ..arm.spec import resolution
 from ..arm.system import ArmSystem
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
@@ -20,7 +19,7 @@ class ModalSystem(ArmSystem):
     def __init__(self, case, n_modes=5, formulation="consistent", moving="mass", basis=None):
         super().__init__(case, formulation, moving)
         if basis is None:
-            basis = CantileverModes(integer_in("n_modes", n_modes, 1, MAX_MODES), case.arm.L)
+            basis = CantileverModes(resolution("modal", n_modes), case.arm.L)
         self.basis = basis
         self.integrals = integrals(self.basis)
         self.n_dof = 2 * self.basis.n

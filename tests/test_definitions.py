@@ -71,7 +71,8 @@ def test_response_write_is_atomic(tmp_path, monkeypatch):
 
     def broken(*a, **k):
         raise OSError("disk full")
-    monkeypatch.setattr(np, "savetxt", broken)
+    from flexarm.arm import response
+    monkeypatch.setattr(response, "repr", broken, raising=False)       # fails while writing the rows
     with pytest.raises(OSError):
         r.to_csv(path)
     assert path.read_text() == "precious\n" and [p.name for p in tmp_path.iterdir()] == ["r.csv"]
@@ -104,11 +105,23 @@ BAD_FILES = {
     "no until": ("[[segment]]\ns_rate = 0.1\n", "until"),
     "rate and accel": ("[[segment]]\nuntil = 1.0\ns_rate = 0.1\ns_accel = 0.1\n", "s_rate and s_accel"),
     "not a number": ("[[segment]]\nuntil = 1.0\ns_rate = 'fast'\n", "s_rate"),
-    "backwards": ("[[segment]]\nuntil = 2.0\n[[segment]]\nuntil = 1.0\n", "segment end"),
+    "backwards": ("[[segment]]\nuntil = 2.0\n[[segment]]\nuntil = 1.0\n", "segment[2].until"),
     "mass leaves": ("[[segment]]\nuntil = 10.0\ns_rate = 0.25\n", "mass position"),
     "negative E": ("[arm]\nE = -1.0\n[[segment]]\nuntil = 1.0\n", "E = -1.0"),
     "t_end too long": ("t_end = 5.0\n[[segment]]\nuntil = 1.0\n", "t_end"),
     "bad start": ("start = 'bent'\n[[segment]]\nuntil = 1.0\n", "start"),
+    "nan initial": ("[initial]\nalpha = nan\n[[segment]]\nuntil = 1.0\n", "initial.alpha"),
+    "nan rate": ("[[segment]]\nuntil = 1.0\n[[segment]]\nuntil = 2.0\nalpha_rate = nan\n", "segment[2].alpha_rate"),
+    "inf accel": ("[[segment]]\nuntil = 1.0\ntheta_accel = inf\n", "segment[1].theta_accel"),
+    "huge rate": ("[[segment]]\nuntil = 1.0\nalpha_rate = 1e300\n", "segment[1].alpha_rate"),
+    "inf until": ("[[segment]]\nuntil = inf\n", "segment[1].until"),
+    "huge until": ("[[segment]]\nuntil = 1e300\n", "segment[1].until"),
+    "nan E": ("[arm]\nE = nan\n[[segment]]\nuntil = 1.0\n", "arm.E"),
+    "nan ramp": ("ramp = nan\n[[segment]]\nuntil = 1.0\ns_rate = 0.1\n", "ramp"),
+    "name a number": ("name = 42\n[[segment]]\nuntil = 1.0\n", "name"),
+    "name a table": ("name = {a = 1}\n[[segment]]\nuntil = 1.0\n", "name"),
+    "description a list": ("description = [1, 2]\n[[segment]]\nuntil = 1.0\n", "description"),
+    "not UTF-8": (b"name = '\xff\xfe'\n[[segment]]\nuntil = 1.0\n", "UTF-8"),
 }
 
 
@@ -116,10 +129,16 @@ BAD_FILES = {
 def test_malformed_case_files_are_refused_with_the_key_named(tmp_path, label):
     text, named = BAD_FILES[label]
     path = tmp_path / "bad.toml"
-    path.write_text(text)
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
     with pytest.raises(ParameterError) as e:
         cases.load(path)
-    assert named in str(e.value)
+    assert named in str(e.value) and str(path) in str(e.value)
+
+
+def test_a_case_file_path_must_be_a_path():
+    with pytest.raises(ParameterError) as e:
+        cases.load(None)
+    assert e.value.name == "case file"
 
 
 # -- bad input ----------------------------------------------------------------------------

@@ -96,7 +96,7 @@ def test_partial_axial_integral_against_a_refined_skfem_quadrature():
     skfem Basis restricted to that element, with 20 Gauss points mapped into [x_e, s]."""
     mesh = Mesh(2.0, 6, grading=0.5)
     for s in (0.05, 0.77, 1.31, 2.0):
-        e = int(points.cells(mesh, [s])[0])
+        e = int(points.elements_at(mesh, [s])[0])
         got = points.slope_to(mesh, np.array([s]), np.array([e]))[0]
         a, h = mesh.nodes[e], mesh.nodes[e + 1] - mesh.nodes[e]
         u, w = np.polynomial.legendre.leggauss(20)
@@ -118,7 +118,7 @@ class HermiteBasis:
 
     def evaluate(self, x):
         x = np.asarray(x, float).ravel()
-        cells = points.cells(self.mesh, x)
+        cells = points.elements_at(self.mesh, x)
         out = []
         for shape in points.shape(self.mesh, x, cells):
             full = np.zeros((len(x), self.mesh.n_dir))
@@ -240,6 +240,9 @@ def test_fem_bad_inputs():
         fem.solve("case1", snapshots=-1.0)
     assert e.value.name == "snapshots"
     with pytest.raises(ParameterError) as e:
+        fem.solve("case1", snapshots=1e-300)         # finer than the steps
+    assert e.value.name == "snapshots"
+    with pytest.raises(ParameterError) as e:
         fem.solve("case3", n_elements=8, dt=1e-3, integrator="central-difference")
     assert e.value.name == "dt" and "h^2" in str(e.value) and "newmark" in str(e.value)
 
@@ -249,3 +252,14 @@ def test_fem_central_difference_within_its_limit_matches_newmark():
     cd = fem.solve(case, n_elements=2, dt=2e-5, integrator="central-difference", formulation="paper")
     nm = fem.solve(case, n_elements=2, dt=2e-5, formulation="paper")
     assert relative_difference(cd, nm) < 1e-6                  # measured 1.7e-7
+
+
+def test_the_largest_mesh_is_within_its_round_off_floor():
+    """MAX_ELEMENTS is where skfem's global-monomial Hermite basis still keeps the tip deflection:
+    Yau-Fung at 512 against 128 elements, measured 6.4e-6 (1.5e-4 at 1024); bound 2e-5 (3x)."""
+    from flexarm.arm.spec import MAX_ELEMENTS
+    coarse, fine = (fem.solve("yau-fung", n_elements=n, dt=0.01) for n in (128, MAX_ELEMENTS))
+    assert np.abs(fine.tip_v - coarse.tip_v).max() < 2e-5 * np.abs(coarse.tip_v).max()
+    with pytest.raises(ParameterError) as e:
+        fem.solve("yau-fung", n_elements=MAX_ELEMENTS + 1)
+    assert e.value.name == "n_elements" and "round-off" in str(e.value)

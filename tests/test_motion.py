@@ -1,6 +1,7 @@
 """Prescribed motions: exact integrals, one-sided values, ramps, and the cases as the paper defines them."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -118,3 +119,30 @@ def test_yau_fung_path():
 def test_profile_validation():
     with pytest.raises(ParameterError):
         Profile(knots=(0.0, 2.0, 1.0), accel=(0, 0, 0), rate_steps=(0, 0, 0))
+
+
+@pytest.mark.parametrize("tau", [1e-3, 1e-2])
+def test_a_short_ramp_keeps_its_impulse_at_a_coarse_dt(monkeypatch, tau):
+    """A ramp shorter than dt used to be stepped over (1 ms at dt = 1 ms lost 80 % of the peak):
+    its ends are breaks and it gets RAMP_STEPS steps. Against 256 steps in the ramp, at the
+    same dt: measured 6.8e-4 and 7.0e-4 of the peak; bound 1e-3 (the 0.1 % the steps are set for)."""
+    from flexarm import modal
+    from flexarm.arm import system
+    case = replace(cases.get("case3", ramp=tau), t_end=3.0)
+    default = modal.solve(case, dt=1e-3)
+    monkeypatch.setattr(system, "RAMP_STEPS", 256)
+    fine = modal.solve(case, dt=1e-3)
+    a, b = np.isin(default.t, fine.t), np.isin(fine.t, default.t)     # the grids agree outside the ramps
+    scale = max(np.abs(fine.tip_v).max(), np.abs(fine.tip_w).max())
+    error = max(np.abs(default.tip_v[a] - fine.tip_v[b]).max(), np.abs(default.tip_w[a] - fine.tip_w[b]).max())
+    assert error < 1e-3 * scale and a.sum() > 2900
+
+
+def test_ramps_refused_where_they_cannot_act():
+    with pytest.raises(ParameterError) as e:
+        cases.get("case3", ramp=1e-7)
+    assert e.value.name == "ramp" and "1e-06" in str(e.value)
+    for name in ("case5", "yau-fung"):                 # no rate step to ramp
+        with pytest.raises(ParameterError) as e:
+            cases.get(name, ramp=0.5)
+        assert e.value.name == "ramp" and "no rate step" in str(e.value)

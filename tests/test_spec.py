@@ -63,6 +63,7 @@ def _user_case(tmp_path):
     return cases.load(path)
 
 
+@pytest.mark.filterwarnings("ignore::flexarm.arm.ModelWarning")     # a moving load on yau-fung deflects far
 @pytest.mark.parametrize("which", ["registered", "options", "modified", "file", "yau-fung"])
 def test_the_spec_round_trips_and_recomputes_the_same_numbers(tmp_path, which):
     """Through to_dict, JSON in the CSV header and back: an equal spec, whose run gives the very
@@ -104,7 +105,7 @@ def test_unknown_keys_are_refused():
 
 
 def test_the_response_carries_its_spec():
-    spec = RunSpec(cases.get("case5"), dt=0.05)
+    spec = RunSpec(cases.get("case5"), dt=0.02)
     r = flexarm.run(spec)
     assert r.params is spec or r.params == spec
-    assert repr(spec).startswith("RunSpec(case='case5', ") and "dt=0.05" in repr(spec)
+    assert repr(spec).startswith("RunSpec(case='case5', ") and "dt=0.02" in repr(spec)

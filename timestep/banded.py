@@ -7,6 +7,7 @@ is a stack (nt, n, 2u + 1). Each step costs one banded LU factorization and solv
 """
 
 import numpy as np
+from scipy import sparse
 from scipy.linalg.blas import dgbmv
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
@@ -18,6 +19,21 @@ def band_from_coo(rows, cols, vals, n, u):
     B = np.zeros((n, 2 * u + 1))
     np.add.at(B, (cols, u + rows - cols), vals)
     return B
+
+
+def _dense(ops):
+    """M, C, K of banded operators as dense stacks (nt, n, n)."""
+    return tuple(dense_from_band(A, ops.u) for A in (ops.M, ops.C, ops.K))
+
+
+def _sparse_symmetric(B, u):
+    """The symmetric part of the matrix of band B (n, 2u + 1), as CSR (n, n)."""
+    n = B.shape[0]
+    j = np.repeat(np.arange(n), 2 * u + 1)
+    i = j + np.tile(np.arange(2 * u + 1) - u, n)
+    ok = (i >= 0) & (i < n)
+    A = sparse.csr_matrix((B.ravel()[ok], (i[ok], j[ok])), shape=(n, n))
+    return 0.5 * (A + A.T)
 
 
 def dense_from_band(B, u):
@@ -96,7 +112,11 @@ class BandedOps(Operators):
         return S.T, pivots[t]
 
     def dense(self):
-        return tuple(dense_from_band(A, self.u) for A in (self.M, self.C, self.K))
+        return _dense(self)
+
+    def pencil(self, t):
+        """(K_s, M_s) at time t as sparse CSR matrices (n, n)."""
+        return tuple(_sparse_symmetric(self.band(op, t), self.u) for op in "KM")
 
     def mv(self, which, x):
         """``which`` ('M', 'C' or 'K') times x of shape (nt or 1, n, k): BLAS dgbmv."""
@@ -123,8 +143,8 @@ class BandedOps(Operators):
 class BandedStep(Operators):
     """Time t of a :class:`BandedOps` batch: operators of one time, on vectors (1, n, k).
 
-    What it hands out (bands, factors) are views of the batch's arrays; see the batch's
-    lifetime rules (:class:`flexarm.fem.assembly.FormedOps`).
+    What it hands out (bands, factors) are views of the batch's arrays: valid while the batch
+    keeps them (a batch that forms its matrices block by block may reuse them).
     """
 
     __slots__ = ("ops", "t", "u", "n")
@@ -140,16 +160,13 @@ class BandedStep(Operators):
             raise IndexError("a BandedStep holds one time")
         return self
 
-    def at(self, i):
-        return self[i:i + 1]
-
     M = property(lambda self: self.ops.band("M", self.t)[None])
     C = property(lambda self: self.ops.band("C", self.t)[None])
     K = property(lambda self: self.ops.band("K", self.t)[None])
     F = property(lambda self: self.ops.F[self.t:self.t + 1])
 
     def dense(self):
-        return tuple(dense_from_band(A, self.u) for A in (self.M, self.C, self.K))
+        return _dense(self)
 
     def residual(self, x=None, v=None, a=None, w=1.0):
         """M a + C v + K x + F w, accumulated by dgbmv in one vector when it can (one state, w a number)."""

@@ -21,6 +21,7 @@ import numpy as np
 from .errors import NonFiniteError, ParameterError
 
 CHUNK_BYTES = 32e6      # the direct kernel evaluates about this much of coefficients at a time
+TRANSITION_UP_TO = 24   # unknowns: kernel "auto" takes the transition kernel up to here
 KERNELS = ("transition", "direct")
 
 
@@ -38,13 +39,17 @@ class System:
         Times (s) where the coefficients are discontinuous; segments end there.
     jump_times : tuple of float
         The subset of ``breaks`` (and possibly 0) where the velocity jumps.
+    min_steps : tuple of (float, float, int)
+        ``(a, b, n)``: every segment inside [a, b] gets at least n steps, whatever dt (a
+        short feature of the coefficients that dt would step over).
     kernel : {'transition', 'direct'} or None
-        The kernel to use; None chooses by size (transition up to 24 unknowns).
+        The kernel to use; None chooses by size (transition up to :data:`TRANSITION_UP_TO` unknowns).
     """
 
     n_dof: int
     breaks = ()
     jump_times = ()
+    min_steps = ()
     kernel = None
 
     @property
@@ -65,12 +70,15 @@ class System:
         raise NotImplementedError
 
 
-def grid(t_end, dt, breaks=()):
-    """Segment edges and, per segment, (h, t) with t of shape (n_steps + 1,), steps <= dt."""
+def grid(t_end, dt, breaks=(), min_steps=()):
+    """Per segment between breaks, (h, t): t of shape (n_steps + 1,), uniform steps h <= dt.
+
+    min_steps: ``(a, b, n)``: a segment inside [a, b] gets at least n steps.
+    """
     edges = [0.0] + sorted(b for b in set(breaks) if 0.0 < b < t_end) + [float(t_end)]
     out = []
     for a, b in zip(edges[:-1], edges[1:]):
-        n = max(1, math.ceil((b - a) / dt - 1e-9))
+        n = max([1, math.ceil((b - a) / dt - 1e-9)] + [k for lo, hi, k in min_steps if lo <= a and b <= hi])
         h = (b - a) / n
         t = a + h * np.arange(n + 1)
         t[-1] = b
@@ -78,12 +86,21 @@ def grid(t_end, dt, breaks=()):
     return out
 
 
-def times(t_end, dt, breaks=()):
+def count_steps(t_end, dt, breaks=(), min_steps=()):
+    """The number of steps of :func:`grid` (a float: inf if dt is too small to count them), without
+    building it."""
+    edges = np.array([0.0] + sorted(b for b in set(breaks) if 0.0 < b < t_end) + [float(t_end)])
+    with np.errstate(over="ignore"):
+        n = np.maximum(1.0, np.ceil(np.diff(edges) / dt - 1e-9))
+    return float(np.sum(n) + sum(k for _, _, k in min_steps))
+
+
+def times(t_end, dt, breaks=(), min_steps=()):
     """Every time of the grid of :func:`grid`, in order, each once: shape (nt,)."""
-    return np.concatenate([np.zeros(1)] + [t[1:] for _, t in grid(t_end, dt, breaks)])
+    return np.concatenate([np.zeros(1)] + [t[1:] for _, t in grid(t_end, dt, breaks, min_steps)])
 
 
-def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto"):
+def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progress=None):
     """Integrate a :class:`System` from (x0, v0) at t = 0 to t_end with a scheme.
 
     Parameters
@@ -98,6 +115,8 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto"):
         ``observe(t, left, X) -> (nt, k)``: what to keep of the displacements X (nt, n_dof)
         at times t (nt,); ``left`` (nt,) flags the one-sided limits at segment ends.
     kernel : {'auto', 'transition', 'direct'}
+    progress : callable, optional
+        ``progress(n)`` after every chunk of n steps (a tqdm bar's ``update``).
 
     Returns
     -------
@@ -112,28 +131,28 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto"):
         When the displacements overflow; its ``t`` is the first time they do.
     """
     if kernel == "auto":
-        kernel = system.kernel or ("transition" if system.n_dof <= 24 else "direct")
+        kernel = system.kernel or ("transition" if system.n_dof <= TRANSITION_UP_TO else "direct")
     if kernel not in KERNELS:
         raise ParameterError("kernel", kernel, "auto, transition or direct")
     x, v = np.asarray(x0, float), np.asarray(v0, float)
     if 0.0 in system.jump_times:
         v = v + system.velocity_jump(0.0, x)
-    times, out = [np.zeros(1)], [observe(np.zeros(1), np.zeros(1, bool), x[None])]
-    for h, t in grid(t_end, dt, system.breaks):
+    t_out, out = [np.zeros(1)], [observe(np.zeros(1), np.zeros(1, bool), x[None])]
+    for h, t in grid(t_end, dt, system.breaks, system.min_steps):
         left = np.zeros(len(t), bool)
         left[-1] = True
-        x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel)
-        times.append(t[1:])
+        x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress)
+        t_out.append(t[1:])
         if t[-1] in system.jump_times and t[-1] < t_end:
             v = v + system.velocity_jump(t[-1], x)
-    return np.concatenate(times), np.concatenate(out)
+    return np.concatenate(t_out), np.concatenate(out)
 
 
 def _col(x):
     return np.asarray(x, float)[None, :, None]
 
 
-def _segment(system, scheme, h, t, left, x, v, observe, out, kernel):
+def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=None):
     """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
     observations at t[1:] to ``out`` chunk by chunk and return (x, v) at t[-1]."""
     n_steps, n = len(t) - 1, system.n_dof
@@ -159,6 +178,8 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel):
         out.append(observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X))
         ops.release()                       # its memory serves the next chunk
         del ops
+        if progress is not None:
+            progress(i1 - i0)
     ops_end = system.operators(t[-1:], left[-1:]) if scheme.offset == 0 else None
     x, v = scheme.finish(ops_end, h, state)
     return x[0, :, 0], v[0, :, 0]

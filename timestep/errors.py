@@ -38,10 +38,11 @@ def one_of(name, value, choices):
     return value
 
 
-def integer_in(name, value, low, high):
-    """Return ``int(value)`` if it is an integer (not a bool) in [low, high], else raise ParameterError."""
+def integer_in(name, value, low, high, why=""):
+    """Return ``int(value)`` if it is an integer (not a bool) in [low, high], else raise
+    ParameterError (``why``: the reason for the range, added to the message)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
-        raise ParameterError(name, value, f"an integer from {low} to {high}")
+        raise ParameterError(name, value, f"an integer from {low} to {high}" + (f" ({why})" if why else ""))
     return int(value)
 
 

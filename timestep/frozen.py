@@ -14,8 +14,8 @@ problem, for which a sparse eigensolver serves large meshes.
 """
 
 import numpy as np
+from scipy import sparse
 from scipy.linalg import eigh
-from scipy.sparse import csr_matrix
 from scipy.sparse.linalg import eigsh
 
 from .errors import ParameterError
@@ -47,17 +47,19 @@ def frequencies(ops):
 def highest_frequency(ops):
     """The highest frequency (rad/s) of the symmetric pencil (K_s, M_s) at each time: (nt,).
 
-    It sets central difference's step, 2/omega_max (see the module's docstring).
+    It sets central difference's step, 2/omega_max (see the module's docstring). Each time's
+    pencil comes from :meth:`Operators.pencil`, so banded operators are never made dense
+    beyond :data:`DENSE_UP_TO` unknowns.
     """
-    M, _, K = ops.dense()
     out = []
-    for Mt, Kt in zip(M, K):
-        Ms, Ks = 0.5 * (Mt + Mt.T), 0.5 * (Kt + Kt.T)
-        n = len(Ms)
+    for t in range(len(ops)):
+        Ks, Ms = ops.pencil(t)
+        n = Ks.shape[0]
         if n <= DENSE_UP_TO:
-            lam = eigh(Ks, Ms, eigvals_only=True, subset_by_index=[n - 1, n - 1])[0]
+            dense = lambda A: A.toarray() if sparse.issparse(A) else A
+            lam = eigh(dense(Ks), dense(Ms), eigvals_only=True, subset_by_index=[n - 1, n - 1])[0]
         else:
-            lam = eigsh(csr_matrix(Ks), k=1, M=csr_matrix(Ms), which="LA", return_eigenvectors=False)[0]
+            lam = eigsh(sparse.csr_matrix(Ks), k=1, M=sparse.csr_matrix(Ms), which="LA", return_eigenvectors=False)[0]
         out.append(np.sqrt(max(lam, 0.0)))
     return np.array(out)
 

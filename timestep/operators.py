@@ -34,7 +34,7 @@ class Operators:
         that :meth:`eliminate` can solve as the paper does. False here.
     """
 
-    __slots__ = ()
+    __slots__ = ()              # so that a subclass's __slots__ (BandedStep, made every step) take effect
     paired = False
 
     def __len__(self):
@@ -67,6 +67,12 @@ class Operators:
     def dense(self):
         """M, C, K as dense stacks, each of shape (nt, n, n)."""
         raise NotImplementedError
+
+    def pencil(self, t):
+        """The symmetric parts of K and M at time t of the batch, (K_s, M_s), each (n, n):
+        dense arrays here, sparse matrices where the operators are sparse."""
+        M, _, K = self[t:t + 1].dense()
+        return 0.5 * (K[0] + K[0].T), 0.5 * (M[0] + M[0].T)
 
     def factorize(self, a_m, a_c, a_k):
         """Factorize ``S = a_m M + a_c C + a_k K`` once for all nt times.

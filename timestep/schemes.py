@@ -181,9 +181,7 @@ INTEGRATORS = ("central-difference", "newmark", "generalized-alpha")
 
 
 def get(name, rho_inf=0.9):
-    """A scheme by name (one of INTEGRATORS); a scheme object passes through."""
-    if not isinstance(name, str):
-        return name
+    """A scheme by name (one of INTEGRATORS)."""
     if name == "central-difference":
         return CentralDifference()
     if name == "newmark":

@@ -24,10 +24,22 @@ _SUBPACKAGES = ("arm", "timestep", "modal", "fem", "compare")
 
 
 def run(spec, **options):
-    """Run a :class:`~flexarm.arm.RunSpec` with its solver; returns its Response.
+    """Run a run specification with its solver.
 
-    options go to the solver's ``run`` (``kernel``; for fem also ``snapshots``).
+    Parameters
+    ----------
+    spec : flexarm.arm.RunSpec
+    **options
+        For the solver's ``run``: ``kernel``, ``progress``; for fem also ``snapshots``.
+
+    Returns
+    -------
+    flexarm.arm.Response
+        Its ``params`` is ``spec``.
     """
+    from .arm import ParameterError, RunSpec
+    if not isinstance(spec, RunSpec):
+        raise ParameterError("spec", spec, "a flexarm.arm.RunSpec (e.g. RunSpec('case3', 'fem'))")
     return importlib.import_module(f"{__name__}.{spec.solver}").run(spec, **options)
 
 

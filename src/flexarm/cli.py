@@ -1,7 +1,9 @@
 """The ``flexarm`` command: one verb per job, ``--help`` on each."""
 
 import argparse
+import os
 import sys
+import warnings
 import tempfile
 from pathlib import Path
 
@@ -9,7 +11,8 @@ import numpy as np
 
 from . import __version__
 from .arm import NonFiniteError, ParameterError, cases
-from .arm.errors import positive
+from .arm.errors import checked
+from .timestep.frozen import STABILITY_MARGIN
 from .timestep.schemes import INTEGRATORS
 
 PROG = "flexarm"
@@ -62,16 +65,16 @@ def cmd_run(args):
             if value is not None:
                 raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
         from . import modal
-        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, **common)
+        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, progress=True, **common)
     else:
         if args.modes is not None:
             raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
         from . import fem
         snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
         response = fem.solve(case, n_elements=32 if args.elements is None else args.elements,
-                             snapshots=snapshots, **common)
+                             snapshots=snapshots, progress=True, **common)
     from .compare import plots
-    print(f"{case.name}: {len(response.t)} steps to t = {response.t[-1]:g} s; "
+    print(f"{case.name}: {len(response.t) - 1} steps to t = {response.t[-1]:g} s; "
           f"max |tip v| = {np.max(np.abs(response.tip_v)):.6g} m, max |tip w| = {np.max(np.abs(response.tip_w)):.6g} m")
     if case.name == "yau-fung":
         L = case.arm.L
@@ -94,7 +97,9 @@ def cmd_run(args):
 
 def cmd_stability(args):
     plot = _output("--plot", args.plot, PLOT_FORMATS)
-    dt_max = positive("--dt-max", args.dt_max, " s")
+    dt_max = checked("--dt-max", args.dt_max, lambda v: 0.0 < v <= 1.0, "0 < dt <= 1 s")
+    if args.case is not None:
+        return _case_stability(args)
     from .compare import plots
     from .modal import stability
     critical = stability.critical_dt()
@@ -104,6 +109,23 @@ def cmd_stability(args):
         dt = np.linspace(dt_max / 400, dt_max, 400)
         plots.save(plots.spectral_radius(dt, stability.spectral_radius(dt), critical), plot)
         print(f"wrote {plot}")
+
+
+def _case_stability(args):
+    """The central-difference limit of a case's discretization over its run."""
+    from . import fem, modal
+    from .arm import RunSpec
+    for flag, value, solver in (("--modes", args.modes, "fem"), ("--elements", args.elements, "modal")):
+        if value is not None and args.solver == solver:
+            raise ParameterError(flag, value, f"unset with --solver {solver}")
+    resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
+    spec = RunSpec(cases.get(args.case), args.solver, formulation=args.formulation, moving=args.moving,
+                   integrator="central-difference", **resolution)
+    system = (modal if args.solver == "modal" else fem).solver.system(spec)
+    omega = system.highest_frequency(spec.dt)
+    print(f"{spec.case.name}, {system.resolution}, {spec.formulation}: omega_max = {omega:.6g} rad/s over the run, "
+          f"critical dt of central difference 2/omega_max = {2 / omega:.5g} s; flexarm run accepts "
+          f"dt <= {STABILITY_MARGIN * 2 / omega:.5g} s with it")
 
 
 def parser():
@@ -139,26 +161,56 @@ def parser():
                    help="keep the deflected arm every DT s (fem; default 0.05 with --xdmf)")
     s.set_defaults(func=cmd_run)
 
-    s = sub.add_parser("stability", help="critical dt of the paper's scheme and its spectral radius (Fig. 2)")
-    s.add_argument("--plot", default="stability.png", help="where to draw rho against dt (default stability.png)")
-    s.add_argument("--dt-max", type=float, default=0.04, help="largest dt of the plot (s)")
+    s = sub.add_parser("stability", help="critical dt of the paper's scheme (Fig. 2), or of a case's discretization",
+                       description="Without a case: the critical dt of the paper's single-DOF example and, with "
+                       "--plot, its spectral radius against dt (paper Fig. 2). With a case: the critical dt of "
+                       "central difference on that case's discretization over its run.")
+    s.add_argument("case", nargs="?", help="a registered case or a .toml case file (optional)")
+    s.add_argument("--solver", choices=("modal", "fem"), default="modal", help="with a case (default modal)")
+    s.add_argument("--modes", type=int, help="with a case: modes per direction, 1 to 40 (default 5)")
+    s.add_argument("--elements", type=int, help="with a case and --solver fem: elements, 1 to 512 (default 32)")
+    s.add_argument("--formulation", default="consistent", help="with a case (default consistent)")
+    s.add_argument("--moving", choices=("mass", "load"), default="mass", help="with a case (default mass)")
+    s.add_argument("--plot", help="draw the example's spectral radius against dt (paper Fig. 2) to this file")
+    s.add_argument("--dt-max", type=float, default=0.04, help="largest dt of the plot, 0 < dt <= 1 s (default 0.04)")
     s.set_defaults(func=cmd_stability)
     return p
 
 
+#: The API's parameter names as the command line spells them, for error messages.
+FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
+         "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
+         "start": "--start", "snapshots": "--snapshots"}
+
+
 def main(argv=None):
+    """The command line; returns the exit code (0 done, 1 failed, 2 refused, 130 interrupted)."""
     args = parser().parse_args(argv)
+    formatwarning = warnings.formatwarning
+    warnings.formatwarning = lambda message, category, *rest: f"{PROG}: warning: {message}\n"
     try:
         args.func(args)
-    except (ParameterError, ImportError, NotImplementedError) as e:
+    except ParameterError as e:
+        flag = FLAGS.get(e.name)
+        sys.stderr.write(f"{PROG}: error: {ParameterError(flag, e.value, e.valid) if flag else e}\n")
+        return 2
+    except (ImportError, NotImplementedError) as e:
         sys.stderr.write(f"{PROG}: error: {e}\n")
         return 2
     except NonFiniteError as e:
         sys.stderr.write(f"{PROG}: {e}\n")
         return 1
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted; files already written are complete, none is half-written\n")
+        return 130
+    except BrokenPipeError:                 # the reader went away (| head): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as e:
         sys.stderr.write(f"{PROG}: error: could not write {e.filename or ''}: {e.strerror or e}\n")
         return 1
+    finally:
+        warnings.formatwarning = formatwarning
     return 0
 
 

@@ -1,0 +1,121 @@
+"""Bad or meaningless input: refused in one line before any work, or computed and warned about."""
+
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from flexarm import modal
+from flexarm.arm import Formulation, ModelWarning, ParameterError, Response, cases
+from flexarm.arm.errors import ModelWarning as ModelWarningFromErrors
+from flexarm.cli import main
+
+
+def cli(*argv, **kwargs):
+    return subprocess.run([sys.executable, "-m", "flexarm", *argv], capture_output=True, text=True, **kwargs)
+
+
+@pytest.mark.parametrize("dt", [1e-9, 1e-300, 5e-324])
+def test_a_run_that_cannot_fit_in_memory_is_refused_with_the_figure(dt):
+    with pytest.raises(ParameterError) as e:
+        modal.solve("case5", dt=dt)
+    assert e.value.name == "dt" and "GiB" in str(e.value) and "steps" in str(e.value)
+
+
+def test_a_time_step_past_the_lowest_mode_is_warned_about():
+    with pytest.warns(ModelWarning, match="lowest mode"):
+        modal.solve("case5", n_modes=2, dt=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        modal.solve("case3", n_modes=2, dt=0.01)               # 30 steps a period: no warning
+
+
+def test_deflections_past_the_small_deflection_range_are_warned_about(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text("[[segment]]\nuntil = 1.0\nalpha_rate = 1e4\n")
+    with pytest.warns(ModelWarning, match="small-deflection"):
+        modal.solve(path, n_modes=2)
+    p = cli("run", str(path), "--modes", "2")
+    assert p.returncode == 0 and p.stderr.count("\n") == 1 and p.stderr.startswith("flexarm: warning: the tip")
+
+
+def test_formulation_switches_flipped_twice_are_refused():
+    for spec in ("paper+E1+E1", "consistent-E2-E2"):
+        with pytest.raises(ParameterError) as e:
+            Formulation.parse(spec)
+        assert "more than once" in str(e.value)
+
+
+def test_a_closed_pipe_ends_quietly():
+    p = subprocess.run(f"'{sys.executable}' -m flexarm cases | head -1", shell=True, capture_output=True, text=True)
+    assert p.stdout.startswith("case1") and p.stderr == ""
+
+
+def test_cli_errors_name_the_flag():
+    p = cli("run", "case1", "--modes", "0")
+    assert p.returncode == 2 and p.stderr.startswith("flexarm: error: --modes = 0")
+    p = cli("run", "case1", "--solver", "fem", "--elements", "9999")
+    assert p.returncode == 2 and p.stderr.startswith("flexarm: error: --elements = 9999")
+
+
+def test_an_interrupt_prints_one_line_and_exits_130(monkeypatch, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(modal, "solve", interrupted)
+    assert main(["run", "case1"]) == 130
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize("text, named", [
+    ("# flexarm\nt,v_tip,w_tip,v_mass,w_mass\n", "data"),
+    ("t,v_tip,w_tip,v_mass,w_mass\n0,1,2\n", "data"),
+    ("t,v_tip,w_tip,v_mass,w_mass\n0,1,2,3,x\n", "data"),
+    ("# dt = {bad\nt,v_tip,w_tip,v_mass,w_mass\n0,1,2,3,4\n", "line 1"),
+    ("time,v\n0,1\n", "header"),
+])
+def test_a_file_that_is_not_a_response_is_refused(tmp_path, text, named):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError) as e:
+            Response.from_csv(path)
+    assert str(path) in e.value.name and named in e.value.name
+
+
+def test_writing_names_the_users_path_and_keeps_read_only_files(tmp_path):
+    r = modal.solve("case5", n_modes=1, dt=0.02)
+    with pytest.raises(FileNotFoundError) as e:
+        r.to_csv(tmp_path / "nodir" / "r.csv")
+    assert e.value.filename == str(tmp_path / "nodir" / "r.csv")
+    kept = tmp_path / "kept.csv"
+    kept.write_text("precious")
+    os.chmod(kept, 0o444)
+    with pytest.raises(PermissionError):
+        r.to_csv(kept)
+    assert kept.read_text() == "precious"
+
+
+def test_the_csv_is_plain_and_exact(tmp_path):
+    r = modal.solve("case5", n_modes=2, dt=0.01)
+    path = r.to_csv(tmp_path / "r.csv")
+    lines = path.read_text().splitlines()
+    assert "," not in lines[0] and "0.01," in lines[lines.index("t,v_tip,w_tip,v_mass,w_mass") + 2]
+    data = np.loadtxt(path, delimiter=",", skiprows=lines.index("t,v_tip,w_tip,v_mass,w_mass") + 1)
+    assert np.array_equal(data[:, 0], r.t) and np.array_equal(data[:, 2], r.tip_w)
+    assert ModelWarning is ModelWarningFromErrors
+
+
+def test_the_summary_counts_steps_not_samples(capsys):
+    assert main(["run", "case5", "--modes", "1", "--dt", "0.01"]) == 0
+    assert capsys.readouterr().out.startswith("case5: 1200 steps to t = 12 s")
+
+
+def test_a_case_given_as_a_toml_path_runs_through_the_api(tmp_path):
+    path = tmp_path / "Mine.TOML"
+    path.write_text("[[segment]]\nuntil = 0.2\nalpha_rate = 0.5\n")
+    assert modal.solve(path, n_modes=1, dt=0.01).params.case.t_end == 0.2
+    assert cases.get(str(path)).t_end == 0.2
