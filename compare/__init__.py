@@ -1,4 +1,4 @@
-"""Runs both discretizations, measures their agreement and convergence, and draws the figures.
-
-compare is the one layer that imports both :mod:`flexarm.modal` and :mod:`flexarm.fem`.
+"""The comparison layer: for now the figures (:mod:`~flexarm.compare.plots`) and the agreement
+thresholds between the two discretizations (:mod:`~flexarm.compare.thresholds`); the studies
+that run both solvers (sweeps, convergence, errata) are built here on them.
 """

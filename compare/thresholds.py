@@ -1,6 +1,6 @@
 """Agreement thresholds between the two discretizations: set from measured errors, in one place.
 
-Shared by the tests and by ``flexarm compare --check``. Each entry is the largest allowed
+Read by the tests (and, with the comparison studies, by ``flexarm compare --check``). Each entry is the largest allowed
 relative difference of the tip deflections, max |modal - fem| / max |fem| over the run and
 over v and w, for the stated discretizations; the comment gives the value measured when it
 was set and the margin.

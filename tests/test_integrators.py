@@ -16,10 +16,10 @@ class LinearSystem(System):
     """M x'' + C x' + K(t) x + F(t) = 0 for the driver: constant M, C; K and F may switch at t_b.
 
     breaks: declared to the driver (False hides the switch, to show what that costs);
-    jumps: {t: dv} velocity jumps.
+    velocity_jumps: {t: dv}.
     """
 
-    def __init__(self, M, C, K, F=None, t_b=None, K_after=None, F_after=None, breaks=True, jumps=None):
+    def __init__(self, M, C, K, F=None, t_b=None, K_after=None, F_after=None, breaks=True, velocity_jumps=None):
         self.M, self.C, self.K = (np.asarray(a, float) for a in (M, C, K))
         self.n_dof = len(self.M)
         self.F = np.zeros(self.n_dof) if F is None else np.asarray(F, float)
@@ -27,7 +27,7 @@ class LinearSystem(System):
         self.K_after = self.K if K_after is None else np.asarray(K_after, float)
         self.F_after = self.F if F_after is None else np.asarray(F_after, float)
         self.breaks = (t_b,) if (t_b is not None and breaks) else ()
-        self._jumps = jumps or {}
+        self._jumps = velocity_jumps or {}
         self.jump_times = tuple(self._jumps)
 
     def operators(self, t, left=None):
@@ -116,7 +116,7 @@ def test_second_order_across_a_break_and_first_order_without_it(name):
 
 @pytest.mark.parametrize("name", SCHEMES)
 def test_velocity_jump_applied_and_restarted(name):
-    sys_ = gyroscopic_pair(t_b=1.0, jumps={1.0: [0.5, -0.25]})
+    sys_ = gyroscopic_pair(t_b=1.0, velocity_jumps={1.0: [0.5, -0.25]})
     p1, p2, errors = observed_order(sys_, SCHEMES[name], DTS, 2.5, [0.1, -0.2], [0.3, 0.0])
     assert 1.9 < p1 < 2.1 and 1.9 < p2 < 2.1
     no_jump = gyroscopic_pair(t_b=1.0).exact(2.5, np.array([0.1, -0.2]), np.array([0.3, 0.0]))
@@ -125,7 +125,7 @@ def test_velocity_jump_applied_and_restarted(name):
 
 @pytest.mark.parametrize("name", SCHEMES)
 def test_transition_and_direct_kernels_agree_to_round_off(name):
-    sys_ = gyroscopic_pair(t_b=0.77, K_after=[[12.0, 0.5], [0.3, 10.0]], jumps={0.77: [0.1, 0.2]})
+    sys_ = gyroscopic_pair(t_b=0.77, K_after=[[12.0, 0.5], [0.3, 10.0]], velocity_jumps={0.77: [0.1, 0.2]})
     _, a = run(sys_, SCHEMES[name], 0.01, 2.0, [0.1, -0.2], [0.3, 0.0], kernel="transition")
     t, b = run(sys_, SCHEMES[name], 0.01, 2.0, [0.1, -0.2], [0.3, 0.0], kernel="direct")
     assert len(t) == 201 and np.isclose(t[77], 0.77)
