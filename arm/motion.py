@@ -8,6 +8,7 @@ At a knot the motion has two one-sided values; ``left`` selects the limit from b
 """
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -122,7 +123,7 @@ class Profile:
             q, dq, ddq = q + step * tau * integral, dq + step * frac, ddq + step * slope / tau
         return q, dq, ddq
 
-    @property
+    @cached_property
     def breaks(self):
         """Times after t = 0 where the rate or the acceleration is discontinuous, or a ramp
         begins or ends."""
@@ -130,7 +131,7 @@ class Profile:
                  if self.rate_steps[i] != 0.0 or self.accel[i] != self.accel[i - 1]]
         return tuple(sorted(set(knots) | {t for a, b in self.ramp_intervals for t in (a, b) if t > 0.0}))
 
-    @property
+    @cached_property
     def ramp_intervals(self):
         """The cosine ramps as ((start, end), ...) (s)."""
         return tuple((t0, t0 + tau) for t0, tau, _ in self.ramps)
@@ -202,7 +203,7 @@ class Motion:
         return Kinematics(*self.s.evaluate(t, left), *self.alpha.evaluate(t, left),
                           *self.theta.evaluate(t, left))
 
-    @property
+    @cached_property
     def rate_steps(self):
         """Rate steps by time: {t: (d_s, d_alpha, d_theta)} (the impulses of E6)."""
         out = {}
@@ -212,13 +213,13 @@ class Motion:
                     out.setdefault(t, [0.0, 0.0, 0.0])[n] = step
         return {t: tuple(v) for t, v in sorted(out.items())}
 
-    @property
+    @cached_property
     def breaks(self):
         """Times after 0 where a rate or an acceleration is discontinuous or a ramp begins or
         ends, sorted."""
         return tuple(sorted(set(self.s.breaks) | set(self.alpha.breaks) | set(self.theta.breaks)))
 
-    @property
+    @cached_property
     def ramp_intervals(self):
         """Every coordinate's cosine ramps as ((start, end), ...) (s), sorted."""
         return tuple(sorted(set(self.s.ramp_intervals) | set(self.alpha.ramp_intervals)

@@ -9,7 +9,7 @@ from tqdm.auto import tqdm
 
 from ..timestep.driver import KERNELS, count_steps, integrate
 from ..timestep.frozen import check_central_difference
-from .errors import ModelWarning, ParameterError
+from .errors import ModelWarning, ParameterError, integer_in
 from .response import Response
 
 #: Bytes of memory per step of a run: the time and four observations, three copies of each
@@ -28,14 +28,16 @@ def _memory():
     return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
-def check_cost(spec, system):
-    """Refuse, before any work, a run whose output cannot fit in memory; return its step count."""
+def check_cost(spec, system, every=1):
+    """Refuse, before any work, a run whose output (every ``every``-th step) cannot fit in memory;
+    return its step count."""
     steps = count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
-    need, have = steps * BYTES_PER_STEP, _memory()
+    need, have = steps / every * BYTES_PER_STEP, _memory()
     if need > 0.5 * have:
         raise ParameterError("dt", spec.dt, f"a step that gives a run that fits in memory: t_end = "
                              f"{spec.case.t_end:g} s takes {steps:.3g} steps, whose output needs "
-                             f"{need / 2**30:.3g} GiB, more than half of this machine's {have / 2**30:.3g} GiB")
+                             f"{need / 2**30:.3g} GiB, more than half of this machine's {have / 2**30:.3g} GiB "
+                             "(a larger dt, a shorter run, or keeping every k-th step, every=k or --out-every k)")
     return int(steps)
 
 
@@ -55,12 +57,12 @@ def check_model(spec, response):
                       f"mode (about {period:.3g} s): the response is not resolved in time", ModelWarning, stacklevel=3)
     tip = float(np.max(np.hypot(response.tip_v, response.tip_w)))
     if tip > SMALL_DEFLECTION * arm.L:
-        warnings.warn(f"the tip deflects by {tip:.3g} m, {tip / arm.L:.0%} of the arm's length: past "
-                      f"{SMALL_DEFLECTION:.0%} the small-deflection model does not describe it", ModelWarning,
+        warnings.warn(f"the tip deflects by {tip:.3g} m, {100 * tip / arm.L:.3g} % of the arm's length: past "
+                      f"{100 * SMALL_DEFLECTION:g} % the small-deflection model does not describe it", ModelWarning,
                       stacklevel=3)
 
 
-def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False):
+def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False, every=1):
     """Integrate a discretized case and return its Response.
 
     Parameters
@@ -79,6 +81,9 @@ def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False):
     kernel : {'auto', 'transition', 'direct'}
     progress : bool
         Show a progress bar (tqdm, on stderr) once the run has taken 2 s.
+    every : int
+        Keep every ``every``-th step in the Response (and t = 0 and the end): its memory shrinks
+        by that factor, the steps and their numbers do not change.
 
     Returns
     -------
@@ -86,14 +91,15 @@ def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False):
     """
     if kernel not in ("auto",) + KERNELS:
         raise ParameterError("kernel", kernel, "auto, " + " or ".join(KERNELS))
+    every = integer_in("every", every, 1, 10**12)
     scheme = spec.scheme() if scheme is None else scheme
-    steps = check_cost(spec, system)
+    steps = check_cost(spec, system, every)
     if scheme.explicit:
         check_central_difference(spec.dt, system.highest_frequency(spec.dt), system.resolution, system.limit_scaling)
     x0, v0 = system.initial_state()
     with tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
         t, Y = integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, observe or system.observe, kernel,
-                         bar.update)
+                         bar.update, every)
     response = Response(t, *Y.T, params=spec)
     check_model(spec, response)
     return response

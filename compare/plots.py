@@ -18,25 +18,62 @@ def save(fig, path):
     return path
 
 
-def response(responses, title=""):
-    """Tip v and w (mm) against t (s) for one or more Responses, labelled by their params."""
+GRID = dict(color="0.88", lw=0.6)      # solid: PostScript has no transparency
+
+
+def title(spec):
+    """A run's settings in one line: case and its options, solver, formulation, integrator, dt."""
+    case = spec.case
+    steps = [f"ramp {case.ramp:g} s"] if case.ramp else ["rate steps"] if case.motion.rate_steps else []
+    options = steps + [f"{case.start} start", "beam weight" if case.beam_weight else "weightless beam"]
+    return (f"{case.name} ({', '.join(options)}): {spec.solver} {spec.resolution}, {spec.formulation}, "
+            f"{spec.integrator}, dt = {spec.dt:g} s")
+
+
+def response(responses, title_=None):
+    """Deflections against time for one or more Responses of one case: tip v, tip w, under the
+    mass, and the prescribed motion (s, alpha, theta) in a panel below.
+
+    The Yau-Fung validation is drawn non-dimensional, as the paper does: u = v/L against
+    T = t / (L^2 sqrt(rho A / EI_z)). Labels name what differs between the responses; the
+    title says the rest (default: the first response's settings).
+    """
     if not isinstance(responses, (list, tuple)):
         responses = [responses]
-    fig = Figure(figsize=(8, 5.5), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
+    spec = responses[0].params
+    case = spec.case
+    yau_fung = case.name == "yau-fung"
+    L = case.arm.L
+    tau0 = L**2 * (case.arm.rho_A / case.arm.EI_z) ** 0.5
+    time_scale, length_scale = (1 / tau0, 1 / L) if yau_fung else (1.0, 1e3)
+    unit = "u = v/L" if yau_fung else "mm"
+    fig = Figure(figsize=(8, 8), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True, height_ratios=(3, 3, 3, 2))
+    differing = [k for k in ("solver", "formulation", "integrator", "dt", "moving")
+                 if len({str(getattr(r.params, k)) for r in responses}) > 1]
     for r in responses:
-        p = r.params
-        label = f"{p.case.name}, {p.solver}, {p.formulation}, {p.integrator}" if p is not None else ""
-        axes[0].plot(r.t, 1e3 * r.tip_v, lw=1, label=label)
-        axes[1].plot(r.t, 1e3 * r.tip_w, lw=1, label=label)
-    axes[0].set_ylabel("tip v (mm)\nhorizontal plane")
-    axes[1].set_ylabel("tip w (mm)\nvertical plane")
-    axes[1].set_xlabel("t (s)")
+        t = r.t * time_scale
+        label = ", ".join(f"{getattr(r.params, k)}" for k in differing) or None
+        axes[0].plot(t, length_scale * r.tip_v, lw=1, label=label)
+        axes[1].plot(t, length_scale * r.tip_w, lw=1, label=label)
+        axes[2].plot(t, length_scale * r.mass_v, lw=1, label=f"v {label or ''}".strip())
+        axes[2].plot(t, length_scale * r.mass_w, lw=1, ls="--", label=f"w {label or ''}".strip())
+    axes[0].set_ylabel(f"tip v ({unit})\nhorizontal plane")
+    axes[1].set_ylabel(f"tip w ({unit})\nvertical plane")
+    axes[2].set_ylabel(f"under the mass\n({unit})")
+    kin = case.motion.evaluate(responses[0].t)
+    t = responses[0].t * time_scale
+    motion = axes[3]
+    motion.plot(t, kin.s, color="k", lw=1, label="s (m)")
+    motion.plot(t, kin.alpha, color="C3", lw=1, label="alpha (rad)")
+    motion.plot(t, kin.theta, color="C2", lw=1, label="theta (rad)")
+    motion.set_ylabel("prescribed\nmotion")
+    motion.set_xlabel("T = t / (L^2 sqrt(rho A / EI_z))" if yau_fung else "t (s)")
     for ax in axes:
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
+        ax.grid(**GRID)
+    for ax in (axes[0], axes[2], axes[3]) if differing else (axes[2], axes[3]):
+        ax.legend(fontsize=7, loc="upper right", framealpha=1.0)
+    fig.suptitle(title(spec) if title_ is None else title_, fontsize=9)
     return fig
 
 
@@ -48,8 +85,8 @@ def spectral_radius(dt, rho, critical=None):
     ax.axhline(1.0, color="k", lw=0.8, ls=":")
     if critical is not None:
         ax.axvline(critical, color="C3", lw=0.8, ls="--", label=f"critical dt = {critical:.4f} s")
-        ax.legend()
+        ax.legend(framealpha=1.0)
     ax.set_xlabel("dt (s)")
     ax.set_ylabel("spectral radius")
-    ax.grid(alpha=0.3)
+    ax.grid(**GRID)
     return fig

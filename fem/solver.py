@@ -49,24 +49,26 @@ def snapshot_times(system, dt, interval):
     return t[k > np.concatenate([[-1], k[:-1]])]
 
 
-def run(spec, snapshots=None, kernel="auto", progress=False):
+def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     """Run a fem :class:`~flexarm.arm.RunSpec`; with ``snapshots`` (s), keep the deflected arm
     every this many seconds (``Response.snapshots``)."""
     if spec.solver != "fem":
         raise ParameterError("spec.solver", spec.solver, "fem (run it with flexarm.run)")
+    if snapshots is not None and every != 1:
+        raise ParameterError("every", every, "1 with snapshots (they are picked from every step)")
     if snapshots is not None:
         snapshots = checked("snapshots", snapshots, lambda v: spec.dt <= v <= spec.case.t_end,
                             f"an output interval from dt = {spec.dt:g} s to t_end = {spec.case.t_end:g} s")
     fem_system = system(spec)
     if snapshots is None:
-        return run_system(spec, fem_system, kernel=kernel, progress=progress)
+        return run_system(spec, fem_system, kernel=kernel, progress=progress, every=every)
     recorder = FieldRecorder(fem_system, snapshot_times(fem_system, spec.dt, snapshots))
     response = run_system(spec, fem_system, observe=recorder, kernel=kernel, progress=progress)
     return replace(response, snapshots=recorder.snapshots())
 
 
 def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False):
+          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1):
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -79,8 +81,8 @@ def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="ne
         Last/first element length, 1e-3 to 1e3 (1: uniform; > 1 refines towards the root).
     snapshots : float, optional
         Keep the deflected arm every this many seconds (``Response.snapshots``).
-    dt, formulation, integrator, moving, rho_inf, kernel, progress
-        As :func:`flexarm.modal.solve`. Central difference is allowed, with a stability
+    dt, formulation, integrator, moving, rho_inf, kernel, progress, every
+        As :func:`flexarm.modal.solve` (``every`` > 1 not with snapshots). Central difference is allowed, with a stability
         limit that shrinks like the element size squared.
 
     Returns
@@ -90,7 +92,7 @@ def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="ne
     """
     spec = RunSpec(case, "fem", n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
                    integrator=integrator, rho_inf=rho_inf, moving=moving)
-    return run(spec, snapshots, kernel, progress)
+    return run(spec, snapshots, kernel, progress, every)
 
 
 def frequencies(case, t, n_elements=32, formulation="consistent", moving="mass"):

@@ -11,16 +11,16 @@ def system(spec):
     return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving)
 
 
-def run(spec, kernel="auto", progress=False):
+def run(spec, kernel="auto", progress=False, every=1):
     """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response (``progress``: a progress
     bar on stderr for a run that takes more than 2 s)."""
     if spec.solver != "modal":
         raise ParameterError("spec.solver", spec.solver, "modal (run it with flexarm.run)")
-    return run_system(spec, system(spec), kernel=kernel, progress=progress)
+    return run_system(spec, system(spec), kernel=kernel, progress=progress, every=every)
 
 
 def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, kernel="auto", progress=False):
+          rho_inf=None, kernel="auto", progress=False, every=1):
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -42,6 +42,8 @@ def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmar
         How the driver steps (the numbers agree to round-off).
     progress : bool
         Show a progress bar (stderr) once the run has taken 2 s.
+    every : int
+        Keep every ``every``-th step in the Response (memory shrinks by that factor).
 
     Returns
     -------
@@ -59,7 +61,7 @@ def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmar
     """
     spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
                    rho_inf=rho_inf, moving=moving)
-    return run(spec, kernel, progress)
+    return run(spec, kernel, progress, every)
 
 
 def frequencies(case, t, n_modes=5, formulation="consistent", moving="mass"):

@@ -10,7 +10,6 @@ import pytest
 
 from flexarm import modal
 from flexarm.arm import Formulation, ModelWarning, ParameterError, Response, cases
-from flexarm.arm.errors import ModelWarning as ModelWarningFromErrors
 from flexarm.cli import main
 
 
@@ -106,7 +105,6 @@ def test_the_csv_is_plain_and_exact(tmp_path):
     assert "," not in lines[0] and "0.01," in lines[lines.index("t,v_tip,w_tip,v_mass,w_mass") + 2]
     data = np.loadtxt(path, delimiter=",", skiprows=lines.index("t,v_tip,w_tip,v_mass,w_mass") + 1)
     assert np.array_equal(data[:, 0], r.t) and np.array_equal(data[:, 2], r.tip_w)
-    assert ModelWarning is ModelWarningFromErrors
 
 
 def test_the_summary_counts_steps_not_samples(capsys):
@@ -119,3 +117,25 @@ def test_a_case_given_as_a_toml_path_runs_through_the_api(tmp_path):
     path.write_text("[[segment]]\nuntil = 0.2\nalpha_rate = 0.5\n")
     assert modal.solve(path, n_modes=1, dt=0.01).params.case.t_end == 0.2
     assert cases.get(str(path)).t_end == 0.2
+
+
+@pytest.mark.parametrize("suffix", ["png", "eps", "svg"])
+def test_plots_are_written_without_a_warning(tmp_path, suffix):
+    path = tmp_path / f"r.{suffix}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["run", "case2", "--modes", "2", "--dt", "0.01", "--ramp", "0.5", "--plot", str(path)]) == 0
+    assert path.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("solver", ["modal", "fem"])
+def test_keeping_every_kth_step_keeps_the_same_numbers(solver):
+    """every=k thins the output (t = 0, every k-th step, the last), not the steps: the kept
+    samples equal the full run's to the last bit."""
+    import flexarm
+    from flexarm.arm import RunSpec
+    spec = RunSpec("case3", solver, **({"n_modes": 3} if solver == "modal" else {"n_elements": 4}), dt=2e-3)
+    full, thin = flexarm.run(spec), flexarm.run(spec, every=7)
+    index = np.unique(np.concatenate([np.arange(0, len(full.t), 7), [len(full.t) - 1]]))
+    assert np.array_equal(thin.t, full.t[index]) and np.array_equal(thin.tip_w, full.tip_w[index])
+    assert np.array_equal(thin.mass_v, full.mass_v[index])

@@ -100,7 +100,7 @@ def times(t_end, dt, breaks=(), min_steps=()):
     return np.concatenate([np.zeros(1)] + [t[1:] for _, t in grid(t_end, dt, breaks, min_steps)])
 
 
-def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progress=None):
+def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progress=None, every=1):
     """Integrate a :class:`System` from (x0, v0) at t = 0 to t_end with a scheme.
 
     Parameters
@@ -117,11 +117,14 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     kernel : {'auto', 'transition', 'direct'}
     progress : callable, optional
         ``progress(n)`` after every chunk of n steps (a tqdm bar's ``update``).
+    every : int
+        Observe every ``every``-th step only (and t = 0 and the last): the output, and so the
+        memory, shrinks by that factor; the steps do not change.
 
     Returns
     -------
     t : ndarray, shape (nt,)
-        The times of :func:`times`.
+        The times of :func:`times` (every ``every``-th of them).
     Y : ndarray, shape (nt, k)
         The observations.
 
@@ -135,15 +138,21 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     if kernel not in KERNELS:
         raise ParameterError("kernel", kernel, "auto, transition or direct")
     x, v = np.asarray(x0, float), np.asarray(v0, float)
-    if 0.0 in system.jump_times:
+    jump_times = set(system.jump_times)
+    if 0.0 in jump_times:
         v = v + system.velocity_jump(0.0, x)
     t_out, out = [np.zeros(1)], [observe(np.zeros(1), np.zeros(1, bool), x[None])]
-    for h, t in grid(t_end, dt, system.breaks, system.min_steps):
+    segments = grid(t_end, dt, system.breaks, system.min_steps)
+    last, first = sum(len(t) - 1 for _, t in segments), 0
+    for h, t in segments:
         left = np.zeros(len(t), bool)
         left[-1] = True
-        x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress)
-        t_out.append(t[1:])
-        if t[-1] in system.jump_times and t[-1] < t_end:
+        index = first + np.arange(1, len(t))                  # the steps' numbers, from 1
+        kept = (index % every == 0) | (index == last) if every > 1 else None
+        x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress, kept)
+        t_out.append(t[1:] if kept is None else t[1:][kept])
+        first += len(t) - 1
+        if t[-1] in jump_times and t[-1] < t_end:
             v = v + system.velocity_jump(t[-1], x)
     return np.concatenate(t_out), np.concatenate(out)
 
@@ -152,9 +161,10 @@ def _col(x):
     return np.asarray(x, float)[None, :, None]
 
 
-def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=None):
+def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=None, kept=None):
     """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
-    observations at t[1:] to ``out`` chunk by chunk and return (x, v) at t[-1]."""
+    observations at t[1:] (where ``kept``, bool (len(t) - 1,), if given) to ``out`` chunk by
+    chunk and return (x, v) at t[-1]."""
     n_steps, n = len(t) - 1, system.n_dof
     state = scheme.start(system.operators(t[:1], left[:1]), h, _col(x), _col(v))
     d = scheme.n_state * n
@@ -175,7 +185,11 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
             bad = int(np.argmin(np.isfinite(X).all(axis=1)))
             raise NonFiniteError(t[i0 + 1 + bad], "the displacements overflowed; the time step may "
                                  "be unstable for this integrator, or the system diverges")
-        out.append(observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X))
+        if kept is None:
+            out.append(observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X))
+        else:
+            keep = kept[i0:i1]
+            out.append(observe(t[i0 + 1:i1 + 1][keep], left[i0 + 1:i1 + 1][keep], X[keep]))
         ops.release()                       # its memory serves the next chunk
         del ops
         if progress is not None:

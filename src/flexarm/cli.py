@@ -65,16 +65,19 @@ def cmd_run(args):
             if value is not None:
                 raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
         from . import modal
-        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, progress=True, **common)
+        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, progress=True,
+                               every=args.out_every, **common)
     else:
         if args.modes is not None:
             raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
         from . import fem
         snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
         response = fem.solve(case, n_elements=32 if args.elements is None else args.elements,
-                             snapshots=snapshots, progress=True, **common)
+                             snapshots=snapshots, progress=True, every=args.out_every, **common)
     from .compare import plots
-    print(f"{case.name}: {len(response.t) - 1} steps to t = {response.t[-1]:g} s; "
+    count = (f"{len(response.t) - 1} steps" if args.out_every == 1
+             else f"{len(response.t)} samples (every {args.out_every}th step)")
+    print(f"{case.name}: {count} to t = {response.t[-1]:g} s; "
           f"max |tip v| = {np.max(np.abs(response.tip_v)):.6g} m, max |tip w| = {np.max(np.abs(response.tip_w)):.6g} m")
     if case.name == "yau-fung":
         L = case.arm.L
@@ -85,9 +88,7 @@ def cmd_run(args):
         response.to_csv(out)
         print(f"wrote {out}")
     if plot:
-        p = response.params
-        plots.save(plots.response(response, f"{case.name}: {p.solver}, {p.formulation}, "
-                                            f"{p.integrator}, dt = {p.dt:g} s"), plot)
+        plots.save(plots.response(response), plot)
         print(f"wrote {plot}")
     if xdmf:
         from .fem import write_xdmf
@@ -139,22 +140,29 @@ def parser():
 
     s = sub.add_parser("run", help="run one case and write its response")
     s.add_argument("case", help="a registered case (flexarm cases) or a .toml case file")
-    s.add_argument("--solver", choices=("modal", "fem"), default="modal")
-    s.add_argument("--modes", type=int, help="modes per direction (modal, default 5)")
-    s.add_argument("--elements", type=int, help="Hermite elements (fem, default 32)")
-    s.add_argument("--dt", type=float, default=1e-3, help="largest time step (s), default 0.001")
+    s.add_argument("--solver", choices=("modal", "fem"), default="modal",
+                   help="modal: the paper's assumed modes (default); fem: the independent Hermite-beam FEM")
+    s.add_argument("--modes", type=int, help="modes per direction, 1 to 40 (modal, default 5)")
+    s.add_argument("--elements", type=int, help="Hermite elements, 1 to 512 (fem, default 32)")
+    s.add_argument("--dt", type=float, default=1e-3,
+                   help="largest time step (s), 0 < dt <= the case's end time; default 0.001")
     s.add_argument("--formulation", default="consistent",
                    help="paper, consistent, or a preset with switches: paper+E1+E4, consistent-E5")
-    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark",
+                   help="newmark (default, unconditionally stable), generalized-alpha (damps the highest "
+                   "frequencies) or central-difference (the paper's; refused past its stability limit)")
     s.add_argument("--rho-inf", type=float, help="generalized-alpha's rho_inf in [0, 1] (default 0.9)")
-    s.add_argument("--moving", choices=("mass", "load"), default="mass")
-    s.add_argument("--ramp", type=float, nargs="?", const=0.5, metavar="TAU",
-                   help="replace rate steps by cosine ramps of TAU s (0.5 if no value)")
+    s.add_argument("--moving", choices=("mass", "load"), default="mass",
+                   help="the moving mass (default), or its weight alone: a moving load")
+    s.add_argument("--ramp", type=float, metavar="TAU",
+                   help="replace the case's rate steps by cosine ramps of TAU s (at least 1e-6; 0.5 is usual)")
     s.add_argument("--start", choices=cases.STARTS,
                    help="straight (the paper's) or static (the sag under gravity); default: the case's")
     s.add_argument("--beam-weight", action=argparse.BooleanOptionalAction, default=None,
                    help="the arm's own weight (--no-beam-weight: a weightless arm, the mass keeps its weight)")
     s.add_argument("--out", help="write the response as CSV")
+    s.add_argument("--out-every", type=int, default=1, metavar="K",
+                   help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
     s.add_argument("--plot", help="draw tip v and w against t (" + ", ".join(PLOT_FORMATS[:3]) + ", ...)")
     s.add_argument("--xdmf", help="write the deflected arm as an XDMF time series for ParaView (fem)")
     s.add_argument("--snapshots", type=float, metavar="DT",
@@ -180,7 +188,7 @@ def parser():
 #: The API's parameter names as the command line spells them, for error messages.
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
-         "start": "--start", "snapshots": "--snapshots"}
+         "start": "--start", "snapshots": "--snapshots", "every": "--out-every"}
 
 
 def main(argv=None):
