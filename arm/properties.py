@@ -2,12 +2,18 @@
 
 from dataclasses import dataclass
 
-from .errors import nonnegative, positive
+from .errors import checked
+
+#: The largest value of each property: far past any physical arm, and small enough that no
+#: product in the equations overflows (with the motion's own limits, flexarm.arm.motion).
+LIMITS = {"E": (1e13, "Pa"), "rho": (1e5, "kg/m^3"), "A": (1e2, "m^2"), "I_y": (1e3, "m^4"),
+          "I_z": (1e3, "m^4"), "L": (1e4, "m"), "m": (1e9, "kg; 0 is a bare arm"), "g": (1e3, "m/s^2; 0 for none")}
 
 
 @dataclass(frozen=True)
 class Arm:
-    """A uniform Euler-Bernoulli arm carrying a point mass; checked when built.
+    """A uniform Euler-Bernoulli arm carrying a point mass; checked when built (each property
+    finite and at most its :data:`LIMITS`).
 
     Parameters
     ----------
@@ -38,11 +44,11 @@ class Arm:
     g: float = 9.81
 
     def __post_init__(self):
-        for name, unit in (("E", " (Pa)"), ("rho", " (kg/m^3)"), ("A", " (m^2)"),
-                           ("I_y", " (m^4)"), ("I_z", " (m^4)"), ("L", " (m)")):
-            object.__setattr__(self, name, positive(name, getattr(self, name), unit))
-        object.__setattr__(self, "m", nonnegative("m", self.m, " (kg; 0 is a bare arm)"))
-        object.__setattr__(self, "g", nonnegative("g", self.g, " (m/s^2)"))
+        for name, (high, unit) in LIMITS.items():
+            zero = name in ("m", "g")
+            ok = (lambda v: 0 <= v <= high) if zero else (lambda v: 0 < v <= high)
+            object.__setattr__(self, name, checked(name, getattr(self, name), ok,
+                                                   f"a finite number {'>=' if zero else '>'} 0 and <= {high:g} ({unit})"))
 
     @property
     def rho_A(self):

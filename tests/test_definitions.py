@@ -151,6 +151,15 @@ def test_arm_refuses_non_positive_properties(name, value):
     assert e.value.name == name and "> 0" in str(e.value)
 
 
+@pytest.mark.parametrize("name", ["E", "rho", "A", "I_y", "I_z", "L", "m", "g"])
+def test_arm_refuses_properties_past_any_physical_arm(name):
+    from flexarm.arm.properties import LIMITS
+    replace(PAPER_ARM, **{name: LIMITS[name][0]})                  # the limit itself is accepted
+    with pytest.raises(ParameterError) as e:
+        replace(PAPER_ARM, **{name: 1e300})
+    assert e.value.name == name and f"{LIMITS[name][0]:g}" in str(e.value)
+
+
 def test_mass_may_be_zero_but_not_negative():
     assert replace(PAPER_ARM, m=0.0).m == 0.0
     with pytest.raises(ParameterError) as e:
