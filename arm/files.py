@@ -14,9 +14,11 @@ def atomic_path(path):
     The directory must exist: nothing is created on the way to a write that may fail. A
     read-only file is not replaced. Errors name ``path``, not the temporary one.
     """
-    path = Path(path)
+    path = Path(os.path.realpath(path))      # a link is written through, to its target
     if not path.parent.is_dir():
         raise FileNotFoundError(errno.ENOENT, "no such directory", str(path))
+    if path.exists() and not path.is_file():
+        raise PermissionError(errno.EACCES, "not a regular file", str(path))
     if path.exists() and not path.stat().st_mode & 0o222:
         raise PermissionError(errno.EACCES, "the file is read-only", str(path))
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)

@@ -97,6 +97,9 @@ class Response:
                 if line.startswith("#"):
                     key, sep, value = line[1:].strip().partition(" = ")
                     if sep:
+                        if key in spec:
+                            raise ParameterError(f"CSV file {path}: line {number}", line.strip(),
+                                                 f"one line per key ({key} is given twice)")
                         try:
                             spec[key] = json.loads(value)
                         except json.JSONDecodeError:
@@ -113,10 +116,13 @@ class Response:
             raise ParameterError(f"CSV file {path}: data", "no rows", valid)
         try:
             data = np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2)
-        except ValueError as e:
-            raise ParameterError(f"CSV file {path}: data", str(e), valid) from None
+        except ValueError:
+            raise ParameterError(f"CSV file {path}: data", "a row that is not 5 numbers", valid) from None
         if data.shape[1] != len(COLUMNS):
             raise ParameterError(f"CSV file {path}: data", f"rows of {data.shape[1]} numbers", valid)
+        if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
+            raise ParameterError(f"CSV file {path}: data", "non-finite numbers or times not increasing",
+                                 "finite numbers at increasing times")
         params = None
         if spec:
             try:

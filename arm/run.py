@@ -12,9 +12,10 @@ from ..timestep.frozen import check_central_difference
 from .errors import ModelWarning, ParameterError, integer_in
 from .response import Response
 
-#: Bytes of memory per step of a run: the time and four observations, three copies of each
-#: while the chunks are joined. A run is refused if it needs more than half the machine's memory.
-BYTES_PER_STEP = 3 * 8 * 5
+#: Bytes of memory per kept step of a run: the time and four observations, three copies of each
+#: while the chunks are joined; and per step of the grid, its time and flag (built up front). A
+#: run is refused if it needs more than half the machine's memory.
+BYTES_PER_STEP, BYTES_PER_GRID_STEP = 3 * 8 * 5, 16
 #: The model is small-deflection: a tip deflection past this fraction of L is warned about. The
 #: paper's own cases reach 7-12 % of L with it and its validation case (Yau-Fung) 18 %, so the
 #: line sits just above what the paper itself computes with this model.
@@ -32,10 +33,10 @@ def check_cost(spec, system, every=1):
     """Refuse, before any work, a run whose output (every ``every``-th step) cannot fit in memory;
     return its step count."""
     steps = count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
-    need, have = steps / every * BYTES_PER_STEP, _memory()
+    need, have = steps / every * BYTES_PER_STEP + steps * BYTES_PER_GRID_STEP, _memory()
     if need > 0.5 * have:
         raise ParameterError("dt", spec.dt, f"a step that gives a run that fits in memory: t_end = "
-                             f"{spec.case.t_end:g} s takes {steps:.3g} steps, whose output needs "
+                             f"{spec.case.t_end:g} s takes {steps:.3g} steps, which with their output need "
                              f"{need / 2**30:.3g} GiB, more than half of this machine's {have / 2**30:.3g} GiB "
                              "(a larger dt, a shorter run, or keeping every k-th step, every=k or --out-every k)")
     return int(steps)

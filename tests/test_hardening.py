@@ -139,3 +139,58 @@ def test_keeping_every_kth_step_keeps_the_same_numbers(solver):
     index = np.unique(np.concatenate([np.arange(0, len(full.t), 7), [len(full.t) - 1]]))
     assert np.array_equal(thin.t, full.t[index]) and np.array_equal(thin.tip_w, full.tip_w[index])
     assert np.array_equal(thin.mass_v, full.mass_v[index])
+
+
+def test_thinning_does_not_hide_a_grid_that_cannot_fit_in_memory():
+    with pytest.raises(ParameterError) as e:
+        modal.solve("case3", n_modes=2, dt=1e-12, every=10**6)
+    assert e.value.name == "dt" and "GiB" in str(e.value)
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["stability", "case3", "--plot", "h.png"], "--plot"),
+    (["stability", "case3", "--dt-max", "0.5"], "--dt-max"),
+    (["stability", "--formulation", "bogus"], "--formulation"),
+    (["stability", "--modes", "3"], "--modes"),
+])
+def test_stability_refuses_options_that_cannot_act(argv, named, capsys):
+    assert main(argv) == 2
+    assert capsys.readouterr().err.startswith(f"flexarm: error: {named} = ")
+
+
+def test_outputs_are_checked_before_any_work(tmp_path, capsys):
+    kept = tmp_path / "kept.csv"
+    kept.write_text("old")
+    os.chmod(kept, 0o444)
+    assert main(["run", "case5", "--modes", "1", "--dt", "0.02", "--out", str(kept)]) == 2
+    assert capsys.readouterr().out == "" and kept.read_text() == "old"
+    device = tmp_path / "full.csv"
+    device.symlink_to("/dev/null")
+    assert main(["run", "case5", "--modes", "1", "--dt", "0.02", "--out", str(device)]) == 2
+    target, link = tmp_path / "target.csv", tmp_path / "link.csv"
+    target.write_text("old")
+    link.symlink_to(target)
+    assert main(["run", "case5", "--modes", "1", "--dt", "0.02", "--out", str(link)]) == 0
+    assert link.is_symlink() and target.read_text().startswith("# flexarm response")
+
+
+@pytest.mark.parametrize("edit, named", [
+    (lambda lines: lines[:-1] + ["12.0,nan,0,0,0"], "non-finite"),
+    (lambda lines: lines[:-2] + [lines[-1], lines[-2]], "not increasing"),
+    (lambda lines: [lines[0], "# dt = 0.5"] + lines[1:], "twice"),
+])
+def test_a_hand_edited_response_file_is_refused(tmp_path, edit, named):
+    path = modal.solve("case5", n_modes=1, dt=0.02).to_csv(tmp_path / "r.csv")
+    path.write_text("\n".join(edit(path.read_text().splitlines())) + "\n")
+    with pytest.raises(ParameterError) as e:
+        Response.from_csv(path)
+    assert named in str(e.value)
+
+
+@pytest.mark.parametrize("kwargs", [dict(dt="0.01"), dict(integrator="generalized-alpha", rho_inf="0.5")])
+def test_numbers_given_as_text_are_refused(kwargs):
+    from flexarm.arm import RunSpec
+    with pytest.raises(ParameterError):
+        RunSpec("case3", **kwargs)
+    with pytest.raises(ParameterError):
+        cases.get("case3", ramp="0.5")

@@ -49,6 +49,8 @@ def integer_in(name, value, low, high, why=""):
 def checked(name, value, ok, valid):
     """Return ``float(value)`` if it is a finite number (not a bool) with ``ok(value)``, else raise
     ParameterError with ``valid`` as the valid range."""
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(name, value, valid)
     try:
         v = float(value)
     except (TypeError, ValueError):

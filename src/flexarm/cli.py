@@ -31,12 +31,16 @@ def _output(flag, path, formats=None):
     """Refuse, before any work, an output path that cannot be written (or of an unknown format)."""
     if path is None:
         return None
-    p = Path(path)
-    if formats is not None and p.suffix.lower().lstrip(".") not in formats:
+    if formats is not None and Path(path).suffix.lower().lstrip(".") not in formats:
         raise ParameterError(flag, path, "a file name ending in ." + ", .".join(formats))
+    p = Path(os.path.realpath(path))         # a link is written through, to its target
     if p.is_dir():
         raise ParameterError(flag, path, "a file name, not a directory")
-    parent = p.parent if str(p.parent) else Path(".")
+    if p.exists() and not p.is_file():
+        raise ParameterError(flag, path, "a regular file (this is a device or another special file)")
+    if p.exists() and not p.stat().st_mode & 0o222:
+        raise ParameterError(flag, path, "a file that may be replaced (this one is read-only)")
+    parent = p.parent
     try:                                     # the write at the end is to a file beside the target
         with tempfile.TemporaryFile(dir=parent):
             pass
@@ -98,8 +102,17 @@ def cmd_run(args):
 
 def cmd_stability(args):
     plot = _output("--plot", args.plot, PLOT_FORMATS)
-    dt_max = checked("--dt-max", args.dt_max, lambda v: 0.0 < v <= 1.0, "0 < dt <= 1 s")
-    if args.case is not None:
+    dt_max = None if args.dt_max is None else checked("--dt-max", args.dt_max, lambda v: 0.0 < v <= 1.0, "0 < dt <= 1 s")
+    case_only = (("--modes", args.modes), ("--elements", args.elements), ("--solver", args.solver),
+                 ("--formulation", args.formulation), ("--moving", args.moving))
+    if args.case is None:
+        for flag, value in case_only:
+            if value is not None:
+                raise ParameterError(flag, value, "unset without a case (flexarm stability CASE ...)")
+    else:
+        for flag, value in (("--plot", args.plot), ("--dt-max", args.dt_max)):
+            if value is not None:
+                raise ParameterError(flag, value, "unset with a case (the plot is of the paper's example)")
         return _case_stability(args)
     from .compare import plots
     from .modal import stability
@@ -107,6 +120,7 @@ def cmd_stability(args):
     print(f"critical dt of the paper's central difference, single-DOF example "
           f"(m = c = c1 = 1, kp = kq = 5000, k1 = k2 = 1): {critical:.5f} s")
     if plot:
+        dt_max = 0.04 if dt_max is None else dt_max
         dt = np.linspace(dt_max / 400, dt_max, 400)
         plots.save(plots.spectral_radius(dt, stability.spectral_radius(dt), critical), plot)
         print(f"wrote {plot}")
@@ -116,13 +130,14 @@ def _case_stability(args):
     """The central-difference limit of a case's discretization over its run."""
     from . import fem, modal
     from .arm import RunSpec
-    for flag, value, solver in (("--modes", args.modes, "fem"), ("--elements", args.elements, "modal")):
-        if value is not None and args.solver == solver:
-            raise ParameterError(flag, value, f"unset with --solver {solver}")
-    resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
-    spec = RunSpec(cases.get(args.case), args.solver, formulation=args.formulation, moving=args.moving,
-                   integrator="central-difference", **resolution)
-    system = (modal if args.solver == "modal" else fem).solver.system(spec)
+    for flag, value, other in (("--modes", args.modes, "fem"), ("--elements", args.elements, "modal")):
+        if value is not None and (args.solver or "modal") == other:
+            raise ParameterError(flag, value, f"unset with --solver {other}")
+    solver = args.solver or "modal"
+    resolution = dict(n_modes=args.modes) if solver == "modal" else dict(n_elements=args.elements)
+    spec = RunSpec(cases.get(args.case), solver, formulation=args.formulation or "consistent",
+                   moving=args.moving or "mass", integrator="central-difference", **resolution)
+    system = (modal if solver == "modal" else fem).solver.system(spec)
     omega = system.highest_frequency(spec.dt)
     print(f"{spec.case.name}, {system.resolution}, {spec.formulation}: omega_max = {omega:.6g} rad/s over the run, "
           f"critical dt of central difference 2/omega_max = {2 / omega:.5g} s; flexarm run accepts "
@@ -174,13 +189,13 @@ def parser():
                        "--plot, its spectral radius against dt (paper Fig. 2). With a case: the critical dt of "
                        "central difference on that case's discretization over its run.")
     s.add_argument("case", nargs="?", help="a registered case or a .toml case file (optional)")
-    s.add_argument("--solver", choices=("modal", "fem"), default="modal", help="with a case (default modal)")
+    s.add_argument("--solver", choices=("modal", "fem"), help="with a case (default modal)")
     s.add_argument("--modes", type=int, help="with a case: modes per direction, 1 to 40 (default 5)")
     s.add_argument("--elements", type=int, help="with a case and --solver fem: elements, 1 to 512 (default 32)")
-    s.add_argument("--formulation", default="consistent", help="with a case (default consistent)")
-    s.add_argument("--moving", choices=("mass", "load"), default="mass", help="with a case (default mass)")
+    s.add_argument("--formulation", help="with a case (default consistent)")
+    s.add_argument("--moving", choices=("mass", "load"), help="with a case (default mass)")
     s.add_argument("--plot", help="draw the example's spectral radius against dt (paper Fig. 2) to this file")
-    s.add_argument("--dt-max", type=float, default=0.04, help="largest dt of the plot, 0 < dt <= 1 s (default 0.04)")
+    s.add_argument("--dt-max", type=float, help="largest dt of the plot, 0 < dt <= 1 s (default 0.04)")
     s.set_defaults(func=cmd_stability)
     return p
 
