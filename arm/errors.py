@@ -3,10 +3,9 @@ refused before any work) and a run gone non-finite (:class:`NonFiniteError`), bo
 the time-stepping machinery, which raises them too; and the warning of a run that completed
 outside the model's range (:class:`ModelWarning`)."""
 
-from ..timestep.errors import NonFiniteError, ParameterError, checked, integer_in, nonnegative, one_of, positive
+from ..timestep.errors import NonFiniteError, ParameterError, checked, integer_in, one_of, positive
 
-__all__ = ["ParameterError", "NonFiniteError", "ModelWarning", "checked", "integer_in", "nonnegative", "one_of",
-           "positive"]
+__all__ = ["ParameterError", "NonFiniteError", "ModelWarning", "checked", "integer_in", "one_of", "positive"]
 
 
 class ModelWarning(UserWarning):

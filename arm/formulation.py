@@ -73,10 +73,11 @@ class Formulation:
         preset = m.group(1) == "consistent"
         state = {f.name: preset for f in fields(cls)}
         flips = re.findall(r"([+-])(E[1-6])", m.group(2))
+        names = [name for _, name in flips]
         for sign, name in flips:
             if (sign == "+") == preset:
                 raise ParameterError("formulation", spec, valid + f" ({sign}{name} repeats the preset)")
-            if [n for _, n in flips].count(name) > 1:
+            if names.count(name) > 1:
                 raise ParameterError("formulation", spec, valid + f" ({name} flipped more than once)")
             state[name] = sign == "+"
         return cls(**state)

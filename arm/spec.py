@@ -3,7 +3,7 @@ the run, recorded with its Response, and enough to recompute it."""
 
 from dataclasses import dataclass, fields
 
-from ..timestep.schemes import INTEGRATORS, get as get_scheme
+from ..timestep.schemes import INTEGRATORS, generalized_alpha, get as get_scheme
 from . import cases
 from .cases import Case
 from .errors import ParameterError, checked, integer_in, one_of
@@ -87,29 +87,29 @@ class RunSpec:
         set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("case", cases.get(self.case))
         one_of("solver", self.solver, tuple(SOLVERS))
-        for solver, (name, default, _, _) in SOLVERS.items():
-            value = getattr(self, name)
-            if solver == self.solver:
-                set_(name, resolution(solver, default if value is None else value))
-            elif value is not None:
-                raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
+        for solver, (name, default, *_) in SOLVERS.items():
+            self._own(solver, name, default, lambda v, s=solver: resolution(s, v))
         for solver, options in SOLVER_OPTIONS.items():
             for name, (default, *_) in options.items():
-                value = getattr(self, name)
-                if solver == self.solver:
-                    set_(name, option(solver, name, default if value is None else value))
-                elif value is not None:
-                    raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
+                self._own(solver, name, default, lambda v, s=solver, n=name: option(s, n, v))
         t_end = self.case.t_end
         set_("dt", checked("dt", self.dt, lambda v: 0.0 < v <= t_end, f"0 < dt <= t_end = {t_end:g} s"))
         set_("formulation", Formulation.parse(self.formulation))
         one_of("integrator", self.integrator, INTEGRATORS)
-        if self.integrator == "generalized-alpha":
-            set_("rho_inf", checked("rho_inf", 0.9 if self.rho_inf is None else self.rho_inf,
-                                    lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"))
+        if self.integrator == "generalized-alpha":        # checked by the scheme itself
+            set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:
             raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
         one_of("moving", self.moving, MOVING)
+
+    def _own(self, solver, name, default, check):
+        """Field ``name``, an option of ``solver``: checked (or its default) for that solver, refused
+        for another."""
+        value = getattr(self, name)
+        if solver == self.solver:
+            object.__setattr__(self, name, check(default if value is None else value))
+        elif value is not None:
+            raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
 
     def __repr__(self):
         data = self.to_dict()

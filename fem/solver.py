@@ -54,9 +54,9 @@ def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     every this many seconds (``Response.snapshots``)."""
     if spec.solver != "fem":
         raise ParameterError("spec.solver", spec.solver, "fem (run it with flexarm.run)")
-    if snapshots is not None and every != 1:
-        raise ParameterError("every", every, "1 with snapshots (they are picked from every step)")
     if snapshots is not None:
+        if every != 1:
+            raise ParameterError("every", every, "1 with snapshots (they are picked from every step)")
         snapshots = checked("snapshots", snapshots, lambda v: spec.dt <= v <= spec.case.t_end,
                             f"an output interval from dt = {spec.dt:g} s to t_end = {spec.case.t_end:g} s")
     fem_system = system(spec)

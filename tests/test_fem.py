@@ -256,10 +256,10 @@ def test_fem_central_difference_within_its_limit_matches_newmark():
 
 def test_the_largest_mesh_is_within_its_round_off_floor():
     """MAX_ELEMENTS is where skfem's global-monomial Hermite basis still keeps the tip deflection:
-    Yau-Fung at 512 against 128 elements, measured 6.4e-6 (1.5e-4 at 1024); bound 2e-5 (3x)."""
+    Yau-Fung at 512 against 128 elements, measured 6.4e-6 (1.5e-4 at 1024); bound 1.3e-5 (2x)."""
     from flexarm.arm.spec import MAX_ELEMENTS
     coarse, fine = (fem.solve("yau-fung", n_elements=n, dt=0.01) for n in (128, MAX_ELEMENTS))
-    assert np.abs(fine.tip_v - coarse.tip_v).max() < 2e-5 * np.abs(coarse.tip_v).max()
+    assert np.abs(fine.tip_v - coarse.tip_v).max() < 1.3e-5 * np.abs(coarse.tip_v).max()
     with pytest.raises(ParameterError) as e:
         fem.solve("yau-fung", n_elements=MAX_ELEMENTS + 1)
     assert e.value.name == "n_elements" and "round-off" in str(e.value)

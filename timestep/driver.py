@@ -14,8 +14,6 @@ the time loop is one matrix-vector product per step. ``direct``: the scheme is a
 step by step (large or banded systems).
 """
 
-import math
-
 import numpy as np
 
 from .errors import NonFiniteError, ParameterError
@@ -70,15 +68,25 @@ class System:
         raise NotImplementedError
 
 
+def _segments(t_end, dt, breaks, min_steps):
+    """The segments' edges (k + 1,) and step counts (k,), floats (inf where dt is too small)."""
+    edges = np.array([0.0] + sorted(b for b in set(breaks) if 0.0 < b < t_end) + [float(t_end)])
+    with np.errstate(over="ignore"):
+        n = np.maximum(1.0, np.ceil(np.diff(edges) / dt - 1e-9))
+    for lo, hi, k in min_steps:
+        inside = (edges[:-1] >= lo) & (edges[1:] <= hi)
+        n[inside] = np.maximum(n[inside], k)
+    return edges, n
+
+
 def grid(t_end, dt, breaks=(), min_steps=()):
     """Per segment between breaks, (h, t): t of shape (n_steps + 1,), uniform steps h <= dt.
 
     min_steps: ``(a, b, n)``: a segment inside [a, b] gets at least n steps.
     """
-    edges = [0.0] + sorted(b for b in set(breaks) if 0.0 < b < t_end) + [float(t_end)]
+    edges, steps = _segments(t_end, dt, breaks, min_steps)
     out = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        n = max([1, math.ceil((b - a) / dt - 1e-9)] + [k for lo, hi, k in min_steps if lo <= a and b <= hi])
+    for a, b, n in zip(edges[:-1].tolist(), edges[1:].tolist(), steps.astype(int).tolist()):
         h = (b - a) / n
         t = a + h * np.arange(n + 1)
         t[-1] = b
@@ -89,10 +97,7 @@ def grid(t_end, dt, breaks=(), min_steps=()):
 def count_steps(t_end, dt, breaks=(), min_steps=()):
     """The number of steps of :func:`grid` (a float: inf if dt is too small to count them), without
     building it."""
-    edges = np.array([0.0] + sorted(b for b in set(breaks) if 0.0 < b < t_end) + [float(t_end)])
-    with np.errstate(over="ignore"):
-        n = np.maximum(1.0, np.ceil(np.diff(edges) / dt - 1e-9))
-    return float(np.sum(n) + sum(k for _, _, k in min_steps))
+    return float(np.sum(_segments(t_end, dt, breaks, min_steps)[1]))
 
 
 def times(t_end, dt, breaks=(), min_steps=()):
@@ -147,8 +152,10 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     for h, t in segments:
         left = np.zeros(len(t), bool)
         left[-1] = True
-        index = first + np.arange(1, len(t))                  # the steps' numbers, from 1
-        kept = (index % every == 0) | (index == last) if every > 1 else None
+        kept = None
+        if every > 1:
+            index = first + np.arange(1, len(t))              # the steps' numbers, from 1
+            kept = (index % every == 0) | (index == last)
         x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress, kept)
         t_out.append(t[1:] if kept is None else t[1:][kept])
         first += len(t) - 1

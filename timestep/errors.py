@@ -26,11 +26,6 @@ def positive(name, value, unit=""):
     return checked(name, value, lambda v: v > 0, f"a finite number > 0{unit}")
 
 
-def nonnegative(name, value, unit=""):
-    """Return ``float(value)`` if it is finite and >= 0, else raise ParameterError."""
-    return checked(name, value, lambda v: v >= 0, f"a finite number >= 0{unit}")
-
-
 def one_of(name, value, choices):
     """Return ``value`` if it is one of ``choices``, else raise ParameterError."""
     if value not in choices:

@@ -51,12 +51,12 @@ def highest_frequency(ops):
     pencil comes from :meth:`Operators.pencil`, so banded operators are never made dense
     beyond :data:`DENSE_UP_TO` unknowns.
     """
+    dense = lambda A: A.toarray() if sparse.issparse(A) else A
     out = []
     for t in range(len(ops)):
         Ks, Ms = ops.pencil(t)
         n = Ks.shape[0]
         if n <= DENSE_UP_TO:
-            dense = lambda A: A.toarray() if sparse.issparse(A) else A
             lam = eigh(dense(Ks), dense(Ms), eigvals_only=True, subset_by_index=[n - 1, n - 1])[0]
         else:
             lam = eigsh(sparse.csr_matrix(Ks), k=1, M=sparse.csr_matrix(Ms), which="LA", return_eigenvectors=False)[0]
