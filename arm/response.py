@@ -53,6 +53,9 @@ class Response:
         The run's specification (:class:`flexarm.arm.spec.RunSpec`): how to recompute it.
     snapshots : Snapshots or None
         The deflected arm at output times, if the run kept it; not written to CSV.
+    wall_time : float or None
+        The run's wall time (s), setting up included, when it ran by :func:`flexarm.run` (or a
+        sweep); not written to CSV.
     """
 
     t: np.ndarray
@@ -62,6 +65,7 @@ class Response:
     mass_w: np.ndarray
     params: RunSpec | None = None
     snapshots: Snapshots | None = field(default=None, repr=False, compare=False)
+    wall_time: float | None = field(default=None, repr=False, compare=False)
 
     def to_csv(self, path):
         """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units) with the run's specification as

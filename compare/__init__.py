@@ -1,4 +1,8 @@
-"""The comparison layer: for now the figures (:mod:`~flexarm.compare.plots`) and the agreement
-thresholds between the two discretizations (:mod:`~flexarm.compare.thresholds`); the studies
-that run both solvers (sweeps, convergence, errata) are built here on them.
+"""The comparison layer: many runs (:func:`sweep`, cached on disk), error measures, the studies
+that run both solvers (convergence, agreement, errata, the paper's findings) as tables, and
+their figures.
 """
+
+from .sweep import sweep
+
+__all__ = ["sweep"]

@@ -6,6 +6,7 @@ notebook shows them inline, :func:`save` writes them.
 
 from pathlib import Path
 
+import numpy as np
 from matplotlib.figure import Figure
 
 from ..arm.files import atomic_path
@@ -89,4 +90,78 @@ def spectral_radius(dt, rho, critical=None):
     ax.set_xlabel("dt (s)")
     ax.set_ylabel("spectral radius")
     ax.grid(**GRID)
+    return fig
+
+
+def convergence(df, fit=None):
+    """A convergence study's errors against its parameter on log-log axes (a
+    :func:`flexarm.compare.studies.convergence` table): the primary measure, v and w apart, and
+    the order fitted to the rows in ``fit`` (default: every row with a non-zero error)."""
+    study, name = df.attrs.get("study", "dt"), df.columns[0]
+    fig = Figure(figsize=(6, 4.5), layout="constrained")
+    ax = fig.subplots()
+    x = df[name].to_numpy(float)
+    for column, style in (("tip", dict(color="k", marker="o", lw=1.5, label="tip (v, w): primary")),
+                          ("v_rel", dict(color="C0", marker=".", lw=0.8, ls="--", label="v, relative to its peak")),
+                          ("w_rel", dict(color="C3", marker=".", lw=0.8, ls="--", label="w, relative to its peak"))):
+        ax.loglog(x, df[column], **style)
+    rows = (df["tip"] > 0) if fit is None else fit
+    if rows.sum() >= 2:
+        slope, intercept = np.polyfit(np.log(df["h"][rows]), np.log(df["tip"][rows]), 1)
+        xs = x[rows.to_numpy()]
+        ax.loglog(xs, np.exp(intercept) * df["h"][rows] ** slope, color="C2", lw=3, alpha=0.4,
+                  label=f"fitted: error ~ h^{slope:.2f}")
+    sensitivity = df.attrs.get("dt_sensitivity", float("nan"))
+    if np.isfinite(sensitivity):
+        ax.set_title(f"at matched dt; halving dt changes the finest error by {100 * sensitivity:.2g} %", fontsize=8)
+    ax.set_xlabel({"modes": "modes per direction n", "mesh": "elements N", "dt": "dt (s)"}.get(study, name))
+    ax.set_ylabel("error against the reference")
+    ax.grid(which="both", **GRID)
+    ax.legend(fontsize=7, framealpha=1.0)
+    return fig
+
+
+def overlay(modal, fem):
+    """Modal and FEM responses of one case overlaid (tip v and w), their difference below."""
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True, height_ratios=(3, 3, 2))
+    t = modal.t
+    for ax, name in zip(axes, ("tip_v", "tip_w")):
+        ax.plot(fem.t, 1e3 * getattr(fem, name), color="C0", lw=1.5, label=f"fem {fem.params.resolution}")
+        ax.plot(t, 1e3 * getattr(modal, name), color="C3", lw=0.8, ls="--", label=f"modal {modal.params.resolution}")
+        ax.set_ylabel(f"{name.replace('_', ' ')} (mm)")
+    for name, color in (("tip_v", "C0"), ("tip_w", "C3")):
+        axes[2].plot(t, 1e3 * (getattr(modal, name) - np.interp(t, fem.t, getattr(fem, name))), color=color, lw=0.8,
+                     label=f"{name.split('_')[1]}: modal - fem")
+    axes[2].set_ylabel("difference (mm)")
+    axes[2].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(**GRID)
+        ax.legend(fontsize=7, loc="upper right", framealpha=1.0)
+    spec = modal.params
+    fig.suptitle(f"{spec.case.name}: modal vs fem, {spec.formulation}, {spec.integrator}, dt = {spec.dt:g} s", fontsize=9)
+    return fig
+
+
+def errata(df, quantity="d_peak_tip"):
+    """An errata impact table (:func:`flexarm.compare.errata.impact`) as bars: the relative change
+    of ``quantity`` each switch makes, flipped from paper and reverted from consistent, per case."""
+    switches = [s for s in dict.fromkeys(df["switch"])]
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, base in zip(axes, ("paper", "consistent")):
+        part = df[df["base"] == base]
+        labels = [f"{r.case}{'' if r.ramp != r.ramp or r.ramp is None else ' ramped'} {r.start}"
+                  for r in part.drop_duplicates(["case", "ramp", "start"]).itertuples()]
+        width = 0.8 / max(len(labels), 1)
+        for k, (_, group) in enumerate(part.groupby(["case", "ramp", "start"], dropna=False, sort=False)):
+            values = [100 * group.loc[group["switch"] == s, quantity].iloc[0] if (group["switch"] == s).any() else 0.0
+                      for s in switches]
+            ax.bar(np.arange(len(switches)) + (k - len(labels) / 2 + 0.5) * width, values, width, label=labels[k])
+        ax.set_xticks(np.arange(len(switches)), switches)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_title(f"from {base}: each switch {'flipped' if base == 'paper' else 'reverted'} alone", fontsize=9)
+        ax.grid(axis="y", **GRID)
+    axes[0].set_ylabel(f"change of {quantity[2:].replace('_', ' ')} (%)")
+    axes[1].legend(fontsize=6, framealpha=1.0, ncols=2)
     return fig

@@ -16,7 +16,7 @@ from flexarm.arm import PAPER_ARM, Formulation, ParameterError, cases
 from flexarm.timestep import driver
 from flexarm.arm.cases import Case
 
-from flexarm.compare.thresholds import AGREEMENT, AGREEMENT_RUN, relative_difference
+from flexarm.compare.measures import errors
 from flexarm.fem import assembly, points
 from flexarm.fem.forms import bending, inertia
 from flexarm.fem.mesh import Mesh
@@ -167,7 +167,7 @@ def test_blocks_and_kernels_give_the_same_run(monkeypatch, integrator, dt, tol):
     monkeypatch.setattr(assembly, "BLOCK_BYTES", 3 * 8 * 12 * 67)       # 3 steps of 12 unknowns
     small = fem.solve(case, **run)
     for r, bound in ((small, 1e-14), (transition, tol)):
-        assert relative_difference(r, default) < bound
+        assert errors(r, default)["tip"] < bound
 
 
 def test_rate_step_jump_converges_to_the_rigid_value():
@@ -175,15 +175,6 @@ def test_rate_step_jump_converges_to_the_rigid_value():
     jumps = [FemSystem(cases.get("case1"), n).velocity_jump(5.0, np.zeros(4 * n))[-4] for n in (4, 16)]
     # measured: 9.0e-4 relative with 4 elements, 6e-11 with 16
     assert abs(jumps[0] / expected - 1) < 2e-3 and abs(jumps[1] / expected - 1) < 1e-9
-
-
-@pytest.mark.parametrize("case, formulation", sorted(AGREEMENT))
-def test_modal_and_fem_agree(case, formulation):
-    run = dict(AGREEMENT_RUN)
-    n_modes, n_elements = run.pop("n_modes"), run.pop("n_elements")
-    m = modal.solve(case, n_modes=n_modes, formulation=formulation, **run)
-    f = fem.solve(case, n_elements=n_elements, formulation=formulation, **run)
-    assert relative_difference(m, f) < AGREEMENT[(case, formulation)]
 
 
 def test_xdmf_time_series_reads_back(tmp_path):
@@ -251,7 +242,7 @@ def test_fem_central_difference_within_its_limit_matches_newmark():
     case = replace(cases.get("case5"), t_end=0.1)
     cd = fem.solve(case, n_elements=2, dt=2e-5, integrator="central-difference", formulation="paper")
     nm = fem.solve(case, n_elements=2, dt=2e-5, formulation="paper")
-    assert relative_difference(cd, nm) < 1e-6                  # measured 1.7e-7
+    assert errors(cd, nm)["tip"] < 1e-6                  # measured 1.7e-7
 
 
 def test_the_largest_mesh_is_within_its_round_off_floor():

@@ -16,7 +16,9 @@ Subpackages: :mod:`~flexarm.arm` (the problem), :mod:`~flexarm.timestep` (time s
 first use, so ``import flexarm`` stays cheap.
 """
 
+import dataclasses
 import importlib
+import time
 
 __version__ = "0.1.0"
 __all__ = ["arm", "timestep", "modal", "fem", "compare", "run", "__version__"]
@@ -35,12 +37,14 @@ def run(spec, **options):
     Returns
     -------
     flexarm.arm.Response
-        Its ``params`` is ``spec``.
+        Its ``params`` is ``spec``; its ``wall_time`` the seconds the run took, setting up included.
     """
     from .arm import ParameterError, RunSpec
     if not isinstance(spec, RunSpec):
         raise ParameterError("spec", spec, "a flexarm.arm.RunSpec (e.g. RunSpec('case3', 'fem'))")
-    return importlib.import_module(f"{__name__}.{spec.solver}").run(spec, **options)
+    start = time.perf_counter()
+    response = importlib.import_module(f"{__name__}.{spec.solver}").run(spec, **options)
+    return dataclasses.replace(response, wall_time=time.perf_counter() - start)
 
 
 def __getattr__(name):

@@ -1,6 +1,7 @@
 """The ``flexarm`` command: one verb per job, ``--help`` on each."""
 
 import argparse
+from dataclasses import replace
 import os
 import sys
 import warnings
@@ -144,6 +145,141 @@ def _case_stability(args):
           f"dt <= {STABILITY_MARGIN * 2 / omega:.5g} s with it")
 
 
+def _sweep_options(args):
+    """The sweep's executor, cache and workers from --scheduler, --workers, --cache, --no-cache."""
+    from .compare.cache import Cache
+    if args.workers is not None:
+        checked("--workers", args.workers, lambda v: 1 <= v <= 4096, "an integer from 1 to 4096")
+    if args.scheduler is not None and args.workers is not None:
+        raise ParameterError("--workers", args.workers, "unset with --scheduler (the cluster has its workers)")
+    if args.cache is not None and args.no_cache:
+        raise ParameterError("--cache", args.cache, "unset with --no-cache")
+    executor = None
+    if args.scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ImportError("--scheduler needs Dask: pip install 'flexarm[dask]'") from None
+        try:
+            executor = Client(args.scheduler, timeout=10).get_executor()
+        except (OSError, TimeoutError) as e:
+            raise ParameterError("--scheduler", args.scheduler, f"the address of a running Dask scheduler ({e})")
+    if args.cache is not None and not Path(args.cache).is_dir():
+        try:
+            Path(args.cache).mkdir(parents=True, exist_ok=True)
+        except OSError:
+            raise ParameterError("--cache", args.cache, "a directory that exists or can be made") from None
+    cache = False if args.no_cache else Cache(args.cache)
+    return dict(executor=executor, cache=cache, workers=args.workers, progress=True)
+
+
+def _table(df, columns, out):
+    """Print the table's columns; write the whole table as CSV to ``out``."""
+    import pandas as pd
+    with pd.option_context("display.width", 200, "display.max_columns", 50, "display.float_format", "{:.4g}".format):
+        print(df[[c for c in columns if c in df]].to_string(index=False))
+    if out:
+        from .arm.files import atomic_path
+        with atomic_path(out) as tmp:
+            df.to_csv(tmp, index=False)
+        print(f"wrote {out}")
+
+
+def cmd_compare(args):
+    from .compare import agreement
+    out = _output("--out", args.out, ("csv",))
+    names = [cases.get(c).name for c in args.case] if args.case else None
+    file_run, limits = agreement.thresholds(args.thresholds)
+    given = {k: v for k, v in (("n_modes", args.modes), ("n_elements", args.elements), ("dt", args.dt)) if v is not None}
+    if args.check and any(given[k] != file_run.get(k) for k in given):
+        flag = FLAGS[next(k for k in given if given[k] != file_run.get(k))]
+        raise ParameterError(flag, given, f"unset with --check (the thresholds are for {file_run})")
+    run = dict(file_run, **given)
+    variants = agreement.variants(names, formulations=[args.formulation] if args.formulation else ("paper", "consistent"),
+                                  movings=[args.moving] if args.moving else ("mass", "load"),
+                                  starts=[args.start] if args.start else ("straight", "static"),
+                                  ramps=[None] if args.no_ramped else (None, 0.5))
+    df = agreement.agreement(variants, run=run, limits=limits if run == file_run else [], **_sweep_options(args))
+    print(f"modal ({run['n_modes']} modes) vs fem ({run['n_elements']} elements), {run['integrator']}, "
+          f"dt = {run['dt']:g} s: tip = max |d_modal - d_fem| / max |d_fem|, d = (tip v, tip w)")
+    _table(df, ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel", "limit", "ok"], out)
+    if args.check:
+        failed = agreement.check(df)
+        missing = int(df["ok"].isna().sum())
+        for line in failed:
+            sys.stderr.write(f"{PROG}: threshold exceeded: {line}\n")
+        print(f"{len(df) - len(failed) - missing} within their thresholds, {len(failed)} past them"
+              + (f", {missing} without one" if missing else ""))
+        return 1 if failed else 0
+
+
+def cmd_converge(args):
+    from .arm import RunSpec
+    from .compare import plots, studies
+    out, plot = _output("--out", args.out, ("csv",)), _output("--plot", args.plot, PLOT_FORMATS)
+    name, solver, *_ = studies.STUDIES[args.study]
+    solver = solver or args.solver or "modal"
+    if args.solver is not None and args.solver != solver:
+        raise ParameterError("--solver", args.solver, f"{solver} for --study {args.study}")
+    kind = int if args.study != "dt" else float
+    try:
+        values = None if args.values is None else [kind(v) for v in args.values.split(",")]
+        reference = None if args.reference is None else kind(args.reference)
+    except ValueError:
+        raise ParameterError("--values" if args.reference is None else "--reference", args.values,
+                             f"comma-separated {'integers' if kind is int else 'numbers'}") from None
+    resolution = {"n_modes": args.modes} if solver == "modal" else {"n_elements": args.elements}
+    if args.modes is not None and solver != "modal" or args.elements is not None and solver != "fem":
+        raise ParameterError("--modes" if args.modes is not None else "--elements", args.modes or args.elements,
+                             f"unset with the {solver} solver")
+    base = RunSpec(cases.get(args.case, args.ramp, args.start), solver, dt=args.dt, formulation=args.formulation,
+                   integrator=args.integrator, moving=args.moving, **resolution)
+    for value in values or [] + ([] if reference is None else [reference]):   # checked before any run
+        try:
+            replace(base, **{name: value})
+        except ParameterError as e:
+            raise ParameterError("--values" if value in (values or []) else "--reference", value, e.valid) from None
+    df = studies.convergence(base, args.study, values, reference, **_sweep_options(args))
+    print(f"{args.study} study of {base!r}\nreference {df.attrs['reference']} (its own error about "
+          f"{df.attrs['reference_error']:.2g})")
+    if args.study != "dt":
+        print(f"errors at matched dt = {base.dt:g} s; halving dt changes the finest one by "
+              f"{100 * df.attrs['dt_sensitivity']:.2g} % (the reference's time error: {df.attrs['time_error']:.2g})")
+    _table(df, [name, "tip", "free", "v_rel", "w_rel", "difference", "order", "seconds"], out)
+    if plot:
+        plots.save(plots.convergence(df), plot)
+        print(f"wrote {plot}")
+
+
+def cmd_errata(args):
+    from .compare import errata, plots
+    out, plot = _output("--out", args.out, ("csv",)), _output("--plot", args.plot, PLOT_FORMATS)
+    names = [cases.get(c).name for c in args.case] if args.case else None
+    given = {k: v for k, v in (("n_modes", args.modes), ("dt", args.dt)) if v is not None}
+    run = dict(errata.RUN, **given)
+    from .arm import RunSpec
+    for name in names or cases.names():              # the discretization checked before any run
+        RunSpec(name, **run)
+    df = errata.impact(names, starts=[args.start] if args.start else ("straight", "static"),
+                       ramps=[None] if args.no_ramped else (None, 0.5), moving=args.moving, run=run,
+                       **_sweep_options(args))
+    print(f"change of the peak tip deflection |(v, w)| and of each component by each erratum switch "
+          f"(modal, {run['n_modes']} modes, dt = {run['dt']:g} s, {run['integrator']}); +0.1 = 10 % larger")
+    _table(df, ["case", "ramp", "start", "base", "switch", "d_peak_tip", "d_peak_v", "d_peak_w", "d_free_v",
+                "d_free_w", "tip"], out)
+    if plot:
+        plots.save(plots.errata(df), plot)
+        print(f"wrote {plot}")
+
+
+def _add_sweep_flags(s):
+    s.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (e.g. tcp://host:8786; flexarm[dask])")
+    s.add_argument("--cache", metavar="DIR", help="the run cache (default: $XDG_CACHE_HOME/flexarm)")
+    s.add_argument("--no-cache", action="store_true", help="compute every run, store none")
+    s.add_argument("--out", help="write the whole table as CSV")
+
+
 def parser():
     p = _Parser(prog=PROG, description="Dynamics of a space flexible arm with a moving mass "
                 "(Zhao 2023): the paper's assumed-mode method and an independent FEM check.")
@@ -197,13 +333,59 @@ def parser():
     s.add_argument("--plot", help="draw the example's spectral radius against dt (paper Fig. 2) to this file")
     s.add_argument("--dt-max", type=float, help="largest dt of the plot, 0 < dt <= 1 s (default 0.04)")
     s.set_defaults(func=cmd_stability)
+
+    s = sub.add_parser("compare", help="modal vs FEM agreement on registered cases, with the thresholds",
+                       description="Modal vs FEM on every variant of the cases (formulation, moving mass or load, "
+                       "start, unramped and ramped 0.5 s), at the thresholds' discretization unless given.")
+    s.add_argument("case", nargs="*", help="registered cases or .toml files (default: every registered case)")
+    s.add_argument("--modes", type=int, help="modal modes per direction (default: the thresholds', 10)")
+    s.add_argument("--elements", type=int, help="fem elements (default: the thresholds', 32)")
+    s.add_argument("--dt", type=float, help="time step (s) of both (default: the thresholds', 0.002)")
+    s.add_argument("--formulation", help="one formulation (default: paper and consistent)")
+    s.add_argument("--moving", choices=("mass", "load"), help="one (default: both)")
+    s.add_argument("--start", choices=cases.STARTS, help="one (default: both)")
+    s.add_argument("--no-ramped", action="store_true", help="leave out the ramped variants")
+    s.add_argument("--check", action="store_true", help="exit 1 if a threshold is exceeded, naming it")
+    s.add_argument("--thresholds", metavar="TOML", help="another thresholds file (default: flexarm's own)")
+    _add_sweep_flags(s)
+    s.set_defaults(func=cmd_compare)
+
+    s = sub.add_parser("converge", help="mode-count, mesh or time-step convergence of a case's tip deflection")
+    s.add_argument("case", help="a registered case or a .toml case file")
+    s.add_argument("--study", choices=("modes", "mesh", "dt"), required=True)
+    s.add_argument("--values", help="comma-separated, coarse to fine (default: modes 1..16, mesh 2..256, "
+                   "dt 4e-3..1.25e-4)")
+    s.add_argument("--reference", help="the reference's value (default: twice the finest count, or half the finest dt)")
+    s.add_argument("--solver", choices=("modal", "fem"), help="for --study dt (default modal)")
+    s.add_argument("--modes", type=int, help="modal modes of a dt study (default 5)")
+    s.add_argument("--elements", type=int, help="fem elements of a dt study (default 32)")
+    s.add_argument("--dt", type=float, default=1e-3, help="time step of a modes or mesh study (default 0.001)")
+    s.add_argument("--formulation", default="consistent", help="default consistent")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark")
+    s.add_argument("--moving", choices=("mass", "load"), default="mass")
+    s.add_argument("--ramp", type=float, metavar="TAU", help="the case's rate steps as cosine ramps of TAU s")
+    s.add_argument("--start", choices=cases.STARTS, help="default: the case's")
+    s.add_argument("--plot", help="draw the errors against the parameter, log-log")
+    _add_sweep_flags(s)
+    s.set_defaults(func=cmd_converge)
+
+    s = sub.add_parser("errata", help="what each erratum switch E1-E6 changes in the tip deflections")
+    s.add_argument("case", nargs="*", help="registered cases (default: all)")
+    s.add_argument("--modes", type=int, help="modal modes per direction (default 8)")
+    s.add_argument("--dt", type=float, help="time step (s) (default 0.001)")
+    s.add_argument("--moving", choices=("mass", "load"), default="mass")
+    s.add_argument("--start", choices=cases.STARTS, help="one (default: both)")
+    s.add_argument("--no-ramped", action="store_true", help="leave out the ramped variants")
+    s.add_argument("--plot", help="draw the changes as bars")
+    _add_sweep_flags(s)
+    s.set_defaults(func=cmd_errata)
     return p
 
 
 #: The API's parameter names as the command line spells them, for error messages.
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
-         "start": "--start", "snapshots": "--snapshots", "every": "--out-every"}
+         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers"}
 
 
 def main(argv=None):
@@ -212,7 +394,7 @@ def main(argv=None):
     formatwarning = warnings.formatwarning
     warnings.formatwarning = lambda message, category, *rest: f"{PROG}: warning: {message}\n"
     try:
-        args.func(args)
+        code = args.func(args)
     except ParameterError as e:
         flag = FLAGS.get(e.name)
         sys.stderr.write(f"{PROG}: error: {ParameterError(flag, e.value, e.valid) if flag else e}\n")
@@ -234,7 +416,7 @@ def main(argv=None):
         return 1
     finally:
         warnings.formatwarning = formatwarning
-    return 0
+    return code or 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,120 @@
+"""Finished runs on disk, keyed by the run specification and a fingerprint of the code.
+
+A run's numbers are a function of its :class:`~flexarm.arm.RunSpec` and of the code that
+computed them, so the key is both: the spec as JSON and a hash of every source file of the
+layers that compute a run (arm, timestep, modal, fem, the package's ``__init__``) with the versions of
+numpy, scipy and scikit-fem. Editing a line of a solver therefore misses the cache, where the
+package version alone would not change while you develop. Entries live in one folder per
+fingerprint, so a folder of stale entries can be deleted whole.
+
+Each entry is an ``.npz`` file written whole or not at all (a temporary name, then a rename),
+so an interrupted sweep leaves finished entries complete and no half-written one.
+"""
+
+import hashlib
+import importlib
+import json
+import os
+import zipfile
+from functools import cache as _memo
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from ..arm.files import atomic_path
+from ..arm.response import Response
+from ..arm.spec import RunSpec
+
+#: The subpackages whose code computes a run's numbers (compare and the CLI do not).
+COMPUTING = ("arm", "timestep", "modal", "fem")
+#: Libraries whose version changes a run's numbers.
+LIBRARIES = ("numpy", "scipy", "scikit-fem")
+FIELDS = ("t", "tip_v", "tip_w", "mass_v", "mass_w")
+
+
+@_memo
+def fingerprint():
+    """A hash (hex, 16 characters) of the code that computes a run: the source files of
+    :data:`COMPUTING` and the package root, and the versions of :data:`LIBRARIES`."""
+    h = hashlib.sha256()
+    package = __package__.rpartition(".")[0]
+    roots = [Path(p) for name in ("",) + COMPUTING
+             for p in importlib.import_module(f"{package}.{name}".rstrip(".")).__path__]
+    for root in roots:
+        for path in sorted(root.glob("*.py")) if root != roots[0] else [root / "__init__.py"]:
+            h.update(f"{root.name}/{path.name}\0".encode())
+            h.update(path.read_bytes())
+    for lib in LIBRARIES:
+        h.update(f"{lib} {metadata.version(lib)}\0".encode())
+    return h.hexdigest()[:16]
+
+
+def default_dir():
+    """``$XDG_CACHE_HOME/flexarm`` (``~/.cache/flexarm`` where it is unset)."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "flexarm"
+
+
+def spec_key(spec):
+    """The spec's key (hex), or None for a spec that cannot be written down and rebuilt (a case
+    whose motion is given by functions of its own: it is computed, not cached)."""
+    data = spec.to_dict()
+    if data.get("motion", True) is None:
+        return None
+    text = json.dumps(data, sort_keys=True)
+    try:
+        if RunSpec.from_dict(json.loads(text)) != spec:
+            return None
+    except ValueError:
+        return None
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+class Cache:
+    """Runs on disk under ``root/<fingerprint>/``; ``hits`` and ``stores`` count this session's
+    reads and writes.
+
+    Parameters
+    ----------
+    root : path, optional
+        Default :func:`default_dir`. Created on the first write.
+    """
+
+    def __init__(self, root=None):
+        self.root = Path(default_dir() if root is None else root)
+        self.hits = self.stores = 0
+
+    def path(self, spec):
+        """The entry's file for ``spec``, or None if the spec is not cacheable."""
+        key = spec_key(spec)
+        return None if key is None else self.root / fingerprint() / f"{key}.npz"
+
+    def get(self, spec):
+        """The cached Response of ``spec`` (its ``params`` is ``spec``), or None."""
+        path = self.path(spec)
+        if path is None or not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if json.loads(str(data["spec"])) != spec.to_dict():
+                    return None                          # a hash collision, or a foreign file
+                arrays = [data[name] for name in FIELDS]
+                wall_time = float(data["wall_time"]) if "wall_time" in data else None
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile):
+            return None                                  # unreadable: recompute and replace it
+        self.hits += 1
+        return Response(*arrays, params=spec, wall_time=wall_time)
+
+    def put(self, response):
+        """Store a Response (its ``params`` is the key); returns the path, or None if not cacheable."""
+        path = self.path(response.params)
+        if path is None:
+            return None
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            extra = {} if response.wall_time is None else {"wall_time": response.wall_time}
+            np.savez(tmp, spec=json.dumps(response.params.to_dict()), **extra,
+                     **{name: getattr(response, name) for name in FIELDS})
+        self.stores += 1
+        return path

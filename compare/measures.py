@@ -1,0 +1,114 @@
+"""Error measures between Responses, observed orders and Richardson estimates: pure functions.
+
+The primary measure compares the tip deflection *vector* d = (v, w):
+
+    tip = max_t |d - d_ref| / max_t |d_ref|
+
+Per-component relative errors are ill-conditioned where one component is tiny (in the paper
+formulation of case 1, max |tip v| is 7.7e-5 m against 4.4e-3 m for w), so they are reported
+beside it, never instead of it.
+"""
+
+import math
+
+import numpy as np
+
+#: Relative tolerance below which a rate or acceleration of the prescribed motion counts as zero.
+REST_TOL = 1e-12
+
+
+def on_common_grid(response, reference):
+    """Both Responses' tip deflections at the times of the coarser one, within both runs.
+
+    Returns ``t`` (shape (nt,)) and two arrays of shape (nt, 2), columns (v, w): the response's
+    and the reference's. Where the two grids are the same nothing is interpolated; otherwise
+    the finer one is interpolated linearly (its own step is the smaller error).
+    """
+    a, b = (np.column_stack([r.tip_v, r.tip_w]) for r in (response, reference))
+    if response.t.shape == reference.t.shape and np.array_equal(response.t, reference.t):
+        return response.t, a, b
+    coarse, fine, fine_d, swap = (response, reference, b, False) if response.t.size <= reference.t.size \
+        else (reference, response, a, True)
+    t = coarse.t[(coarse.t >= fine.t[0]) & (coarse.t <= fine.t[-1])]
+    coarse_d = (a if not swap else b)[np.searchsorted(coarse.t, t)]
+    fine_on = np.column_stack([np.interp(t, fine.t, fine_d[:, k]) for k in range(2)])
+    return (t, fine_on, coarse_d) if swap else (t, coarse_d, fine_on)
+
+
+def rest_time(response):
+    """The time (s) from which the prescribed motion is at rest to the end of the run (the free
+    vibration), or ``inf`` if it never rests; found on the response's own grid."""
+    kin = response.params.case.motion.evaluate(response.t)
+    moving = np.zeros(response.t.shape, bool)
+    for name in ("ds", "dds", "dalpha", "ddalpha", "dtheta", "ddtheta"):
+        rate = np.abs(getattr(kin, name))
+        moving |= rate > REST_TOL * max(1.0, float(rate.max()))
+    if moving[-1]:
+        return math.inf
+    last = np.flatnonzero(moving)
+    return float(response.t[last[-1] + 1]) if last.size else float(response.t[0])
+
+
+def _relative(num, den):
+    return float(num / den) if den > 0 else (0.0 if num == 0 else math.inf)
+
+
+def errors(response, reference, phase="all"):
+    """How far ``response`` is from ``reference``, on their common grid (:func:`on_common_grid`).
+
+    Parameters
+    ----------
+    response, reference : Response
+    phase : {'all', 'free'}
+        The whole run, or the free vibration after the motion stops (:func:`rest_time` of the
+        reference).
+
+    Returns
+    -------
+    dict
+        ``tip`` (the primary measure, relative), ``tip_rms`` (RMS of |d - d_ref| over RMS of
+        |d_ref|), ``v_abs``, ``w_abs`` (max |difference|, m), ``v_rel``, ``w_rel`` (each over
+        its own component's peak).
+    """
+    t, d, ref = on_common_grid(response, reference)
+    if phase == "free":
+        keep = t >= rest_time(reference)
+        t, d, ref = t[keep], d[keep], ref[keep]
+    elif phase != "all":
+        raise ValueError(f"phase = {phase!r}: 'all' or 'free'")
+    if t.size == 0:
+        return dict.fromkeys(("tip", "tip_rms", "v_abs", "w_abs", "v_rel", "w_rel"), math.nan)
+    diff = d - ref
+    size, gap = np.hypot(*ref.T), np.hypot(*diff.T)
+    out = {"tip": _relative(gap.max(), size.max()),
+           "tip_rms": _relative(math.sqrt(np.mean(gap**2)), math.sqrt(np.mean(size**2)))}
+    for k, name in enumerate("vw"):
+        out[f"{name}_abs"] = float(np.abs(diff[:, k]).max())
+        out[f"{name}_rel"] = _relative(out[f"{name}_abs"], np.abs(ref[:, k]).max())
+    return out
+
+
+def peaks(response):
+    """A response's peaks (m): max |tip v|, max |tip w|, max |tip d| over the run, and the same
+    over the free vibration (``free_v``, ``free_w``; NaN if the motion never stops)."""
+    v, w, t = np.abs(response.tip_v), np.abs(response.tip_w), response.t
+    free = t >= rest_time(response)
+    out = {"peak_v": float(v.max()), "peak_w": float(w.max()), "peak_tip": float(np.hypot(v, w).max())}
+    out["free_v"], out["free_w"] = (float(v[free].max()), float(w[free].max())) if free.any() else (math.nan,) * 2
+    return out
+
+
+def observed_orders(h, e):
+    """Observed orders of convergence between successive refinements: log(e_i / e_i+1) /
+    log(h_i / h_i+1), shape (n - 1,); NaN where an error is zero or not finite."""
+    h, e = np.asarray(h, float), np.asarray(e, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.log(e[:-1] / e[1:]) / np.log(h[:-1] / h[1:])
+    return np.where(np.isfinite(p), p, np.nan)
+
+
+def richardson(coarse, fine, ratio, order):
+    """Richardson's estimate from two results at steps h and h/ratio converging at ``order``:
+    the extrapolated value and the error estimate of ``fine``, (fine - coarse) / (ratio^order - 1)."""
+    error = (np.asarray(fine) - np.asarray(coarse)) / (ratio**order - 1.0)
+    return fine + error, error

@@ -1,0 +1,148 @@
+"""Convergence studies: mode count, mesh and time step, and the cheapest settings for an accuracy.
+
+Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep.sweep`
+(``**sweep_options``: ``executor``, ``cache``, ``workers``, ``progress``), and returns a tidy
+:class:`pandas.DataFrame` with its settings in ``DataFrame.attrs``.
+
+    >>> from flexarm.arm import RunSpec
+    >>> from flexarm.compare import studies
+    >>> base = RunSpec("case5", "modal", dt=0.01)
+    >>> df = studies.convergence(base, "modes", values=(2, 4), reference=8, cache=False, workers=1)
+    >>> list(df["n_modes"]), bool(df["tip"].iloc[0] > df["tip"].iloc[1])
+    ([2, 4], True)
+"""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+
+from ..arm.errors import ParameterError
+from ..arm.spec import MAX_ELEMENTS, MAX_MODES
+from . import measures
+from .sweep import sweep
+
+#: Per study: the spec field it varies, the solver it needs, its default values, the length
+#: whose refinement it is (h) and its default reference (from the values).
+STUDIES = {
+    "modes": ("n_modes", "modal", (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
+              lambda spec, n: 1.0 / n, lambda values: min(2 * max(values), MAX_MODES)),
+    "mesh": ("n_elements", "fem", (2, 4, 8, 16, 32, 64, 128, 256),
+             lambda spec, n: spec.case.arm.L / n, lambda values: min(2 * max(values), MAX_ELEMENTS)),
+    "dt": ("dt", None, (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
+           lambda spec, dt: dt, lambda values: min(values) / 2),
+}
+#: A mode or mesh study's errors count as free of time error when halving dt changes its finest
+#: row's error by less than this fraction.
+DT_SENSITIVITY = 0.1
+
+
+def _study(study):
+    if study not in STUDIES:
+        raise ParameterError("study", study, "one of " + ", ".join(STUDIES))
+    return STUDIES[study]
+
+
+def convergence(base, study, values=None, reference=None, time_check=True, **sweep_options):
+    """How the tip deflection converges as the study's parameter is refined.
+
+    Parameters
+    ----------
+    base : RunSpec
+        Everything but the varied parameter (its solver must suit the study: modal for
+        ``modes``, fem for ``mesh``, either for ``dt``).
+    study : {'modes', 'mesh', 'dt'}
+    values : sequence, optional
+        The values of n_modes, n_elements or dt, coarse to fine (:data:`STUDIES` has the defaults).
+    reference : int or float, optional
+        The value of the reference run (default: twice the finest count, within the solver's
+        range, or half the finest dt). Every error is against it, at the base's other settings:
+        a mode or mesh study compares at matched dt.
+    time_check : bool
+        For ``modes`` and ``mesh``: also run the finest value and the reference at dt/2. The
+        change of that row's error is ``attrs['dt_sensitivity']`` (relative): how far the
+        matched-dt errors are from the errors of the exact time integration; the reference's
+        own change is ``attrs['time_error']``, the time error that both runs share.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per value: the value, ``h`` (1/n, L/N or dt), the error measures against the
+        reference (:func:`~flexarm.compare.measures.errors`: ``tip``, ``tip_rms``, ``v_rel``,
+        ``w_rel``, ``v_abs``, ``w_abs``, and ``free``, the primary measure over the free
+        vibration), ``difference`` (primary measure to the next finer value), ``order``
+        (observed, from successive differences), the peaks, and ``seconds``. ``attrs``: study,
+        base, reference (spec reprs), ``reference_error`` (an estimate of the reference's own
+        primary error: Richardson from the last observed order, or the last refinement),
+        ``time_error``, ``dt_sensitivity``.
+    """
+    name, solver, defaults, h_of, default_reference = _study(study)
+    if solver is not None and base.solver != solver:
+        raise ParameterError("base.solver", base.solver, f"{solver} for the {study} study")
+    values = list(defaults if values is None else values)
+    if len(values) < 2:
+        raise ParameterError("values", values, "at least two values, coarse to fine")
+    reference = default_reference(values) if reference is None else reference
+    specs = [replace(base, **{name: v}) for v in values]
+    ref = replace(base, **{name: reference})
+    extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []
+    done = sweep(specs + [ref] + extra, **sweep_options)
+    responses, ref_response = done[:len(specs)], done[len(specs)]
+    time_error = sensitivity = math.nan
+    if extra:
+        time_error = measures.errors(done[-2], ref_response)["tip"]
+        halved = measures.errors(done[-1], done[-2])["tip"]
+        sensitivity = abs(halved / measures.errors(responses[-1], ref_response)["tip"] - 1.0)
+    df = pd.DataFrame([{name: v, "h": h_of(base, v), **measures.errors(r, ref_response),
+                        "free": measures.errors(r, ref_response, "free")["tip"], **measures.peaks(r),
+                        "seconds": r.wall_time} for v, r in zip(values, responses)])
+    chain = responses + [ref_response]
+    differences = [measures.errors(a, b)["tip"] for a, b in zip(chain[:-1], chain[1:])]
+    df["difference"] = differences
+    hs = np.array([h_of(base, v) for v in values] + [h_of(base, reference)])
+    # order from successive differences d_i = |r_i - r_i+1|: d_i ~ h_i^p
+    df["order"] = np.concatenate([[np.nan], measures.observed_orders(hs[:-1], differences)])
+    p = df["order"].iloc[-1]
+    ratio = hs[-2] / hs[-1]
+    last = differences[-1]
+    reference_error = last / (ratio**p - 1) if np.isfinite(p) and p > 0.5 and ratio > 1 else last
+    df.attrs.update(study=study, base=repr(base), reference=repr(ref), reference_error=float(reference_error),
+                    time_error=float(time_error), dt_sensitivity=float(sensitivity))
+    return df
+
+
+def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_options):
+    """The cheapest (resolution, dt) that reach each tolerance of the converged tip deflection.
+
+    Parameters
+    ----------
+    reference : RunSpec
+        The converged run (fine resolution and dt); its solver is the study's.
+    resolutions : sequence of int
+        n_modes (modal) or n_elements (fem) to try.
+    dts : sequence of float
+        Time steps to try.
+    tolerances : sequence of float
+        Primary measure against ``reference``.
+
+    Returns
+    -------
+    (pandas.DataFrame, pandas.DataFrame)
+        Every (resolution, dt) tried with its error and cost (s); and per tolerance the cheapest
+        that reaches it (NaN where none does).
+    """
+    name = "n_modes" if reference.solver == "modal" else "n_elements"
+    grid = [(n, dt) for n in resolutions for dt in dts]
+    specs = [replace(reference, **{name: n, "dt": dt}) for n, dt in grid]
+    *responses, ref = sweep(specs + [reference], **sweep_options)
+    tried = pd.DataFrame([{name: n, "dt": dt, "tip": measures.errors(r, ref)["tip"], "seconds": r.wall_time}
+                          for (n, dt), r in zip(grid, responses)])
+    best = []
+    for tol in tolerances:
+        ok = tried[tried["tip"] <= tol]
+        row = ok.loc[ok["seconds"].idxmin()] if len(ok) else pd.Series({name: np.nan, "dt": np.nan,
+                                                                       "tip": np.nan, "seconds": np.nan})
+        best.append({"tolerance": tol, **row.to_dict()})
+    tried.attrs.update(reference=repr(reference))
+    return tried, pd.DataFrame(best)

@@ -1,0 +1,148 @@
+"""Run many specifications: in parallel, cached, with a progress bar, resumable.
+
+    >>> from flexarm.arm import RunSpec
+    >>> from flexarm.compare import sweep
+    >>> specs = [RunSpec("case5", "modal", n_modes=n, dt=0.01) for n in (2, 4)]
+    >>> [r.params.n_modes for r in sweep(specs, cache=False, workers=1)]
+    [2, 4]
+
+Any :class:`concurrent.futures.Executor` runs the sweep; a Dask cluster's is
+``distributed.Client(address).get_executor()``, so a study that outgrows one machine runs on a
+cluster unchanged. Runs are stored in the :class:`~flexarm.compare.cache.Cache` as they
+finish, in this process: a sweep interrupted by Ctrl-C or a killed worker resumes where it
+stopped when it is run again.
+"""
+
+import importlib
+import multiprocessing
+import os
+import sys
+import warnings
+from dataclasses import replace
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from tqdm.auto import tqdm
+
+from .. import run
+from ..arm.errors import ParameterError, integer_in
+from ..arm.spec import RunSpec
+from ..arm.response import Response
+from .cache import Cache, spec_key
+
+def _compute(payload):
+    """Run one spec, given as its dict (:meth:`RunSpec.to_dict`) or itself; return its arrays
+    (t, tip_v, tip_w, mass_v, mass_w), its wall time and the warnings it raised, for the caller
+    to show. Only plain data cross between processes: a case's motion may hold functions."""
+    spec = RunSpec.from_dict(payload) if isinstance(payload, dict) else payload
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = run(spec)
+    return (r.t, r.tip_v, r.tip_w, r.mass_v, r.mass_w), r.wall_time, [(str(w.message), w.category) for w in caught]
+
+
+def _payload(spec):
+    return spec.to_dict() if spec_key(spec) is not None else spec
+
+
+def _cache(cache):
+    if isinstance(cache, Cache) or cache is None or cache is False:
+        return cache or None
+    return Cache() if cache is True else Cache(cache)
+
+
+def local_executor(workers=None):
+    """A process pool of ``workers`` processes (default: all cores).
+
+    On Linux its workers are forked, after the solvers are imported: they start at once and a
+    script needs no ``if __name__ == "__main__"`` guard. Elsewhere they are spawned (macOS's
+    libraries are not safe to fork), and a script that sweeps needs the guard.
+    """
+    workers = integer_in("workers", os.cpu_count() if workers is None else workers, 1, 4096)
+    if sys.platform == "linux":
+        importlib.import_module("..modal", __package__), importlib.import_module("..fem", __package__)
+    context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
+
+
+def sweep(specs, executor=None, cache=True, workers=None, progress=None):
+    """Run every spec and return their Responses, in order.
+
+    Parameters
+    ----------
+    specs : iterable of RunSpec
+    executor : concurrent.futures.Executor, optional
+        Where the runs are computed; the caller owns it (it is not shut down). Default: a
+        :func:`local_executor` of ``workers`` processes for this sweep, or this process alone
+        when ``workers == 1`` or a single run is left to compute.
+    cache : bool, path or Cache
+        True (default): the user cache (:func:`~flexarm.compare.cache.default_dir`); a path:
+        a cache there; False: compute everything, store nothing.
+    workers : int, optional
+        Local processes (default: all cores); only without ``executor``.
+    progress : bool, optional
+        A progress bar of runs done / total on stderr; default: on a terminal.
+
+    Returns
+    -------
+    list of Response
+        ``responses[i].params is specs[i]``. Equal specs are computed once.
+
+    Raises
+    ------
+    ParameterError
+        Before any work, if an item is not a RunSpec.
+    RuntimeError
+        If a worker process died; the runs finished before it are cached.
+    """
+    specs = list(specs)
+    for i, spec in enumerate(specs):
+        if not isinstance(spec, RunSpec):
+            raise ParameterError(f"specs[{i}]", spec, "a flexarm.arm.RunSpec")
+    if executor is None and workers is not None:
+        integer_in("workers", workers, 1, 4096)
+    store = _cache(cache)
+    done = {}
+    for spec in specs:
+        if spec not in done and store is not None:
+            hit = store.get(spec)
+            if hit is not None:
+                done[spec] = hit
+    todo = list(dict.fromkeys(s for s in specs if s not in done))
+    inline = executor is None and (workers == 1 or len(todo) <= 1)
+    own = executor is None and not inline
+    pool = local_executor(min(workers or os.cpu_count(), len(todo))) if own else executor
+    # every run is submitted before the progress bar's thread starts: a forked worker has no thread
+    futures = {} if inline else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
+    try:
+        with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc="runs",
+                  disable=(not progress) if progress is not None else None, leave=False) as bar:
+            for spec, result in ((s, _compute(s)) for s in todo) if inline else _completed(futures):
+                arrays, wall_time, caught = result
+                response = Response(*arrays, params=spec, wall_time=wall_time)
+                for message, category in caught:
+                    warnings.warn(f"{spec.case.name} ({spec.solver} {spec.resolution}, {spec.formulation}, "
+                                  f"dt = {spec.dt:g} s): {message}", category, stacklevel=2)
+                if store is not None:
+                    store.put(response)
+                done[spec] = response
+                bar.update(specs.count(spec))
+    finally:
+        for future in futures:
+            future.cancel()
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
+
+
+def _completed(futures):
+    """(spec, result) of each future as it completes; a dead worker process is named."""
+    pending = set(futures)
+    while pending:
+        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+        for future in finished:
+            try:
+                yield futures[future], future.result()
+            except BrokenProcessPool:
+                raise RuntimeError(f"a worker process died while running {futures[future]!r}; the runs "
+                                   "finished before it are cached: run the sweep again to resume") from None
