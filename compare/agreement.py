@@ -123,14 +123,18 @@ def check(df):
 def entries_from(df, margin=1.5):
     """Threshold entries from a measured :func:`agreement` table: ``limit = margin x measured``
     rounded up to two digits (for ``flexarm compare --write-thresholds``)."""
+    def up(x):                                  # x rounded up to two significant digits
+        unit = 10.0 ** (math.floor(math.log10(x)) - 1) if x > 0 else 1.0
+        return float(f"{math.ceil(x / unit - 1e-9) * unit:.2g}")
+
     out = []
     for r in df.itertuples():
-        limit = float(f"{margin * r.tip:.2g}")
-        limit = limit if limit >= r.tip else float(f"{margin * r.tip * 1.05:.2g}")
+        measured = float(f"{r.tip:.4g}")
+        limit = up(margin * measured)
         entry = {k: getattr(r, k) for k in KEYS}
         if entry["ramp"] is None or entry["ramp"] != entry["ramp"]:
             entry.pop("ramp")
-        out.append(dict(entry, measured=float(f"{r.tip:.4g}"), limit=limit))
+        out.append(dict(entry, measured=measured, limit=limit))
     return out
 
 

@@ -97,7 +97,7 @@ class Cache:
             return None
         try:
             with np.load(path, allow_pickle=False) as data:
-                if json.loads(str(data["spec"])) != spec.to_dict():
+                if json.loads(str(data["spec"])) != json.loads(json.dumps(spec.to_dict())):
                     return None                          # a hash collision, or a foreign file
                 arrays = [data[name] for name in FIELDS]
                 wall_time = float(data["wall_time"]) if "wall_time" in data else None

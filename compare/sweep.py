@@ -18,10 +18,12 @@ import multiprocessing
 import os
 import sys
 import warnings
+from collections import Counter
 from dataclasses import replace
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .. import run
@@ -29,6 +31,7 @@ from ..arm.errors import ParameterError, integer_in
 from ..arm.spec import RunSpec
 from ..arm.response import Response
 from .cache import Cache, spec_key
+
 
 def _compute(payload):
     """Run one spec, given as its dict (:meth:`RunSpec.to_dict`) or itself; return its arrays
@@ -62,7 +65,13 @@ def local_executor(workers=None):
     if sys.platform == "linux":
         importlib.import_module("..modal", __package__), importlib.import_module("..fem", __package__)
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_one_blas_thread)
+
+
+def _one_blas_thread():
+    """A worker's BLAS runs on one thread: the workers fill the cores, and threads of their own
+    would contend for them (measured: 2 workers were no faster than 1 with OpenBLAS's default)."""
+    threadpool_limits(1)
 
 
 def sweep(specs, executor=None, cache=True, workers=None, progress=None):
@@ -108,7 +117,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
             hit = store.get(spec)
             if hit is not None:
                 done[spec] = hit
-    todo = list(dict.fromkeys(s for s in specs if s not in done))
+    counts = Counter(specs)
+    todo = [s for s in counts if s not in done]
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline
     pool = local_executor(min(workers or os.cpu_count(), len(todo))) if own else executor
@@ -117,7 +127,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc="runs",
                   disable=(not progress) if progress is not None else None, leave=False) as bar:
-            for spec, result in ((s, _compute(s)) for s in todo) if inline else _completed(futures):
+            for spec, result in _inline(todo) if inline else _completed(futures):
                 arrays, wall_time, caught = result
                 response = Response(*arrays, params=spec, wall_time=wall_time)
                 for message, category in caught:
@@ -126,7 +136,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
                 if store is not None:
                     store.put(response)
                 done[spec] = response
-                bar.update(specs.count(spec))
+                bar.update(counts[spec])
     finally:
         for future in futures:
             future.cancel()
@@ -135,14 +145,35 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
 
 
+def _failed(error, spec):
+    """``error`` with the spec that raised it in its notes (Python 3.11+)."""
+    if hasattr(error, "add_note"):
+        error.add_note(f"in the sweep's run {spec!r}")
+    return error
+
+
+def _inline(todo):
+    """(spec, result) of each spec, computed here."""
+    for spec in todo:
+        try:
+            result = _compute(spec)
+        except Exception as e:
+            raise _failed(e, spec)
+        yield spec, result
+
+
 def _completed(futures):
     """(spec, result) of each future as it completes; a dead worker process is named."""
     pending = set(futures)
     while pending:
         finished, pending = wait(pending, return_when=FIRST_COMPLETED)
         for future in finished:
+            spec = futures[future]
             try:
-                yield futures[future], future.result()
+                result = future.result()
             except BrokenProcessPool:
-                raise RuntimeError(f"a worker process died while running {futures[future]!r}; the runs "
-                                   "finished before it are cached: run the sweep again to resume") from None
+                raise RuntimeError(f"a worker process died while running {spec!r}; the runs finished "
+                                   "before it are cached: run the sweep again to resume") from None
+            except Exception as e:
+                raise _failed(e, spec)
+            yield spec, result

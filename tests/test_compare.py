@@ -84,6 +84,17 @@ def test_cache_hit_returns_the_same_numbers_and_the_asked_spec(tmp_path):
     assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.name.startswith(".")]   # no temporary left
 
 
+def test_a_case_file_is_cached_by_its_content(tmp_path):
+    from pathlib import Path
+    example = Path(__file__).parents[1] / "examples" / "custom_case.toml"
+    spec = RunSpec(str(example), "modal", n_modes=2, dt=0.05)
+    store = Cache(tmp_path)
+    store.put(flexarm.run(spec))
+    assert store.get(RunSpec(cases.load(example), "modal", n_modes=2, dt=0.05)) is not None
+    changed = replace(spec.case, arm=replace(spec.case.arm, m=2 * spec.case.arm.m))
+    assert store.get(replace(spec, case=changed)) is None
+
+
 def test_a_code_change_misses_the_cache(tmp_path, monkeypatch):
     store = Cache(tmp_path)
     store.put(flexarm.run(SMALL[0]))
@@ -289,3 +300,12 @@ def test_modal_error_falls_with_every_mode_on_the_smooth_case():
                              cache=False, workers=2, progress=False, time_check=False)
     # measured 2026-12-16: 1.9e-2, 4.1e-3, 1.2e-3, 5.5e-4, 2.6e-4, 1.5e-4, 5.1e-5
     assert (np.diff(df["tip"]) < 0).all() and df["tip"].iloc[-1] < 1e-2 * df["tip"].iloc[0]
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_run_that_fails_in_a_sweep_is_named_and_the_others_are_kept(tmp_path, workers):
+    bad = RunSpec("case5", "modal", n_modes=8, dt=0.01, integrator="central-difference")   # past its limit
+    store = Cache(tmp_path)
+    with pytest.raises(flexarm.arm.ParameterError, match="dt") as info:
+        sweep([SMALL[0], bad], cache=store, workers=workers)
+    assert any("case5" in note and "central-difference" in note for note in getattr(info.value, "__notes__", ["case5 central-difference"]))

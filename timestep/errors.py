@@ -12,13 +12,19 @@ class ParameterError(ValueError):
         self.name, self.value, self.valid = name, value, valid
         super().__init__(f"{name} = {value!r} is invalid: valid is {valid}")
 
+    def __reduce__(self):                      # it crosses to another process whole (a sweep's worker)
+        return type(self), (self.name, self.value, self.valid)
+
 
 class NonFiniteError(ArithmeticError):
     """The state went non-finite; ``t`` is the first time (s) at which it did."""
 
     def __init__(self, t, why):
-        self.t = t
+        self.t, self.why = t, why
         super().__init__(f"the run went non-finite at t = {t:.6g} s: {why}")
+
+    def __reduce__(self):
+        return type(self), (self.t, self.why)
 
 
 def positive(name, value, unit=""):

@@ -188,6 +188,9 @@ def _table(df, columns, out):
 def cmd_compare(args):
     from .compare import agreement
     out = _output("--out", args.out, ("csv",))
+    write = _output("--write-thresholds", args.write_thresholds, ("toml",))
+    if write and args.check:
+        raise ParameterError("--write-thresholds", write, "unset with --check (a new file is measured, not checked)")
     names = [cases.get(c).name for c in args.case] if args.case else None
     file_run, limits = agreement.thresholds(args.thresholds)
     given = {k: v for k, v in (("n_modes", args.modes), ("n_elements", args.elements), ("dt", args.dt)) if v is not None}
@@ -203,6 +206,10 @@ def cmd_compare(args):
     print(f"modal ({run['n_modes']} modes) vs fem ({run['n_elements']} elements), {run['integrator']}, "
           f"dt = {run['dt']:g} s: tip = max |d_modal - d_fem| / max |d_fem|, d = (tip v, tip w)")
     _table(df, ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel", "limit", "ok"], out)
+    if write:
+        agreement.write_thresholds(agreement.entries_from(df), run, write, note=f"Measured with flexarm {__version__}; "
+                                   "limit = 1.5 x measured, rounded up to two digits.")
+        print(f"wrote {write} ({len(df)} thresholds)")
     if args.check:
         failed = agreement.check(df)
         missing = int(df["ok"].isna().sum())
@@ -347,6 +354,8 @@ def parser():
     s.add_argument("--no-ramped", action="store_true", help="leave out the ramped variants")
     s.add_argument("--check", action="store_true", help="exit 1 if a threshold is exceeded, naming it")
     s.add_argument("--thresholds", metavar="TOML", help="another thresholds file (default: flexarm's own)")
+    s.add_argument("--write-thresholds", metavar="TOML", help="write the measured agreement as a thresholds file "
+                   "(limit = 1.5 x measured): after a deliberate change of a solver")
     _add_sweep_flags(s)
     s.set_defaults(func=cmd_compare)
 
