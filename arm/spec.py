@@ -16,8 +16,16 @@ MAX_MODES = 40
 #: round-off grows with the element count. Yau-Fung, dt = 0.01, tip deflection against 128
 #: elements: 4e-6 at 256 (the discretization error), 6e-6 at 512, 1.5e-4 at 1024, 1.3e-3 at 1536.
 MAX_ELEMENTS = 512
+#: The default largest time step (s) and modal resolution. Measured on every registered case
+#: (consistent formulation, Newmark, against a Richardson extrapolation of 20 modes at dt =
+#: 2.5e-4 and 1.25e-4): 8 modes at this dt are within 0.48 % of the converged tip deflection
+#: (case 3; the others 0.0025-0.32 %), 32 elements within 0.41 %. The former defaults, 5 modes
+#: and dt = 1e-3 s, were 1.5-6.2 % off: each rate step's impulse and the straight start's
+#: weight release excite every mode, and Newmark's phase error of the second mode (about
+#: 160 rad/s) accumulates over the 10-12 s of a run.
+DEFAULT_DT = 1.25e-4
 #: Per solver: its resolution parameter, default, range and the reason for the range.
-SOLVERS = {"modal": ("n_modes", 5, MAX_MODES, "the modes are verified to round-off up to 40"),
+SOLVERS = {"modal": ("n_modes", 8, MAX_MODES, "the modes are verified to round-off up to 40"),
            "fem": ("n_elements", 32, MAX_ELEMENTS, "past 512 elements the round-off of skfem's global-monomial "
                    "Hermite basis exceeds 1e-5 of the tip deflection")}
 #: Per solver: its own options, their defaults and ranges.
@@ -48,7 +56,7 @@ class RunSpec:
         options (ramp, start, beam_weight) are the case's.
     solver : {'modal', 'fem'}
     n_modes : int, optional
-        Modes per direction, 1 to :data:`MAX_MODES` (modal only; default 5).
+        Modes per direction, 1 to :data:`MAX_MODES` (modal only; default 8).
     n_elements : int, optional
         Hermite elements, 1 to :data:`MAX_ELEMENTS` (fem only; default 32).
     grading : float, optional
@@ -77,7 +85,7 @@ class RunSpec:
     n_modes: int | None = None
     n_elements: int | None = None
     grading: float | None = None
-    dt: float = 1e-3
+    dt: float = DEFAULT_DT
     formulation: Formulation = Formulation()
     integrator: str = "newmark"
     rho_inf: float | None = None

@@ -114,6 +114,8 @@ def convergence(df, fit=None):
     sensitivity = df.attrs.get("dt_sensitivity", float("nan"))
     if np.isfinite(sensitivity):
         ax.set_title(f"at matched dt; halving dt changes the finest error by {100 * sensitivity:.2g} %", fontsize=8)
+    ax.set_xticks(x, [f"{v:g}" for v in x])
+    ax.set_xticks([], minor=True)
     ax.set_xlabel({"modes": "modes per direction n", "mesh": "elements N", "dt": "dt (s)"}.get(study, name))
     ax.set_ylabel("error against the reference")
     ax.grid(which="both", **GRID)
@@ -144,24 +146,27 @@ def overlay(modal, fem):
 
 
 def errata(df, quantity="d_peak_tip"):
-    """An errata impact table (:func:`flexarm.compare.errata.impact`) as bars: the relative change
-    of ``quantity`` each switch makes, flipped from paper and reverted from consistent, per case."""
-    switches = [s for s in dict.fromkeys(df["switch"])]
+    """An errata impact table (:func:`flexarm.compare.errata.impact`) as bars: the ratio of
+    ``quantity`` to the base's that each switch gives, flipped from paper and reverted from
+    consistent, per case, on a log axis (the changes span from 1e-6 to 30x)."""
+    switches = list(dict.fromkeys(df["switch"]))
     fig = Figure(figsize=(9, 4.5), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     for ax, base in zip(axes, ("paper", "consistent")):
-        part = df[df["base"] == base]
-        labels = [f"{r.case}{'' if r.ramp != r.ramp or r.ramp is None else ' ramped'} {r.start}"
-                  for r in part.drop_duplicates(["case", "ramp", "start"]).itertuples()]
-        width = 0.8 / max(len(labels), 1)
-        for k, (_, group) in enumerate(part.groupby(["case", "ramp", "start"], dropna=False, sort=False)):
-            values = [100 * group.loc[group["switch"] == s, quantity].iloc[0] if (group["switch"] == s).any() else 0.0
-                      for s in switches]
-            ax.bar(np.arange(len(switches)) + (k - len(labels) / 2 + 0.5) * width, values, width, label=labels[k])
+        groups = list(df[df["base"] == base].groupby(["case", "ramp", "start"], dropna=False, sort=False))
+        width = 0.8 / max(len(groups), 1)
+        for k, ((case, ramp, start), group) in enumerate(groups):
+            ratio = [1.0 + group.loc[group["switch"] == s, quantity].iloc[0] if (group["switch"] == s).any() else 1.0
+                     for s in switches]
+            label = f"{case}{' ramped' if ramp == ramp and ramp is not None else ''} {start}"
+            ax.bar(np.arange(len(switches)) + (k - len(groups) / 2 + 0.5) * width, np.array(ratio) - 1.0, width,
+                   bottom=1.0, label=label)
+        ax.set_yscale("log")
         ax.set_xticks(np.arange(len(switches)), switches)
-        ax.axhline(0.0, color="k", lw=0.6)
+        ax.axhline(1.0, color="k", lw=0.6)
         ax.set_title(f"from {base}: each switch {'flipped' if base == 'paper' else 'reverted'} alone", fontsize=9)
-        ax.grid(axis="y", **GRID)
-    axes[0].set_ylabel(f"change of {quantity[2:].replace('_', ' ')} (%)")
+        ax.grid(axis="y", which="both", **GRID)
+        ax.set_axisbelow(True)
+    axes[0].set_ylabel(f"{quantity[2:].replace('_', ' ')} / the base's")
     axes[1].legend(fontsize=6, framealpha=1.0, ncols=2)
     return fig

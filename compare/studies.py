@@ -12,14 +12,18 @@ Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep
     ([2, 4], True)
 """
 
+import importlib
 import math
 from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
+from ..arm import cases
 from ..arm.errors import ParameterError
-from ..arm.spec import MAX_ELEMENTS, MAX_MODES
+from ..arm.response import Response
+from ..arm.spec import MAX_ELEMENTS, MAX_MODES, RunSpec
+from ..timestep.frozen import STABILITY_MARGIN
 from . import measures
 from .sweep import sweep
 
@@ -44,6 +48,12 @@ def _study(study):
     return STUDIES[study]
 
 
+def stable_dt(spec):
+    """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization."""
+    module = importlib.import_module(f"..{spec.solver}.solver", __package__)
+    return STABILITY_MARGIN * 2.0 / module.system(spec).highest_frequency(spec.dt)
+
+
 def convergence(base, study, values=None, reference=None, time_check=True, **sweep_options):
     """How the tip deflection converges as the study's parameter is refined.
 
@@ -54,7 +64,9 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
         ``modes``, fem for ``mesh``, either for ``dt``).
     study : {'modes', 'mesh', 'dt'}
     values : sequence, optional
-        The values of n_modes, n_elements or dt, coarse to fine (:data:`STUDIES` has the defaults).
+        The values of n_modes, n_elements or dt, coarse to fine (:data:`STUDIES` has the defaults;
+        with central difference, the default time steps past its limit, :func:`stable_dt`, are
+        left out, and a given one is refused).
     reference : int or float, optional
         The value of the reference run (default: twice the finest count, within the solver's
         range, or half the finest dt). Every error is against it, at the base's other settings:
@@ -78,9 +90,17 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
         ``time_error``, ``dt_sensitivity``.
     """
     name, solver, defaults, h_of, default_reference = _study(study)
+    given = values is not None
     if solver is not None and base.solver != solver:
         raise ParameterError("base.solver", base.solver, f"{solver} for the {study} study")
     values = list(defaults if values is None else values)
+    if study == "dt" and base.scheme().explicit:
+        limit = stable_dt(base)
+        if any(v > limit for v in values):
+            if given:
+                raise ParameterError("values", max(values), f"dt <= {limit:.4g} s, central difference's limit on "
+                                     f"this discretization")
+            values = [v for v in values if v <= limit]
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
     reference = default_reference(values) if reference is None else reference
@@ -146,3 +166,44 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
         best.append({"tolerance": tol, **row.to_dict()})
     tried.attrs.update(reference=repr(reference))
     return tried, pd.DataFrame(best)
+
+
+def richardson_reference(coarse, fine, order=2):
+    """A Response extrapolated from two runs at dt and dt/2 of a method of time ``order``, on the
+    coarser grid: fine + (fine - coarse) / (2^order - 1). Only the tip deflections are set."""
+    t, c, f = measures.on_common_grid(coarse, fine)
+    value, _ = measures.richardson(c, f, 2.0, order)
+    zero = np.zeros_like(t)
+    return Response(t, value[:, 0], value[:, 1], zero, zero, params=fine.params)
+
+
+def defaults(names=None, reference_modes=20, reference_dt=1.25e-4, **sweep_options):
+    """What a default run (modal and FEM, at the defaults of RunSpec) gives on each case, against
+    the converged tip deflection: the Richardson extrapolation (Newmark, order 2) of modal runs
+    with ``reference_modes`` at 2 ``reference_dt`` and ``reference_dt`` (case options as given;
+    a case shorter than 10 s, the Yau-Fung validation, has them scaled by its end time / 10 s).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Per case and solver: the default's resolution and dt, ``tip`` (primary measure against
+        the reference), ``seconds``; and ``reference_correction``, the Richardson correction's
+        size (the finest reference run's own time error).
+    """
+    names = cases.names() if names is None else names
+    plan = []
+    for name in names:
+        scale = cases.get(name).t_end / 10.0 if cases.get(name).t_end < 10.0 else 1.0
+        ref = RunSpec(name, "modal", n_modes=reference_modes, dt=reference_dt * scale)
+        plan.append((name, [replace(ref, dt=2 * ref.dt), ref, RunSpec(name, "modal"), RunSpec(name, "fem")]))
+    done = iter(sweep([s for _, specs in plan for s in specs], **sweep_options))
+    rows = []
+    for name, specs in plan:
+        coarse, fine, *runs = [next(done) for _ in specs]
+        ref = richardson_reference(coarse, fine)
+        correction = measures.errors(fine, ref)["tip"]
+        for r in runs:
+            rows.append(dict(case=name, solver=r.params.solver, resolution=r.params.resolution, dt=r.params.dt,
+                             tip=measures.errors(r, ref)["tip"], seconds=r.wall_time,
+                             reference_correction=correction))
+    return pd.DataFrame(rows)

@@ -90,7 +90,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     workers : int, optional
         Local processes (default: all cores); only without ``executor``.
     progress : bool, optional
-        A progress bar of runs done / total on stderr; default: on a terminal.
+        A progress bar of runs done / total and the time left, on stderr if it is a terminal
+        (default); False: none.
 
     Returns
     -------
@@ -126,7 +127,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     futures = {} if inline else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc="runs",
-                  disable=(not progress) if progress is not None else None, leave=False) as bar:
+                  disable=None if progress in (None, True) else True, leave=False) as bar:
             for spec, result in _inline(todo) if inline else _completed(futures):
                 arrays, wall_time, caught = result
                 response = Response(*arrays, params=spec, wall_time=wall_time)

@@ -7,7 +7,7 @@ import numpy as np
 from ..arm.errors import ParameterError, checked
 from ..arm.response import Snapshots
 from ..arm.run import run as run_system
-from ..arm.spec import RunSpec
+from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
 from ..timestep.driver import times
 from .system import FemSystem
 
@@ -67,7 +67,7 @@ def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     return replace(response, snapshots=recorder.snapshots())
 
 
-def solve(case, n_elements=32, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
+def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
           rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1):
     """Run the Hermite-beam FEM on a case.
 

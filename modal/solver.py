@@ -2,7 +2,7 @@
 
 from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
-from ..arm.spec import RunSpec
+from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
 from .system import ModalSystem
 
 
@@ -19,7 +19,7 @@ def run(spec, kernel="auto", progress=False, every=1):
     return run_system(spec, system(spec), kernel=kernel, progress=progress, every=every)
 
 
-def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmark", moving="mass",
+def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
           rho_inf=None, kernel="auto", progress=False, every=1):
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
@@ -64,7 +64,7 @@ def solve(case, n_modes=5, dt=1e-3, formulation="consistent", integrator="newmar
     return run(spec, kernel, progress, every)
 
 
-def frequencies(case, t, n_modes=5, formulation="consistent", moving="mass"):
+def frequencies(case, t, n_modes=SOLVERS["modal"][1], formulation="consistent", moving="mass"):
     """Frozen-time natural frequencies of the assumed-mode system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic

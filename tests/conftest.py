@@ -39,3 +39,9 @@ def random_kinematics(rng, s):
     u = lambda lo, hi: rng.uniform(lo, hi, len(s))
     return Kinematics(np.asarray(s, float), u(-0.5, 0.5), u(-0.3, 0.3), u(-1, 1), u(-1.5, 1.5), u(-1, 1),
                       u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch):
+    """No test reads or writes the user's run cache."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("xdg-cache")))

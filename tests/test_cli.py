@@ -51,7 +51,7 @@ def test_stability_prints_the_critical_dt_and_draws_fig2(tmp_path, capsys):
     (["run", "case1", "--integrator", "rk4"], "--integrator"),
     (["run", "case1", "--modes", "0"], "--modes"),
     (["run", "case1", "--dt", "-1"], "dt"),
-    (["run", "case1", "--integrator", "central-difference", "--modes", "8"], "dt"),
+    (["run", "case1", "--integrator", "central-difference", "--modes", "8", "--dt", "1e-3"], "dt"),
     (["run", "case1", "--ramp", "4"], "ramp"),
     (["run", "case1", "--solver", "modal", "--elements", "8"], "--elements"),
 ])

@@ -88,7 +88,7 @@ def test_rate_step_jump_of_case1_at_t5():
 
 def test_paper_elimination_equals_direct_solve():
     case = cases.get("case3")
-    spec = RunSpec(case, formulation="paper", integrator="central-difference")
+    spec = RunSpec(case, n_modes=5, dt=1e-3, formulation="paper", integrator="central-difference")
     system = ModalSystem(case, 5, "paper")
     schur = run(spec, system, schemes.CentralDifference(elimination=True))
     direct = run(spec, system, schemes.CentralDifference(elimination=False))
@@ -121,14 +121,15 @@ def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, 
 
 
 def test_moving_load_and_moving_mass_responses_differ():
-    mass = modal.solve("case5", integrator="newmark")
-    load = modal.solve("case5", integrator="newmark", moving="load")
+    mass = modal.solve("case5", n_modes=5, dt=1e-3, integrator="newmark")
+    load = modal.solve("case5", n_modes=5, dt=1e-3, integrator="newmark", moving="load")
     assert np.max(np.abs(mass.tip_w - load.tip_w)) > 1e-2 * np.max(np.abs(mass.tip_w))
 
 
 def test_integrators_agree_on_a_smooth_case():
     """Case 5 has no rate steps: all three schemes converge to the same answer at dt = 1e-3."""
-    runs = {name: modal.solve("case5", formulation="paper", integrator=name) for name in schemes.INTEGRATORS}
+    runs = {name: modal.solve("case5", n_modes=5, dt=1e-3, formulation="paper", integrator=name)
+            for name in schemes.INTEGRATORS}
     ref = runs["newmark"].tip_w
     for r in runs.values():
         assert np.max(np.abs(r.tip_w - ref)) < 1.2e-2 * np.max(np.abs(ref))   # measured 5.5e-3

@@ -9,6 +9,7 @@ import pytest
 
 import flexarm
 from flexarm.arm import Case, ParameterError, Response, RunSpec, cases
+from flexarm.arm.spec import DEFAULT_DT
 from flexarm.arm.motion import FunctionProfile, Motion
 
 CASE_FILE = """name = "lift"
@@ -27,7 +28,8 @@ theta_accel = 0.1
 
 def test_defaults_are_the_solvers_own():
     modal, fem = RunSpec("case3"), RunSpec("case3", "fem")
-    assert (modal.n_modes, modal.n_elements, modal.grading, modal.rho_inf) == (5, None, None, None)
+    assert (modal.n_modes, modal.n_elements, modal.grading, modal.rho_inf) == (8, None, None, None)
+    assert modal.dt == fem.dt == DEFAULT_DT
     assert (fem.n_modes, fem.n_elements, fem.grading) == (None, 32, 1.0)
     assert RunSpec("case3", integrator="generalized-alpha").rho_inf == 0.9
     assert modal.resolution == 5 and fem.resolution == 32
@@ -109,3 +111,8 @@ def test_the_response_carries_its_spec():
     r = flexarm.run(spec)
     assert r.params is spec or r.params == spec
     assert repr(spec).startswith("RunSpec(case='case5', ") and "dt=0.02" in repr(spec)
+
+
+def test_flexarm_run_refuses_an_option_of_the_other_solver():
+    with pytest.raises(ParameterError, match=r"snapshots = 0.1 .*unset with solver modal"):
+        flexarm.run(RunSpec("case5", "modal", dt=0.01), snapshots=0.1)

@@ -18,6 +18,7 @@ first use, so ``import flexarm`` stays cheap.
 
 import dataclasses
 import importlib
+import inspect
 import time
 
 __version__ = "0.1.0"
@@ -42,8 +43,13 @@ def run(spec, **options):
     from .arm import ParameterError, RunSpec
     if not isinstance(spec, RunSpec):
         raise ParameterError("spec", spec, "a flexarm.arm.RunSpec (e.g. RunSpec('case3', 'fem'))")
+    solver_run = importlib.import_module(f"{__name__}.{spec.solver}").run
+    known = [p for p in inspect.signature(solver_run).parameters if p != "spec"]
+    for name in options:
+        if name not in known:
+            raise ParameterError(name, options[name], f"unset with solver {spec.solver} (its options: {', '.join(known)})")
     start = time.perf_counter()
-    response = importlib.import_module(f"{__name__}.{spec.solver}").run(spec, **options)
+    response = solver_run(spec, **options)
     return dataclasses.replace(response, wall_time=time.perf_counter() - start)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from . import __version__
 from .arm import NonFiniteError, ParameterError, cases
 from .arm.errors import checked
+from .arm.spec import DEFAULT_DT, SOLVERS
 from .timestep.frozen import STABILITY_MARGIN
 from .timestep.schemes import INTEGRATORS
 
@@ -70,14 +71,14 @@ def cmd_run(args):
             if value is not None:
                 raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
         from . import modal
-        response = modal.solve(case, n_modes=5 if args.modes is None else args.modes, progress=True,
+        response = modal.solve(case, n_modes=SOLVERS["modal"][1] if args.modes is None else args.modes, progress=True,
                                every=args.out_every, **common)
     else:
         if args.modes is not None:
             raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
         from . import fem
         snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
-        response = fem.solve(case, n_elements=32 if args.elements is None else args.elements,
+        response = fem.solve(case, n_elements=SOLVERS["fem"][1] if args.elements is None else args.elements,
                              snapshots=snapshots, progress=True, every=args.out_every, **common)
     from .compare import plots
     count = (f"{len(response.t) - 1} steps" if args.out_every == 1
@@ -174,10 +175,14 @@ def _sweep_options(args):
 
 
 def _table(df, columns, out):
-    """Print the table's columns; write the whole table as CSV to ``out``."""
-    import pandas as pd
-    with pd.option_context("display.width", 200, "display.max_columns", 50, "display.float_format", "{:.4g}".format):
-        print(df[[c for c in columns if c in df]].to_string(index=False))
+    """Print the table's columns (numbers to 4 digits, '-' where there is none); write the whole
+    table as CSV to ``out``."""
+    def cell(x):
+        if x is None or isinstance(x, float) and x != x:
+            return "-"
+        return f"{x:.4g}" if isinstance(x, float) else x
+    view = df[[c for c in columns if c in df]]
+    print(view.map(cell).to_string(index=False))
     if out:
         from .arm.files import atomic_path
         with atomic_path(out) as tmp:
@@ -300,10 +305,11 @@ def parser():
     s.add_argument("case", help="a registered case (flexarm cases) or a .toml case file")
     s.add_argument("--solver", choices=("modal", "fem"), default="modal",
                    help="modal: the paper's assumed modes (default); fem: the independent Hermite-beam FEM")
-    s.add_argument("--modes", type=int, help="modes per direction, 1 to 40 (modal, default 5)")
+    s.add_argument("--modes", type=int, help="modes per direction, 1 to 40 (modal, default 8)")
     s.add_argument("--elements", type=int, help="Hermite elements, 1 to 512 (fem, default 32)")
-    s.add_argument("--dt", type=float, default=1e-3,
-                   help="largest time step (s), 0 < dt <= the case's end time; default 0.001")
+    s.add_argument("--dt", type=float, default=DEFAULT_DT,
+                   help="largest time step (s), 0 < dt <= the case's end time; default 1.25e-4 (within 1 %% of the "
+                   "converged tip deflection on every registered case; 1e-3 is 8x cheaper and 1.5-6 %% off)")
     s.add_argument("--formulation", default="consistent",
                    help="paper, consistent, or a preset with switches: paper+E1+E4, consistent-E5")
     s.add_argument("--integrator", choices=INTEGRATORS, default="newmark",
@@ -333,7 +339,7 @@ def parser():
                        "central difference on that case's discretization over its run.")
     s.add_argument("case", nargs="?", help="a registered case or a .toml case file (optional)")
     s.add_argument("--solver", choices=("modal", "fem"), help="with a case (default modal)")
-    s.add_argument("--modes", type=int, help="with a case: modes per direction, 1 to 40 (default 5)")
+    s.add_argument("--modes", type=int, help="with a case: modes per direction, 1 to 40 (default 8)")
     s.add_argument("--elements", type=int, help="with a case and --solver fem: elements, 1 to 512 (default 32)")
     s.add_argument("--formulation", help="with a case (default consistent)")
     s.add_argument("--moving", choices=("mass", "load"), help="with a case (default mass)")
@@ -366,7 +372,7 @@ def parser():
                    "dt 4e-3..1.25e-4)")
     s.add_argument("--reference", help="the reference's value (default: twice the finest count, or half the finest dt)")
     s.add_argument("--solver", choices=("modal", "fem"), help="for --study dt (default modal)")
-    s.add_argument("--modes", type=int, help="modal modes of a dt study (default 5)")
+    s.add_argument("--modes", type=int, help="modal modes of a dt study (default 8)")
     s.add_argument("--elements", type=int, help="fem elements of a dt study (default 32)")
     s.add_argument("--dt", type=float, default=1e-3, help="time step of a modes or mesh study (default 0.001)")
     s.add_argument("--formulation", default="consistent", help="default consistent")
