@@ -87,10 +87,10 @@ def test_cache_hit_returns_the_same_numbers_and_the_asked_spec(tmp_path):
 def test_a_case_file_is_cached_by_its_content(tmp_path):
     from pathlib import Path
     example = Path(__file__).parents[1] / "examples" / "custom_case.toml"
-    spec = RunSpec(str(example), "modal", n_modes=2, dt=0.05)
+    spec = RunSpec(str(example), "modal", n_modes=2, dt=0.02)
     store = Cache(tmp_path)
     store.put(flexarm.run(spec))
-    assert store.get(RunSpec(cases.load(example), "modal", n_modes=2, dt=0.05)) is not None
+    assert store.get(RunSpec(cases.load(example), "modal", n_modes=2, dt=0.02)) is not None
     changed = replace(spec.case, arm=replace(spec.case.arm, m=2 * spec.case.arm.m))
     assert store.get(replace(spec, case=changed)) is None
 

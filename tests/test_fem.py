@@ -11,7 +11,6 @@ import pytest
 from skfem import Basis
 
 from flexarm import fem
-from flexarm import modal
 from flexarm.arm import PAPER_ARM, Formulation, ParameterError, cases
 from flexarm.timestep import driver
 from flexarm.arm.cases import Case

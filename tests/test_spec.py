@@ -32,7 +32,7 @@ def test_defaults_are_the_solvers_own():
     assert modal.dt == fem.dt == DEFAULT_DT
     assert (fem.n_modes, fem.n_elements, fem.grading) == (None, 32, 1.0)
     assert RunSpec("case3", integrator="generalized-alpha").rho_inf == 0.9
-    assert modal.resolution == 5 and fem.resolution == 32
+    assert modal.resolution == 8 and fem.resolution == 32
 
 
 @pytest.mark.parametrize("kwargs, named", [
