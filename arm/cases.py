@@ -158,8 +158,11 @@ def names():
 
 
 @cache
-def _registered(name):
-    """The registered case ``name``, built once (so that equal requests give equal cases)."""
+def _registered(name, ramp=None, start=None, beam_weight=None):
+    """The registered case ``name`` with its options, built once (a case checks its whole motion
+    when built: studies ask for the same few cases thousands of times)."""
+    if (ramp, start, beam_weight) != (None, None, None):
+        return _registered(name, None, None, None).with_options(ramp=ramp, start=start, beam_weight=beam_weight)
     return _REGISTRY[name]()
 
 
@@ -191,10 +194,13 @@ def get(name, ramp=None, start=None, beam_weight=None):
     >>> sorted(c.motion.rate_steps)          # the ramps have replaced every rate step
     []
     """
+    if isinstance(name, str) and name in _REGISTRY:
+        try:
+            return _registered(name, ramp, start, beam_weight)
+        except TypeError:                 # an unhashable option: checked, and refused, uncached
+            return _registered(name, None, None, None).with_options(ramp=ramp, start=start, beam_weight=beam_weight)
     if isinstance(name, Case):
         case = name
-    elif isinstance(name, str) and name in _REGISTRY:
-        case = _registered(name)
     elif isinstance(name, (str, Path)) and Path(name).suffix.lower() == ".toml":
         case = load(name)
     else:

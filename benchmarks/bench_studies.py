@@ -3,10 +3,11 @@ speedup from 1 to 2 local workers.
 
     python benchmarks/bench_studies.py [--set full|quick] [--repeat 3]
 
-The set is what ``flexarm compare``, ``converge`` and ``errata`` run by default on cases 1-5
-(``full``), or a reduced one (``quick``: case 5 only). Cold runs use a fresh cache folder each
-time; warm runs read that folder back. The worker speedup is measured on the quick set, cold,
-so that both timings run the same computations.
+The set is what ``flexarm compare``, ``converge`` (modes and mesh at its default dt = 1e-3 s,
+dt with the default 8 modes) and ``errata`` run by default on cases 1-5 (``full``), or on
+case 5 alone (``quick``). The cold run uses a fresh cache folder; warm runs read it back
+(median). The worker speedup is the median over repeats of modal vs FEM agreement on case 5
+(16 runs), uncached, with 1 and with 2 workers.
 """
 
 import argparse
@@ -27,8 +28,8 @@ def study_set(names, **sweep):
     case, the errata impact and the findings (the findings only with every case)."""
     agreement.agreement(agreement.variants(names), **sweep)
     for name in names:
-        studies.convergence(RunSpec(name, "modal"), "modes", **sweep)
-        studies.convergence(RunSpec(name, "fem"), "mesh", **sweep)
+        studies.convergence(RunSpec(name, "modal", dt=1e-3), "modes", **sweep)
+        studies.convergence(RunSpec(name, "fem", dt=1e-3), "mesh", **sweep)
         studies.convergence(RunSpec(name, "modal"), "dt", **sweep)
     errata.impact(names, **sweep)
     if set(CASES) <= set(names):
@@ -49,17 +50,16 @@ def main():
     names = CASES if args.set == "full" else ("case5",)
     print(f"{os.cpu_count()} cores; the {args.set} set: {', '.join(names)}")
     with tempfile.TemporaryDirectory() as root:
-        cold, warm = [], []
-        for k in range(args.repeat if args.set == "quick" else 1):
-            store = os.path.join(root, f"cold{k}")
-            cold.append(timed(lambda: study_set(names, cache=Cache(store), progress=False)))
-            warm.append(timed(lambda: study_set(names, cache=Cache(store), progress=False)))
-        print(f"cold, all cores : median {statistics.median(cold):8.1f} s")
-        print(f"warm            : median {statistics.median(warm):8.2f} s  ({statistics.median(cold) / statistics.median(warm):.0f}x faster)")
-        one = [timed(lambda: study_set(("case5",), cache=False, workers=1, progress=False)) for _ in range(args.repeat)]
-        two = [timed(lambda: study_set(("case5",), cache=False, workers=2, progress=False)) for _ in range(args.repeat)]
-        print(f"quick set, 1 worker : median {statistics.median(one):7.1f} s")
-        print(f"quick set, 2 workers: median {statistics.median(two):7.1f} s  (speedup {statistics.median(one) / statistics.median(two):.2f}x)")
+        cold = timed(lambda: study_set(names, cache=Cache(root), progress=False))
+        warm = [timed(lambda: study_set(names, cache=Cache(root), progress=False)) for _ in range(args.repeat)]
+    print(f"cold, all cores : {cold:8.1f} s")
+    print(f"warm            : {statistics.median(warm):8.2f} s median ({cold / statistics.median(warm):.0f}x faster)")
+    pairs = agreement.variants(["case5"], ramps=(None,))
+    one = [timed(lambda: agreement.agreement(pairs, cache=False, workers=1, progress=False)) for _ in range(args.repeat)]
+    two = [timed(lambda: agreement.agreement(pairs, cache=False, workers=2, progress=False)) for _ in range(args.repeat)]
+    print(f"agreement on case 5 (16 runs), 1 worker : {statistics.median(one):6.1f} s median")
+    print(f"agreement on case 5 (16 runs), 2 workers: {statistics.median(two):6.1f} s median "
+          f"(speedup {statistics.median(one) / statistics.median(two):.2f}x)")
 
 
 if __name__ == "__main__":

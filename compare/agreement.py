@@ -33,9 +33,12 @@ def thresholds(path=None):
     the file and the entry) if an entry lacks a key or its limit is not between its measured
     value and :data:`MAX_MARGIN` times it.
     """
-    text = (resources.files(__package__) / "thresholds.toml").read_text() if path is None else open(path).read()
-    data = tomllib.loads(text)
     where = path or "thresholds.toml"
+    try:
+        text = (resources.files(__package__) / "thresholds.toml").read_text() if path is None else open(path).read()
+        data = tomllib.loads(text)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ParameterError("thresholds file", str(where), f"a readable TOML file ({e})") from None
     run, entries = data.get("run", {}), data.get("agreement", [])
     for i, e in enumerate(entries):
         missing = [k for k in ("case", "formulation", "moving", "start", "measured", "limit") if k not in e]

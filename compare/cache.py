@@ -16,7 +16,7 @@ import importlib
 import json
 import os
 import zipfile
-from functools import cache as _memo
+from functools import cache as _memo, lru_cache
 from importlib import metadata
 from pathlib import Path
 
@@ -56,6 +56,7 @@ def default_dir():
     return Path(base) / "flexarm"
 
 
+@lru_cache(maxsize=65536)
 def spec_key(spec):
     """The spec's key (hex), or None for a spec that cannot be written down and rebuilt (a case
     whose motion is given by functions of its own: it is computed, not cached)."""

@@ -309,3 +309,13 @@ def test_a_run_that_fails_in_a_sweep_is_named_and_the_others_are_kept(tmp_path, 
     with pytest.raises(flexarm.arm.ParameterError, match="dt") as info:
         sweep([SMALL[0], bad], cache=store, workers=workers)
     assert any("case5" in note and "central-difference" in note for note in getattr(info.value, "__notes__", ["case5 central-difference"]))
+
+
+@pytest.mark.parametrize("text", [None, "[run\n", "\xff"])
+def test_an_unreadable_thresholds_file_is_refused(tmp_path, capsys, text):
+    path = tmp_path / "t.toml"
+    if text is not None:
+        path.write_bytes(text.encode("latin-1"))
+    assert main(["compare", "case5", "--check", "--thresholds", str(path), "--no-cache"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "thresholds file" in err and "t.toml" in err

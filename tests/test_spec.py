@@ -116,3 +116,14 @@ def test_the_response_carries_its_spec():
 def test_flexarm_run_refuses_an_option_of_the_other_solver():
     with pytest.raises(ParameterError, match=r"snapshots = 0.1 .*unset with solver modal"):
         flexarm.run(RunSpec("case5", "modal", dt=0.01), snapshots=0.1)
+
+
+@pytest.mark.parametrize("options", [{}, {"start": "static"}, {"ramp": 0.5, "beam_weight": False}])
+def test_a_registered_case_is_built_once_and_written_by_name(options):
+    for name in ("case3", "yau-fung"):
+        if name == "yau-fung" and "ramp" in options:
+            continue
+        case = cases.get(name, **options)
+        assert cases.get(name, **options) is case            # built (and its motion checked) once
+        data = cases.to_dict(case)
+        assert data["case"] == name and cases.from_dict(data) is case

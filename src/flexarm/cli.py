@@ -163,7 +163,7 @@ def _sweep_options(args):
             raise ImportError("--scheduler needs Dask: pip install 'flexarm[dask]'") from None
         try:
             executor = Client(args.scheduler, timeout=10).get_executor()
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError) as e:
             raise ParameterError("--scheduler", args.scheduler, f"the address of a running Dask scheduler ({e})")
     if args.cache is not None and not Path(args.cache).is_dir():
         try:
