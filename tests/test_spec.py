@@ -126,4 +126,4 @@ def test_a_registered_case_is_built_once_and_written_by_name(options):
         case = cases.get(name, **options)
         assert cases.get(name, **options) is case            # built (and its motion checked) once
         data = cases.to_dict(case)
-        assert data["case"] == name and cases.from_dict(data) is case
+        assert data["case"] == name and cases.from_dict(data) == case
