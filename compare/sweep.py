@@ -154,10 +154,12 @@ def _failed(error, spec):
 
 
 def _inline(todo):
-    """(spec, result) of each spec, computed here."""
+    """(spec, result) of each spec, computed here, with BLAS on one thread as in a worker (the
+    numbers do not depend on the number of workers, and small systems run faster so)."""
     for spec in todo:
         try:
-            result = _compute(spec)
+            with threadpool_limits(1):
+                result = _compute(spec)
         except Exception as e:
             raise _failed(e, spec)
         yield spec, result

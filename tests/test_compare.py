@@ -319,3 +319,9 @@ def test_an_unreadable_thresholds_file_is_refused(tmp_path, capsys, text):
     assert main(["compare", "case5", "--check", "--thresholds", str(path), "--no-cache"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "thresholds file" in err and "t.toml" in err
+
+
+def test_the_numbers_do_not_depend_on_the_number_of_workers():
+    specs = [RunSpec("case3", "fem", n_elements=8, dt=0.01), RunSpec("case3", "modal", n_modes=6, dt=0.01)]
+    one, two = sweep(specs, cache=False, workers=1), sweep(specs, cache=False, workers=2)
+    assert all(same(a, b) for a, b in zip(one, two))
