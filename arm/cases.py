@@ -158,9 +158,10 @@ def names():
 
 
 @cache
-def _registered(name, ramp=None, start=None, beam_weight=None):
+def _registered(name, ramp, start, beam_weight):
     """The registered case ``name`` with its options, built once (a case checks its whole motion
-    when built: studies ask for the same few cases thousands of times)."""
+    when built: studies ask for the same few cases thousands of times). Every argument is given,
+    so that equal requests share one cache key."""
     if (ramp, start, beam_weight) != (None, None, None):
         return _registered(name, None, None, None).with_options(ramp=ramp, start=start, beam_weight=beam_weight)
     return _REGISTRY[name]()

@@ -24,15 +24,18 @@ def on_common_grid(response, reference):
     and the reference's. Where the two grids are the same nothing is interpolated; otherwise
     the finer one is interpolated linearly (its own step is the smaller error).
     """
-    a, b = (np.column_stack([r.tip_v, r.tip_w]) for r in (response, reference))
+    tip = lambda r: np.column_stack([r.tip_v, r.tip_w])
     if response.t.shape == reference.t.shape and np.array_equal(response.t, reference.t):
-        return response.t, a, b
-    coarse, fine, fine_d, swap = (response, reference, b, False) if response.t.size <= reference.t.size \
-        else (reference, response, a, True)
+        return response.t, tip(response), tip(reference)
+    coarse, fine = (response, reference) if response.t.size <= reference.t.size else (reference, response)
     t = coarse.t[(coarse.t >= fine.t[0]) & (coarse.t <= fine.t[-1])]
-    coarse_d = (a if not swap else b)[np.searchsorted(coarse.t, t)]
-    fine_on = np.column_stack([np.interp(t, fine.t, fine_d[:, k]) for k in range(2)])
-    return (t, fine_on, coarse_d) if swap else (t, coarse_d, fine_on)
+
+    def at_t(r):
+        d = tip(r)
+        if r is coarse:
+            return d[np.searchsorted(r.t, t)]
+        return np.column_stack([np.interp(t, r.t, d[:, k]) for k in range(2)])
+    return t, at_t(response), at_t(reference)
 
 
 def rest_time(response):

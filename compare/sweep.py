@@ -49,7 +49,8 @@ def _payload(spec):
 
 
 def _cache(cache):
-    if isinstance(cache, Cache) or cache is None or cache is False:
+    """The Cache that ``sweep``'s ``cache`` argument names, or None."""
+    if cache is None or cache is False or isinstance(cache, Cache):
         return cache or None
     return Cache() if cache is True else Cache(cache)
 
@@ -112,13 +113,9 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     if executor is None and workers is not None:
         integer_in("workers", workers, 1, 4096)
     store = _cache(cache)
-    done = {}
-    for spec in specs:
-        if spec not in done and store is not None:
-            hit = store.get(spec)
-            if hit is not None:
-                done[spec] = hit
-    counts = Counter(specs)
+    counts = Counter(specs)                          # equal specs are read and computed once
+    hits = {s: store.get(s) for s in counts} if store is not None else {}
+    done = {s: r for s, r in hits.items() if r is not None}
     todo = [s for s in counts if s not in done]
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline

@@ -95,7 +95,7 @@ def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consis
     return run(spec, snapshots, kernel, progress, every)
 
 
-def frequencies(case, t, n_elements=32, formulation="consistent", moving="mass"):
+def frequencies(case, t, n_elements=SOLVERS["fem"][1], formulation="consistent", moving="mass"):
     """Frozen-time natural frequencies of the FEM system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic

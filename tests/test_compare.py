@@ -3,6 +3,7 @@
 import math
 import os
 import signal
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
@@ -291,7 +292,7 @@ def test_fem_mesh_order_is_that_of_cubic_hermite_elements():
                              cache=False, workers=2, progress=False)
     # measured 2026-12-16: orders 3.87, 3.45, 3.44 (successive differences, N = 4..64); bound: 3 to 4.5
     assert df["order"].iloc[1:].between(3.0, 4.5).all(), df[["n_elements", "difference", "order"]]
-    # halving dt leaves the finest error unchanged: a spatial study at matched dt (measured 2e-3... )
+    # halving dt leaves the finest error nearly unchanged: a spatial study at matched dt (measured 3.1 %)
     assert df.attrs["dt_sensitivity"] < studies.DT_SENSITIVITY
 
 
@@ -303,12 +304,13 @@ def test_modal_error_falls_with_every_mode_on_the_smooth_case():
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_a_run_that_fails_in_a_sweep_is_named_and_the_others_are_kept(tmp_path, workers):
+def test_a_run_that_fails_in_a_sweep_is_named(tmp_path, workers):
     bad = RunSpec("case5", "modal", n_modes=8, dt=0.01, integrator="central-difference")   # past its limit
     store = Cache(tmp_path)
     with pytest.raises(flexarm.arm.ParameterError, match="dt") as info:
         sweep([SMALL[0], bad], cache=store, workers=workers)
-    assert any("case5" in note and "central-difference" in note for note in getattr(info.value, "__notes__", ["case5 central-difference"]))
+    if sys.version_info >= (3, 11):                       # exception notes are 3.11's
+        assert any("case5" in note and "central-difference" in note for note in info.value.__notes__)
 
 
 @pytest.mark.parametrize("text", [None, "[run\n", "\xff"])

@@ -246,7 +246,7 @@ def cmd_converge(args):
                              f"unset with the {solver} solver")
     base = RunSpec(cases.get(args.case, args.ramp, args.start), solver, dt=args.dt, formulation=args.formulation,
                    integrator=args.integrator, moving=args.moving, **resolution)
-    for value in values or [] + ([] if reference is None else [reference]):   # checked before any run
+    for value in (values or []) + ([] if reference is None else [reference]):   # checked before any run
         try:
             replace(base, **{name: value})
         except ParameterError as e:
