@@ -3,6 +3,6 @@ that run both solvers (convergence, agreement, errata, the paper's findings) as 
 their figures.
 """
 
-from .sweep import sweep
+from .sweep import planned, sweep
 
-__all__ = ["sweep"]
+__all__ = ["planned", "sweep"]

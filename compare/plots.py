@@ -170,3 +170,45 @@ def errata(df, quantity="d_peak_tip"):
     axes[0].set_ylabel(f"{quantity[2:].replace('_', ' ')} / the base's")
     axes[1].legend(fontsize=6, framealpha=1.0, ncols=2)
     return fig
+
+
+def paper_figure(groups, title_):
+    """One of the paper's response figures, redone: tip v (top) and tip w (bottom), as printed
+    (left: the paper's run and the FEM of the printed equations) and consistent (right: modal
+    and FEM), one colour per case, modal thin and dark over FEM thick and light.
+
+    groups: ``[((case, moving), [printed, paper_fem, modal, fem]), ...]`` of Responses. The
+    Yau-Fung validation is drawn non-dimensional (u = v/L against T), tip and under the mass.
+    """
+    yau_fung = groups[0][0][0] == "yau-fung"
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True, sharey="row")
+    rows = (("tip_v", "tip u = v/L"), ("mass_v", "under the mass, v/L")) if yau_fung else \
+        (("tip_v", "tip v (mm)\nhorizontal plane"), ("tip_w", "tip w (mm)\nvertical plane"))
+    for k, ((name, moving), runs) in enumerate(groups):
+        case = runs[0].params.case
+        tau0 = case.arm.L**2 * (case.arm.rho_A / case.arm.EI_z) ** 0.5
+        time_scale, length_scale = (1 / tau0, 1 / case.arm.L) if yau_fung else (1.0, 1e3)
+        label = f"{name}{' load' if moving == 'load' else ''}"
+        for col, (modal, fem) in enumerate((runs[:2], runs[2:])):
+            for row, (field, _) in enumerate(rows):
+                ax = axes[row, col]
+                ax.plot(fem.t * time_scale, length_scale * getattr(fem, field), color=f"C{k}", lw=2.5, alpha=0.35,
+                        label=f"{label}: fem" if row == 0 else None)
+                ax.plot(modal.t * time_scale, length_scale * getattr(modal, field), color=f"C{k}", lw=0.8,
+                        label=f"{label}: modal" if row == 0 else None)
+    printed, consistent = groups[0][1][0].params, groups[0][1][2].params
+    axes[0, 0].set_title(f"as printed: paper, {printed.integrator} dt = {printed.dt:g} s, {printed.n_modes} modes; "
+                         f"fem {groups[0][1][1].params.n_elements} el.", fontsize=8)
+    axes[0, 1].set_title(f"consistent: modal {consistent.n_modes} modes, fem {groups[0][1][3].params.n_elements} el., "
+                         f"{consistent.integrator} dt = {consistent.dt:g} s", fontsize=8)
+    for row, (_, ylabel) in enumerate(rows):
+        axes[row, 0].set_ylabel(ylabel)
+    for ax in axes.flat:
+        ax.grid(**GRID)
+    for ax in axes[1]:
+        ax.set_xlabel("T = t / (L^2 sqrt(rho A / EI_z))" if yau_fung else "t (s)")
+    handles, labels = axes[0, 1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=7, ncols=2 * len(groups), framealpha=1.0)
+    fig.suptitle(title_, fontsize=10)
+    return fig

@@ -137,8 +137,9 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
 
     Parameters
     ----------
-    reference : RunSpec
-        The converged run (fine resolution and dt); its solver is the study's.
+    reference : RunSpec or Response
+        The converged run (fine resolution and dt), or its Response (a Richardson extrapolation,
+        :func:`richardson_reference`, say); its solver is the study's.
     resolutions : sequence of int
         n_modes (modal) or n_elements (fem) to try.
     dts : sequence of float
@@ -152,10 +153,13 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
         Every (resolution, dt) tried with its error and cost (s); and per tolerance the cheapest
         that reaches it (NaN where none does).
     """
+    given = reference if isinstance(reference, Response) else None
+    reference = reference.params if given is not None else reference
     name = "n_modes" if reference.solver == "modal" else "n_elements"
     grid = [(n, dt) for n in resolutions for dt in dts]
     specs = [replace(reference, **{name: n, "dt": dt}) for n, dt in grid]
-    *responses, ref = sweep(specs + [reference], **sweep_options)
+    *responses, ref = sweep(specs + ([] if given is not None else [reference]), **sweep_options) + \
+        ([given] if given is not None else [])
     tried = pd.DataFrame([{name: n, "dt": dt, "tip": measures.errors(r, ref)["tip"], "seconds": r.wall_time}
                           for (n, dt), r in zip(grid, responses)])
     best = []

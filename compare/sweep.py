@@ -75,7 +75,36 @@ def _one_blas_thread():
     threadpool_limits(1)
 
 
-def sweep(specs, executor=None, cache=True, workers=None, progress=None):
+class _Planned(Exception):
+    """Raised by :func:`sweep` while :func:`planned` records: carries the specs it was given."""
+
+    def __init__(self, specs):
+        super().__init__(specs)
+        self.specs = specs
+
+
+_recording = False
+
+
+def planned(study):
+    """The specs that ``study()`` would sweep first, without running any.
+
+    ``study`` is a callable that calls :func:`sweep` (a study of :mod:`~flexarm.compare.studies`,
+    say); it is stopped at that call. Collecting several studies' specs and sweeping them at
+    once keeps every worker busy; the studies, called afterwards, read the cache.
+    """
+    global _recording
+    _recording = True
+    try:
+        study()
+    except _Planned as p:
+        return p.specs
+    finally:
+        _recording = False
+    return []
+
+
+def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="runs"):
     """Run every spec and return their Responses, in order.
 
     Parameters
@@ -93,6 +122,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     progress : bool, optional
         A progress bar of runs done / total and the time left, on stderr if it is a terminal
         (default); False: none.
+    desc : str
+        The progress bar's label.
 
     Returns
     -------
@@ -110,6 +141,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     for i, spec in enumerate(specs):
         if not isinstance(spec, RunSpec):
             raise ParameterError(f"specs[{i}]", spec, "a flexarm.arm.RunSpec")
+    if _recording:
+        raise _Planned(specs)
     if executor is None and workers is not None:
         integer_in("workers", workers, 1, 4096)
     store = _cache(cache)
@@ -123,7 +156,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None):
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
     futures = {} if inline else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
     try:
-        with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc="runs",
+        with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc=desc,
                   disable=None if progress in (None, True) else True, leave=False) as bar:
             for spec, result in _inline(todo) if inline else _completed(futures):
                 arrays, wall_time, caught = result

@@ -284,12 +284,30 @@ def cmd_errata(args):
         print(f"wrote {plot}")
 
 
-def _add_sweep_flags(s):
+def cmd_reproduce(args):
+    from .compare import report
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("--out", args.out, "a directory (this is a file)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError:
+        raise ParameterError("--out", args.out, "a directory that exists or can be made, and is writable") from None
+    options = _sweep_options(args)
+    done = report.reproduce(out, quick=args.quick, **options)
+    stages = ", ".join(f"{k} {v:.0f} s" for k, v in done["stages"].items())
+    print(f"wrote {out / 'index.md'} and {out / 'index.html'} ({done['plan'].name} report; {done['computed']} runs "
+          f"computed; {done['seconds']:.0f} s: {stages})")
+
+
+def _add_sweep_flags(s, out="write the whole table as CSV"):
     s.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     s.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (e.g. tcp://host:8786; flexarm[dask])")
     s.add_argument("--cache", metavar="DIR", help="the run cache (default: $XDG_CACHE_HOME/flexarm)")
     s.add_argument("--no-cache", action="store_true", help="compute every run, store none")
-    s.add_argument("--out", help="write the whole table as CSV")
+    s.add_argument("--out", help=out)
 
 
 def parser():
@@ -394,6 +412,15 @@ def parser():
     s.add_argument("--plot", help="draw the changes as bars")
     _add_sweep_flags(s)
     s.set_defaults(func=cmd_errata)
+
+    s = sub.add_parser("reproduce", help="the main job: the paper reproduced and cross-checked, as one report",
+                       description="Redo the paper's figures (as printed and consistent, modal and FEM), modal vs "
+                       "FEM agreement, convergence, the errata's impact, the paper's findings and the model's "
+                       "limits; write index.md, index.html, the figures and every table as CSV to --out. "
+                       "Interrupted and rerun, it resumes from the cached runs.")
+    s.add_argument("--quick", action="store_true", help="a reduced report (case 5, coarse settings; under a minute)")
+    _add_sweep_flags(s, out="the report folder (default flexarm-report)")
+    s.set_defaults(func=cmd_reproduce, out="flexarm-report")
     return p
 
 

@@ -1,0 +1,123 @@
+"""A report as a list of blocks (headings, paragraphs, tables, figures), written as one folder:
+``index.md``, a standalone ``index.html`` (figures embedded), each figure as PNG (and SVG where
+asked) and each table as CSV beside them. Every file is written whole or not at all.
+"""
+
+import base64
+import html
+import math
+from pathlib import Path
+
+from ..arm.files import atomic_path
+from .plots import save
+
+
+def cell(x, digits=4):
+    """A table cell as text: numbers to ``digits`` significant digits, '-' where there is none."""
+    if x is None or isinstance(x, float) and math.isnan(x):
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+class Document:
+    """Blocks added in reading order, then :meth:`write` to a folder.
+
+    Each block is a tuple: ``("heading", level, text)``, ``("text", text)`` (Markdown with
+    ``code`` and **bold** only), ``("table", name, df, columns)`` or ``("figure", name, fig,
+    caption, formats)``.
+    """
+
+    def __init__(self, title):
+        self.title, self.blocks = title, []
+
+    def heading(self, text, level=2):
+        self.blocks.append(("heading", level, text))
+
+    def text(self, text):
+        self.blocks.append(("text", text))
+
+    def table(self, name, df, columns=None):
+        """A table shown inline (``columns``, default all) and written whole as ``name.csv``."""
+        self.blocks.append(("table", name, df, [c for c in (columns or df.columns) if c in df]))
+
+    def figure(self, name, fig, caption, formats=("png",)):
+        """A matplotlib Figure written as ``name.png`` (shown, and embedded in the HTML) and in
+        the other ``formats``."""
+        self.blocks.append(("figure", name, fig, caption, ("png",) + tuple(f for f in formats if f != "png")))
+
+    def files(self):
+        """The file names the report links to, in order."""
+        out = []
+        for block in self.blocks:
+            if block[0] == "table":
+                out.append(f"{block[1]}.csv")
+            elif block[0] == "figure":
+                out += [f"{block[1]}.{f}" for f in block[4]]
+        return out
+
+    def write(self, folder):
+        """Write every figure and table, then ``index.md`` and ``index.html``; returns the folder."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        md, body = [f"# {self.title}", ""], [f"<h1>{html.escape(self.title)}</h1>"]
+        for block in self.blocks:
+            kind = block[0]
+            if kind == "heading":
+                _, level, text = block
+                md += [f"{'#' * level} {text}", ""]
+                body.append(f"<h{level}>{_inline(text)}</h{level}>")
+            elif kind == "text":
+                md += [block[1], ""]
+                body.append(f"<p>{_inline(block[1])}</p>")
+            elif kind == "table":
+                _, name, df, columns = block
+                with atomic_path(folder / f"{name}.csv") as tmp:
+                    df.to_csv(tmp, index=False)
+                rows = [[cell(x) for x in row] for row in df[columns].itertuples(index=False)]
+                md += ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+                md += ["| " + " | ".join(r) + " |" for r in rows]
+                md += ["", f"Table: [{name}.csv]({name}.csv)", ""]
+                head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+                cells = "".join("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in r) + "</tr>" for r in rows)
+                body.append(f'<table><thead><tr>{head}</tr></thead><tbody>{cells}</tbody></table>'
+                            f'<p class="file">Table: <a href="{name}.csv">{name}.csv</a></p>')
+            else:
+                _, name, fig, caption, formats = block
+                for f in formats:
+                    save(fig, folder / f"{name}.{f}")
+                links = ", ".join(f"[{name}.{f}]({name}.{f})" for f in formats)
+                md += [f"![{caption}]({name}.{formats[0]})", "", f"*{caption}* ({links})", ""]
+                data = base64.b64encode((folder / f"{name}.png").read_bytes()).decode()
+                body.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
+                            f'<figcaption>{_inline(caption)} ('
+                            + ", ".join(f'<a href="{name}.{f}">{name}.{f}</a>' for f in formats)
+                            + ")</figcaption></figure>")
+        with atomic_path(folder / "index.md") as tmp:
+            tmp.write_text("\n".join(md))
+        page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(self.title)}'
+                f'</title><style>{STYLE}</style></head><body>\n' + "\n".join(body) + "\n</body></html>\n")
+        with atomic_path(folder / "index.html") as tmp:
+            tmp.write_text(page)
+        return folder
+
+
+STYLE = ("body{font-family:sans-serif;max-width:75em;margin:2em auto;padding:0 1em;line-height:1.45}"
+         "table{border-collapse:collapse;font-size:0.8em;margin:0.5em 0}td,th{border:1px solid #ccc;"
+         "padding:0.15em 0.45em;text-align:right}th{background:#f0f0f0}img{max-width:100%}"
+         "figure{margin:1em 0}figcaption,.file{font-size:0.85em;color:#444}code{background:#f4f4f4}")
+
+
+def _inline(text):
+    """The Markdown subset of the report's text (``code``, **bold**) as HTML."""
+    out, parts = [], html.escape(text).split("`")
+    for i, part in enumerate(parts):
+        if i % 2:
+            out.append(f"<code>{part}</code>")
+        else:
+            bold = part.split("**")
+            out.append("".join(f"<b>{b}</b>" if j % 2 else b for j, b in enumerate(bold)))
+    return "".join(out)

@@ -1,0 +1,543 @@
+"""``flexarm reproduce``: the paper's runs redone and cross-checked, as one report folder.
+
+The report runs in stages (the paper's figures, modal vs FEM agreement, convergence, the
+errata, the paper's findings, the model's limits). Each stage first collects the runs of all
+its studies (:func:`~flexarm.compare.sweep.planned`) and sweeps them at once, longest first,
+with one progress bar; its studies then read them from the cache. An interrupted report,
+rerun, resumes from the runs already cached; a second run is served from the cache whole.
+
+    >>> from flexarm.compare import report
+    >>> sorted(report.PLANS)
+    ['full', 'quick']
+"""
+
+import math
+import os
+import platform
+import tempfile
+import time
+import warnings
+from dataclasses import asdict, dataclass, field, replace
+from functools import partial
+from importlib import metadata
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..arm import cases
+from ..arm.errors import ModelWarning
+from ..arm.formulation import SWITCHES
+from ..arm.run import SMALL_DEFLECTION
+from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
+from . import agreement, errata, measures, plots, studies
+from .cache import Cache
+from .document import Document, cell
+from .sweep import planned, sweep
+
+#: The paper's own run, as printed: its formulation, its central difference at dt = 1e-3 s, 5 modes.
+PRINTED = dict(solver="modal", formulation="paper", integrator="central-difference", n_modes=5, dt=1e-3)
+#: The paper's figures of responses: number, (case, moving) drawn, what they show.
+FIGURES = {
+    3: ([("yau-fung", "mass")], "the Yau-Fung validation: non-dimensional deflection u = v/L"),
+    4: ([("case1", "mass"), ("case2", "mass"), ("case3", "mass")], "cases 1-3: rotation in one plane, the other, both"),
+    5: ([("case4a", "mass"), ("case4b", "mass"), ("case4c", "mass")], "case 4: constant azimuth rate, theta = 0, pi/8, pi/4"),
+    6: ([("case5", "mass"), ("case5", "load")], "case 5: moving mass vs moving load"),
+}
+LIBRARIES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "pandas", "tqdm", "numba")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a report runs.
+
+    Attributes
+    ----------
+    name : str
+    figures : tuple of int
+        The paper's figures of responses redone (:data:`FIGURES`).
+    figure_dt : float
+        dt (s) of the converged runs drawn beside the printed ones (modal and FEM at their
+        default resolutions, Newmark).
+    agreement : dict
+        Keywords of :func:`~flexarm.compare.agreement.variants`.
+    convergence : tuple of (case, ramp)
+        The cases of the mode, mesh and time-step studies.
+    modes, mesh, dts : tuple
+        The studies' values (mode and mesh studies at ``study_dt``; the time-step study with
+        the default modes and with 2, whose highest frequency the steps resolve, so that
+        Newmark's asymptotic order shows).
+    settings_modes, settings_dts : tuple
+        The (n_modes, dt) tried for the cheapest settings of each accuracy.
+    defaults : tuple of str or None
+        Cases whose default runs are checked against a converged reference (None: every one).
+    reference_modes, reference_dt : int, float
+        That reference: Richardson's extrapolation of modal runs at 2 dt and dt.
+    errata : dict
+        Keywords of :func:`~flexarm.compare.errata.impact`.
+    findings : dict
+        The discretization of the paper's findings' runs (keywords of RunSpec; default
+        :data:`~flexarm.compare.errata.RUN`).
+    """
+
+    name: str
+    figures: tuple = tuple(FIGURES)
+    figure_dt: float = DEFAULT_DT
+    agreement: dict = field(default_factory=dict)
+    convergence: tuple = (("case3", None), ("case3", 0.5), ("case5", None))
+    study_dt: float = 1e-3
+    modes: tuple = (1, 2, 3, 4, 6, 8, 12, 16)
+    mode_reference: int = 24
+    mesh: tuple = (2, 4, 8, 16, 32, 64, 128)
+    mesh_reference: int = 256
+    dts: tuple = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4)
+    settings_modes: tuple = (4, 6, 8, 12)
+    settings_dts: tuple = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
+    defaults: tuple | None = None
+    reference_modes: int = 16
+    reference_dt: float = 1.25e-4
+    errata: dict = field(default_factory=dict)
+    findings: dict = field(default_factory=lambda: dict(errata.RUN))
+
+
+PLANS = {
+    "full": Plan("full"),
+    "quick": Plan("quick", figures=(6,), figure_dt=1e-3, agreement=dict(names=["case5"], starts=("straight",)),
+                  convergence=(("case5", None),), study_dt=2e-3, modes=(2, 4, 8), mode_reference=16,
+                  mesh=(4, 8, 16), mesh_reference=32, dts=(4e-3, 2e-3, 1e-3), settings_modes=(4, 8),
+                  settings_dts=(2e-3, 1e-3), defaults=("case5",), reference_modes=12, reference_dt=5e-4,
+                  errata=dict(names=["case5"], starts=("straight",)), findings=dict(errata.RUN, n_modes=5, dt=2e-3)),
+}
+
+
+def _cost(spec):
+    """A rough relative cost of a run, to start the longest first."""
+    steps = spec.case.t_end / spec.dt
+    return steps * ((1.0 + (spec.n_modes / 8) ** 2) if spec.solver == "modal" else 1.0 + spec.n_elements / 16)
+
+
+class _Stages:
+    """Runs each stage's studies (callables taking sweep options) with one sweep per stage."""
+
+    def __init__(self, cache, executor=None, workers=None, progress=True):
+        self.cache, self.times = cache, {}
+        self.options = dict(cache=cache, executor=executor, workers=workers)
+        self.progress = progress
+
+    def __call__(self, name, *studies):
+        start = time.perf_counter()
+        quiet = dict(self.options, progress=False)
+        specs = [s for study in studies for s in planned(partial(study, **quiet))]
+        sweep(sorted(set(specs), key=_cost, reverse=True), desc=name, progress=self.progress, **self.options)
+        out = [study(**quiet) for study in studies]
+        self.times[name] = time.perf_counter() - start
+        return out
+
+
+def _figure_runs(plan, number):
+    """Per (case, moving) of the figure: the printed modal run and the paper FEM run, the
+    consistent modal and FEM runs (specs)."""
+    out = []
+    for name, moving in FIGURES[number][0]:
+        converged = dict(moving=moving, dt=plan.figure_dt)
+        out.append(((name, moving), [RunSpec(name, moving=moving, **PRINTED),
+                                     RunSpec(name, "fem", formulation="paper", **converged),
+                                     RunSpec(name, "modal", **converged), RunSpec(name, "fem", **converged)]))
+    return out
+
+
+def _sweep_figures(plan, **options):
+    specs = [s for n in plan.figures for _, runs in _figure_runs(plan, n) for s in runs]
+    return dict(zip(specs, sweep(specs, **options)))
+
+
+def _label(spec):
+    return {"modal": f"modal {spec.n_modes} modes", "fem": f"fem {spec.n_elements} elements"}[spec.solver]
+
+
+def _section_figures(doc, plan, runs):
+    from ..modal import stability
+    doc.heading("1. The paper's runs, redone")
+    doc.text("Each figure is drawn twice. Left, **as printed**: the paper's own run (formulation `paper`, its "
+             "central difference at dt = 1e-3 s with 5 modes, exactly as printed) and the FEM solving the same "
+             f"printed equations converged (32 elements, Newmark, dt = {plan.figure_dt:g} s). Right, **consistent**: "
+             f"the equations derived afresh, modal (8 modes) and FEM (32 elements) at dt = {plan.figure_dt:g} s, "
+             "Newmark" + (" (flexarm's defaults: section 3 measures how close they are to converged)"
+                          if plan.figure_dt == DEFAULT_DT else " (coarser than flexarm's defaults)")
+             + ". Modal lines are thin and dark, FEM lines thick and light: where they coincide, the two methods "
+             "agree.")
+    critical = stability.critical_dt()
+    dt = np.linspace(1e-4, 0.04, 400)
+    doc.heading("Fig. 2: stability of the paper's central difference", 3)
+    doc.figure("fig2_spectral_radius", plots.spectral_radius(dt, stability.spectral_radius(dt), critical),
+               "Spectral radius of the amplification matrix against dt, the paper's single-DOF example", ("svg",))
+    doc.text(f"The spectral radius first exceeds 1 at dt = {critical:.5f} s; the paper gives 0.0283 s. "
+             "The amplification matrix is one step of the scheme applied to unit states, not the printed Eq. 44.")
+    rows = []
+    for number in plan.figures:
+        groups = [(key, [runs[s] for s in specs]) for key, specs in _figure_runs(plan, number)]
+        for (name, moving), (printed, paper_fem, modal, fem) in groups:
+            for column, (m, f) in (("printed", (printed, paper_fem)), ("consistent", (modal, fem))):
+                pm, pf = measures.peaks(m), measures.peaks(f)
+                rows.append(dict(figure=number, case=name, moving=moving, column=column,
+                                 modal_peak_v=pm["peak_v"], fem_peak_v=pf["peak_v"], modal_peak_w=pm["peak_w"],
+                                 fem_peak_w=pf["peak_w"], modal_vs_fem=measures.errors(m, f)["tip"]))
+        doc.heading(f"Fig. {number}: {FIGURES[number][1]}", 3)
+        doc.figure(f"fig{number}", plots.paper_figure(groups, f"Fig. {number}: {FIGURES[number][1]}"),
+                   f"Paper Fig. {number} redone: as printed (left) and consistent (right), modal and FEM", ("svg",))
+        table = pd.DataFrame([r for r in rows if r["figure"] == number])
+        doc.table(f"fig{number}_peaks", table)
+        doc.text(_figure_text(table))
+    return pd.DataFrame(rows)
+
+
+def _figure_text(table):
+    printed, consistent = table[table.column == "printed"], table[table.column == "consistent"]
+    worst_p, worst_c = printed.loc[printed.modal_vs_fem.idxmax()], consistent.loc[consistent.modal_vs_fem.idxmax()]
+    change = []
+    for (p, c) in zip(printed.itertuples(), consistent.itertuples()):
+        for comp in "vw":
+            a, b = getattr(p, f"fem_peak_{comp}"), getattr(c, f"fem_peak_{comp}")
+            if b > 0:
+                change.append((abs(a / b - 1.0), f"{p.case}{' load' if p.moving == 'load' else ''} tip {comp}", a / b))
+    big = max(change)
+    return (f"As printed, the paper's own run is {100 * worst_p.modal_vs_fem:.3g} % from the converged FEM of the "
+            f"same equations at worst ({worst_p.case}; primary measure, the tip deflection vector). In the "
+            f"consistent formulation the two methods agree to {100 * worst_c.modal_vs_fem:.2g} % at worst "
+            f"({worst_c.case}). The printed equations' peak deflections differ most from the consistent ones in "
+            f"the {big[1]}: {big[2]:.3g} times the consistent peak (FEM, both).")
+
+
+def _section_agreement(doc, df):
+    doc.heading("2. Modal vs FEM agreement")
+    run = df.attrs["run"]
+    checked = df[df.ok.notna()]
+    failed = checked[checked.ok == False]                    # noqa: E712
+    doc.text(f"Every case, both formulations, moving mass and load, both starts, and the rate-step cases also "
+             f"with 0.5 s ramps: the modal run ({run['n_modes']} modes) against the FEM run ({run['n_elements']} "
+             f"elements), both {run['integrator']} at dt = {run['dt']:g} s, the settings of flexarm's agreement "
+             f"thresholds (`thresholds.toml`, shared with `flexarm compare --check` and the tests; each limit is "
+             f"1.5 times the error measured when it was set). The primary measure `tip` is max |d_modal - d_fem| / "
+             f"max |d_fem|, d = (tip v, tip w); `free` is the same over the free vibration after the motion stops.")
+    worst = df.loc[df.tip.idxmax()]
+    doc.text(f"**{len(checked) - len(failed)} of {len(checked)} variants are within their thresholds"
+             + (f", {len(failed)} past them" if len(failed) else "") + f".** The largest difference is "
+             f"{100 * worst.tip:.3g} % ({worst.case}, {worst.formulation}, {worst.moving}, {worst.start} start); "
+             f"the median is {100 * df.tip.median():.2g} %. Two independent discretizations of the same equations "
+             "agree to this level, so neither transcription slipped; the differences are each method's own "
+             "truncation at these settings (section 3).")
+    doc.table("agreement", df, ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel",
+                                "limit", "ok"])
+
+
+def _convergence_studies(plan):
+    """(case, ramp, study, callable) of every convergence study."""
+    out = []
+    for name, ramp in plan.convergence:
+        case = cases.get(name, ramp=ramp)
+        out += [(name, ramp, "modes", partial(studies.convergence, RunSpec(case, "modal", dt=plan.study_dt), "modes",
+                                               plan.modes, plan.mode_reference)),
+                (name, ramp, "mesh", partial(studies.convergence, RunSpec(case, "fem", dt=plan.study_dt), "mesh",
+                                              plan.mesh, plan.mesh_reference)),
+                (name, ramp, "dt", partial(studies.convergence, RunSpec(case, "modal"), "dt", plan.dts)),
+                (name, ramp, "dt-2-modes", partial(studies.convergence, RunSpec(case, "modal", n_modes=2), "dt",
+                                                    plan.dts))]
+    return out
+
+
+def _references(plan):
+    """Per case of the settings and defaults checks: the two modal runs of its reference."""
+    names = cases.names() if plan.defaults is None else plan.defaults
+    out = {}
+    for name in dict.fromkeys(list(names) + [n for n, _ in plan.convergence]):
+        scale = min(1.0, cases.get(name).t_end / 10.0)
+        fine = RunSpec(name, "modal", n_modes=plan.reference_modes, dt=plan.reference_dt * scale)
+        out[name] = (replace(fine, dt=2 * fine.dt), fine)
+    return out
+
+
+def _section_convergence(doc, plan, results, references, defaults):
+    doc.heading("3. Convergence")
+    doc.text(f"Mode count and mesh at dt = {plan.study_dt:g} s (Newmark): every error is against a reference run "
+             "at the same dt, so the time error, which both share, cancels; each study also reruns its finest "
+             "value and its reference at dt/2 and reports how much that changes the finest error (`dt_sensitivity`). "
+             "The time-step study runs the default 8 modes. `order` is observed from successive differences; the "
+             "reference's own error is estimated by Richardson's extrapolation from the last observed order.")
+    rows = []
+    for (name, ramp, study, _), df in results:
+        label = f"{name}{'' if ramp is None else f' ramp {ramp:g} s'}"
+        file = f"converge_{name}{'' if ramp is None else '_ramped'}_{study}"
+        doc.heading(f"{label}: {study}", 3)
+        doc.figure(file, plots.convergence(df), f"{label}: {study} convergence of the tip deflection")
+        doc.table(file, df, [df.columns[0], "tip", "free", "v_rel", "w_rel", "difference", "order", "seconds"])
+        orders = df["order"].dropna()
+        rows.append(dict(case=name, ramp=ramp, study=study, finest=df[df.columns[0]].iloc[-1],
+                         finest_error=df["tip"].iloc[-1], order=orders.iloc[-1] if len(orders) else math.nan,
+                         reference_error=df.attrs["reference_error"], dt_sensitivity=df.attrs["dt_sensitivity"]))
+    summary = pd.DataFrame(rows)
+    doc.heading("Summary of the studies", 3)
+    doc.table("convergence_summary", summary)
+    doc.text(_convergence_text(summary))
+    doc.heading("The cheapest settings for 1 % and 0.1 %", 3)
+    doc.text(f"Modal runs (Newmark) over a grid of mode counts {', '.join(map(str, plan.settings_modes))} and time "
+             f"steps {', '.join(f'{d:g}' for d in plan.settings_dts)} s, each against the converged tip deflection "
+             f"(Richardson's extrapolation in dt of {plan.reference_modes} modes at dt = "
+             f"{2 * plan.reference_dt:g} s and {plan.reference_dt:g} s); the cheapest by measured wall time that "
+             "reaches each tolerance.")
+    for name, tried, best in defaults["settings"]:
+        doc.table(f"settings_{name}", best.assign(case=name), ["case", "tolerance", "n_modes", "dt", "tip", "seconds"])
+        missed = best[best.n_modes.isna()]
+        if len(missed):
+            doc.text(f"On {name}, no setting of the grid reaches " + " or ".join(f"{100 * t:g} %" for t in
+                     missed.tolerance) + f": the best is {100 * tried.tip.min():.2g} %.")
+        doc.table(f"settings_{name}_grid", tried.assign(case=name), ["case", "n_modes", "dt", "tip", "seconds"])
+    doc.heading("What the defaults give", 3)
+    table = defaults["defaults"]
+    worst = table.loc[table.tip.idxmax()]
+    doc.text(f"A default run (modal {SOLVERS['modal'][1]} modes, FEM {SOLVERS['fem'][1]} elements, dt = "
+             f"{DEFAULT_DT:g} s, Newmark) on each case against the same reference: at most "
+             f"{100 * worst.tip:.2g} % ({worst.case}, {worst.solver}). `reference_correction` is the size of the "
+             f"Richardson correction, up to {100 * table.reference_correction.max():.2g} %: since the time step "
+             "is pre-asymptotic with many modes (above), the reference itself is uncertain by about that much, "
+             "and so is each figure of this table.")
+    doc.table("defaults", table)
+
+
+#: The order each study should show once in its asymptotic range: cubic Hermite elements
+#: (deflections converge at h^4 under smooth loads) and Newmark (second order); the mode count
+#: has no fixed one.
+EXPECTED = {"mesh": 4.0, "dt": 2.0, "dt-2-modes": 2.0}
+#: What each study varies, for the text.
+STUDY_NAMES = {"modes": "mode count (h = 1/n)", "mesh": "mesh", "dt": "time step, 8 modes",
+               "dt-2-modes": "time step, 2 modes"}
+
+
+def _convergence_text(summary):
+    parts = []
+    for study, what in STUDY_NAMES.items():
+        s = summary[summary.study == study]
+        orders = ", ".join(f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else ' ramped'} {r.order:.2g} "
+                           f"(error {r.finest_error:.2g})" for r in s.itertuples())
+        expected = f"; expected {EXPECTED[study]:g} in the asymptotic range" if study in EXPECTED else ""
+        parts.append(f"{what}: {orders}{expected}")
+    text = "Observed order at the finest refinement, and that row's error: " + "; ".join(parts) + "."
+    timed = summary[summary.dt_sensitivity > studies.DT_SENSITIVITY]
+    if len(timed):
+        text += (" In " + ", ".join(f"{r.case}{'' if r.ramp != r.ramp else ' ramped'} {r.study} "
+                                    f"({100 * r.dt_sensitivity:.2g} %)" for r in timed.itertuples())
+                 + ", halving dt changes the finest error by more than "
+                 f"{100 * studies.DT_SENSITIVITY:g} %: there the finest rows measure the time error left over at "
+                 "matched dt, not the refinement, and their order means nothing.")
+    two, eight = summary[summary.study == "dt-2-modes"], summary[summary.study == "dt"]
+    if len(two) and len(eight):
+        text += (f" With 2 modes the time step shows Newmark's order 2 (observed {two.order.min():.3g} to "
+                 f"{two.order.max():.3g}); with 8 modes it is {eight.order.min():.2g} to {eight.order.max():.2g} "
+                 "down to the finest dt: the higher modes, excited by the motion's breaks, are not yet resolved "
+                 "(omega dt is not small), so the 8-mode error is still pre-asymptotic and an error bound from the "
+                 "last difference, not from an order, is the honest one.")
+    modes = summary[summary.study == "modes"]
+    for case, rows in modes.groupby("case"):
+        sharp, smooth = rows[rows.ramp.isna()].finest_error, rows[rows.ramp.notna()].finest_error
+        if len(sharp) and len(smooth):
+            sharp, smooth = sharp.iloc[0], smooth.iloc[0]
+            text += (f" On {case}, the finest mode count's error is {sharp:.2g} with the rate steps and {smooth:.2g} "
+                     "with 0.5 s ramps: each step of a rate is an impulse that excites every mode, and the "
+                     "modal amplitudes it leaves fall only slowly with the mode number.")
+    return text
+
+
+def _defaults_and_settings(plan, references, **options):
+    """The converged references, the defaults check and the cheapest-settings grids."""
+    names = cases.names() if plan.defaults is None else plan.defaults
+    pairs = [s for pair in references.values() for s in pair]
+    defaults_runs = [RunSpec(n, solver) for n in names for solver in SOLVERS]
+    settings_cases = list(dict.fromkeys(n for n, _ in plan.convergence))
+    grids = [replace(references[n][1], n_modes=m, dt=dt) for n in settings_cases
+             for m in plan.settings_modes for dt in plan.settings_dts]
+    done = sweep(pairs + defaults_runs + grids, **options)          # one sweep: planned as a whole
+    runs = dict(zip(pairs, done))
+    converged = {n: studies.richardson_reference(runs[c], runs[f]) for n, (c, f) in references.items()}
+    rows = []
+    for spec, r in zip(defaults_runs, done[len(pairs):]):
+        ref = converged[spec.case.name]
+        rows.append(dict(case=spec.case.name, solver=spec.solver, resolution=spec.resolution, dt=spec.dt,
+                         tip=measures.errors(r, ref)["tip"], seconds=r.wall_time,
+                         reference_correction=measures.errors(runs[references[spec.case.name][1]], ref)["tip"]))
+    settings = [(name, *studies.settings(converged[name], plan.settings_modes, plan.settings_dts, **options))
+                for name in settings_cases]
+    return dict(defaults=pd.DataFrame(rows), settings=settings)
+
+
+def _section_errata(doc, df):
+    doc.heading("4. The errata")
+    run = df.attrs["run"]
+    doc.text(f"Each erratum switch flipped alone from `paper` (towards consistent) and reverted alone from "
+             f"`consistent`, on every case, both starts and the 0.5 s-ramped variants (modal, {run['n_modes']} "
+             f"modes, dt = {run['dt']:g} s, {run['integrator']}). `d_peak_tip` is the change of the peak tip "
+             "deflection |(v, w)| relative to the preset's (+0.1: 10 % larger); `tip` the primary measure of the "
+             "whole response against the preset's. `all` is the other preset.")
+    doc.figure("errata", plots.errata(df), "Each switch's ratio of the peak tip deflection to its preset's", ("svg",))
+    lines = []
+    for switch in list(SWITCHES) + ["all"]:
+        s = df[df.switch == switch]
+        if not len(s):
+            continue
+        row = s.loc[s.tip.idxmax()]
+        where = (f"{row.case}{'' if row.ramp is None or row.ramp != row.ramp else ' ramped'}, {row.start} start, "
+                 f"from {row.base}")
+        what = SWITCHES.get(switch, "all six at once (the other preset)")
+        lines.append(dict(switch=switch, what=what, largest_tip=row.tip, d_peak_tip=row.d_peak_tip, where=where,
+                          median_tip=s.tip.median()))
+    summary = pd.DataFrame(lines)
+    doc.table("errata_summary", summary)
+    for r in summary.itertuples():
+        if r.largest_tip == 0.0:
+            doc.text(f"**{r.switch}** ({r.what}) changes nothing on these variants.")
+            continue
+        doc.text(f"**{r.switch}** ({r.what}) changes the response by up to {100 * r.largest_tip:.3g} % of its peak "
+                 f"({r.where}; the peak itself by {100 * r.d_peak_tip:+.3g} %), the median over all variants "
+                 f"{100 * r.median_tip:.3g} %.")
+    doc.table("errata_impact", df, ["case", "ramp", "start", "base", "switch", "d_peak_tip", "d_peak_v", "d_peak_w",
+                                    "d_free_v", "d_free_w", "tip"])
+
+
+def _section_findings(doc, df):
+    doc.heading("5. The paper's findings")
+    run = df.attrs["run"]
+    holds = df.groupby("formulation")["holds"].agg(["sum", "count"])
+    doc.text(f"Each qualitative claim of the paper's section 4.2 and conclusions, checked (never forced) for both "
+             f"formulations and both starts (modal, {run['n_modes']} modes, dt = {run['dt']:g} s, "
+             f"{run['integrator']}); `values` are the compared quantities in the claimed order (m). "
+             + "; ".join(f"{f}: {int(r['sum'])} of {int(r['count'])} hold" for f, r in holds.iterrows()) + ".")
+    doc.table("findings", df, ["finding", "formulation", "start", "holds", "values"])
+
+
+def _section_limits(doc, impact, warned):
+    doc.heading("6. Limits of the model")
+    presets = impact[impact.switch == "all"]
+    rows = []
+    for r in presets.itertuples():
+        L = cases.get(r.case).arm.L
+        rows.append(dict(case=r.case, ramp=r.ramp, start=r.start, formulation=r.formulation, peak_tip=r.peak_tip,
+                         peak_over_L=r.peak_tip / L, beyond=r.peak_tip / L > SMALL_DEFLECTION))
+    df = pd.DataFrame(rows).sort_values("peak_over_L", ascending=False)
+    doc.text(f"Both formulations are linear in the deflections: they hold while the deflection is small against "
+             f"the arm's length L (flexarm warns past {100 * SMALL_DEFLECTION:g} % of L, just above what the paper "
+             "itself computes with this model). The peak tip deflection |(v, w)| of every variant of the errata "
+             "study, per formulation:")
+    doc.table("limits", df)
+    text = []
+    beyond = df[df.beyond]
+    if len(beyond):
+        text.append(f"{len(beyond)} of {len(df)} variants leave that range, the largest "
+                    f"{beyond.peak_over_L.iloc[0]:.2g} L ({beyond.case.iloc[0]}, {beyond.formulation.iloc[0]}).")
+    else:
+        text.append(f"Every variant stays within it (largest {df.peak_over_L.iloc[0]:.2g} L).")
+    yf = df[df.case == "yau-fung"]
+    if len(yf):
+        c, p = (yf[yf.formulation == f].peak_over_L.max() for f in ("consistent", "paper"))
+        text.append(f"The Yau-Fung validation reaches |u_tip| = {c:.2g} L in the consistent formulation and "
+                    f"{p:.2g} L in the paper's, {p / c:.2g} times as much. "
+                    + ("Both are " if min(c, p) > SMALL_DEFLECTION else "The paper's is " if p > SMALL_DEFLECTION
+                       else "Neither is ") + "past the small-deflection range: a match with Yau and Fung's curve "
+                    "there does not test the linear equations where they hold, so the paper's validation says "
+                    "little about its printed equations, which differ from the consistent ones by that factor.")
+    steps = df[df.case.isin(["case1", "case2", "case3"]) & (df.formulation == "consistent") & (df.start == "straight")]
+    if len(steps):
+        sharp, ramped = steps[steps.ramp.isna()], steps[steps.ramp.notna()]
+        if len(sharp) and len(ramped):
+            a, b = sharp.peak_tip.max(), ramped.peak_tip.max()
+            text.append(f"The rate steps of cases 1-3 (velocities switched on and off at once) give up to {a:.3g} m "
+                        f"at the tip in the consistent formulation; with 0.5 s ramps {b:.3g} m, {a / b:.2g} times "
+                        + ("less: the impulses of the idealized motion, not the motion itself, set the peak."
+                           if a > 2 * b else "less."))
+    doc.text(" ".join(text))
+    if warned:
+        doc.text(f"The runs of this report raised {len(warned)} distinct warnings of the model's range "
+                 "(each names its run):")
+        doc.table("model_warnings", pd.DataFrame({"warning": warned}))
+
+
+def _versions():
+    out = {"flexarm": __version__, "python": platform.python_version()}
+    for lib in LIBRARIES:
+        try:
+            out[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, workers=None, progress=True):
+    """Run the report's studies and write the report folder.
+
+    Parameters
+    ----------
+    out : path
+        The folder (made if needed); existing files of the report's names are replaced whole.
+    quick : bool
+        The reduced plan (:data:`PLANS` ``quick``: case 5 only, coarse settings; under a minute).
+    cache : bool, path or Cache
+        As :func:`~flexarm.compare.sweep.sweep`'s; False computes every run into a temporary cache
+        (the studies read their runs back from it) and keeps none.
+    executor, workers, progress
+        As :func:`~flexarm.compare.sweep.sweep`'s.
+
+    Returns
+    -------
+    dict
+        ``folder``, ``plan`` (the Plan), ``computed`` (runs computed, not read from the cache),
+        ``seconds`` (wall time) and ``stages`` (seconds per stage).
+    """
+    start = time.perf_counter()
+    plan = PLANS["quick" if quick else "full"]
+    with tempfile.TemporaryDirectory() as scratch:
+        store = cache if isinstance(cache, Cache) else Cache(scratch) if cache is False else \
+            Cache() if cache is True else Cache(cache)
+        stores = store.stores
+        stage = _Stages(store, executor, workers, progress)
+        doc = Document("flexarm: the paper reproduced and cross-checked")
+        references, studies_ = _references(plan), _convergence_studies(plan)
+        with warnings.catch_warnings(record=True) as caught:     # the model's warnings go into section 6
+            warnings.simplefilter("always", ModelWarning)
+            figure_runs, = stage("figures", partial(_sweep_figures, plan))
+            agree, = stage("agreement", partial(agreement.agreement, agreement.variants(**plan.agreement)))
+            *results, defaults = stage("convergence", *[s for *_, s in studies_],
+                                       partial(_defaults_and_settings, plan, references))
+            impact, found = stage("errata", partial(errata.impact, **plan.errata),
+                                  partial(errata.findings, run=plan.findings))
+        for w in caught:
+            if not issubclass(w.category, ModelWarning):
+                warnings.warn(w.message, w.category)
+        warned = sorted({str(w.message) for w in caught if issubclass(w.category, ModelWarning)})
+        computed = store.stores - stores
+        seconds = time.perf_counter() - start
+        _header(doc, plan, computed, seconds, stage.times, store)
+        _section_figures(doc, plan, figure_runs)
+        _section_agreement(doc, agree)
+        _section_convergence(doc, plan, [(s[:4], r) for s, r in zip(studies_, results)], references, defaults)
+        _section_errata(doc, impact)
+        _section_findings(doc, found)
+        _section_limits(doc, impact, warned)
+        folder = doc.write(out)
+    return dict(folder=folder, plan=plan, computed=computed, seconds=time.perf_counter() - start, stages=stage.times)
+
+
+def _header(doc, plan, computed, seconds, times, store):
+    doc.heading("What was run")
+    if plan.name == "quick":
+        doc.text("**This is the reduced report (`--quick`)**: case 5 only, at coarse settings, for a first look and "
+                 "for the tests. Run `flexarm reproduce` without `--quick` for the whole report.")
+    doc.text("L. Zhao, \"Dynamic response of a space flexible arm with a moving mass\", *Journal of "
+             "Vibroengineering* 25(3), 2023 (doi:10.21595/jve.2023.22227): its runs redone with the paper's "
+             "assumed-mode method as printed (`paper`) and as derived afresh (`consistent`), each checked by an "
+             "independent finite-element solution of the same equations; the equations, the two formulations and "
+             "the six errata E1-E6 are in flexarm's `docs/theory.md`.")
+    settings = pd.DataFrame([dict(setting=k, value=cell(v) if not isinstance(v, (tuple, list, dict)) else str(v))
+                             for k, v in asdict(plan).items()])
+    versions = pd.DataFrame([dict(package=k, version=v) for k, v in _versions().items()])
+    doc.text(f"Wall time of the runs {seconds:.1f} s on {os.cpu_count()} cores ({platform.machine()}, "
+             f"{platform.system()}); {computed} runs computed, the rest read from the run cache "
+             f"`{store.root}`. Per stage: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items()) + ".")
+    doc.table("settings", settings)
+    doc.table("versions", versions)

@@ -1,0 +1,116 @@
+"""``flexarm reproduce --quick``: a complete, well-formed report, served from the cache the second time."""
+
+import re
+from html.parser import HTMLParser
+
+import pandas as pd
+import pytest
+
+from flexarm.cli import main
+from flexarm.compare import errata, planned, report
+from flexarm.compare.cache import Cache
+from flexarm.compare.sweep import sweep
+
+VOID = {"meta", "img", "br", "hr", "link", "input"}
+
+
+class _Balanced(HTMLParser):
+    """Parses a page and checks that every element is closed in order."""
+
+    def __init__(self):
+        super().__init__()
+        self.open, self.tags, self.images = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        if tag == "img":
+            self.images.append(dict(attrs)["src"])
+        if tag not in VOID:
+            self.open.append(tag)
+
+    def handle_endtag(self, tag):
+        assert self.open and self.open.pop() == tag, f"</{tag}> closes {self.open[-1:]}"
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    """The quick report written twice with one cache: (folder, first result, second result)."""
+    root = tmp_path_factory.mktemp("report")
+    cache = Cache(root / "cache")
+    first = report.reproduce(root / "out", quick=True, cache=cache, progress=False)
+    second = report.reproduce(root / "out", quick=True, cache=Cache(root / "cache"), progress=False)
+    return root / "out", first, second, cache
+
+
+def test_every_linked_file_exists_and_every_table_parses(reports):
+    folder, *_ = reports
+    index = (folder / "index.md").read_text()
+    links = re.findall(r"\]\(([^)]+)\)", index)
+    assert any(link.endswith(".png") for link in links) and any(link.endswith(".csv") for link in links)
+    for link in set(links):
+        assert (folder / link).stat().st_size > 0, link
+        if link.endswith(".csv"):
+            assert len(pd.read_csv(folder / link)) > 0, link
+    for section in ("What was run", "1. The paper's runs", "2. Modal vs FEM", "3. Convergence", "4. The errata",
+                    "5. The paper's findings", "6. Limits of the model"):
+        assert f"## {section}" in index
+    assert "reduced report" in index
+
+
+def test_the_html_parses_and_embeds_every_figure(reports):
+    folder, *_ = reports
+    page = _Balanced()
+    page.feed((folder / "index.html").read_text())
+    page.close()
+    assert page.open == [] and "table" in page.tags
+    figures = re.findall(r"!\[[^]]*\]\(([^)]+\.png)\)", (folder / "index.md").read_text())
+    assert len(page.images) == len(figures) > 0
+    assert all(src.startswith("data:image/png;base64,") for src in page.images)
+
+
+def test_the_versions_and_settings_are_recorded(reports):
+    folder, first, *_ = reports
+    versions = dict(pd.read_csv(folder / "versions.csv").values)
+    for package in ("flexarm", "python", "numpy", "scipy", "scikit-fem"):
+        assert isinstance(versions[package], str) and versions[package][0].isdigit()
+    settings = dict(pd.read_csv(folder / "settings.csv").values)
+    assert settings["name"] == "quick" == first["plan"].name
+    assert "cores" in (folder / "index.md").read_text()
+
+
+def test_a_second_run_is_served_from_the_cache(reports):
+    _, first, second, _ = reports
+    assert first["computed"] > 0
+    assert second["computed"] == 0
+
+
+def test_the_findings_are_the_ones_computed_here(reports):
+    folder, _, _, cache = reports
+    run = report.PLANS["quick"].findings
+    expected = errata.findings(run=run, cache=cache, progress=False)
+    written = pd.read_csv(folder / "findings.csv")
+    assert list(written["holds"]) == list(expected["holds"])
+    assert list(written["values"]) == list(expected["values"])
+
+
+def test_the_figure_peaks_are_the_runs_peaks(reports):
+    folder, _, _, cache = reports
+    plan = report.PLANS["quick"]
+    table = pd.read_csv(folder / "fig6_peaks.csv")
+    (key, specs), *_ = report._figure_runs(plan, 6)
+    printed, *_ = sweep(specs, cache=cache, progress=False)
+    row = table[(table.case == key[0]) & (table.moving == key[1]) & (table.column == "printed")].iloc[0]
+    assert row.modal_peak_v == pytest.approx(abs(printed.tip_v).max(), rel=1e-12)
+
+
+def test_planned_collects_a_studys_runs_without_running_them(tmp_path):
+    cache = Cache(tmp_path)
+    specs = planned(lambda: errata.impact(["case5"], starts=("straight",), cache=cache))
+    assert len(specs) == len(errata.flips()) and cache.stores == 0
+
+
+def test_reproduce_refuses_a_file_as_its_folder(tmp_path, capsys):
+    target = tmp_path / "report.txt"
+    target.write_text("keep me")
+    assert main(["reproduce", "--quick", "--out", str(target)]) == 2
+    assert "--out" in capsys.readouterr().err and target.read_text() == "keep me"
