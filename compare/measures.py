@@ -10,8 +10,11 @@ beside it, never instead of it.
 """
 
 import math
+from functools import lru_cache
 
 import numpy as np
+
+from ..arm.motion import FunctionProfile
 
 #: Relative tolerance below which a rate or acceleration of the prescribed motion counts as zero.
 REST_TOL = 1e-12
@@ -40,16 +43,35 @@ def on_common_grid(response, reference):
 
 def rest_time(response):
     """The time (s) from which the prescribed motion is at rest to the end of the run (the free
-    vibration), or ``inf`` if it never rests; found on the response's own grid."""
-    kin = response.params.case.motion.evaluate(response.t)
-    moving = np.zeros(response.t.shape, bool)
+    vibration), or ``inf`` if it never rests; a time of the response's grid."""
+    motion, t = response.params.case.motion, response.t
+    if any(isinstance(p, FunctionProfile) for p in (motion.s, motion.alpha, motion.theta)):
+        return _rest(t, motion.evaluate(t))                  # smooth, no breaks: look on the grid
+    edges = _piecewise_rest(motion, float(t[-1]))
+    if math.isinf(edges):
+        return math.inf
+    return float(t[min(int(np.searchsorted(t, edges * (1.0 - 1e-12))), t.size - 1)])
+
+
+@lru_cache(maxsize=1024)
+def _piecewise_rest(motion, t_end):
+    """The time from which a motion of piecewise profiles rests up to t_end, or inf: between
+    breaks a rate is linear or a ramp's cosine, so a piece at rest at its middle rests throughout."""
+    edges = np.array([0.0] + [b for b in motion.breaks if 0.0 < b < t_end] + [t_end])
+    return _rest(edges, motion.evaluate(0.5 * (edges[:-1] + edges[1:])), pieces=True)
+
+
+def _rest(t, kin, pieces=False):
+    """The first of times t (or piece edges t, kinematics at the pieces' middles) from which
+    every rate and acceleration of kin is zero, or inf."""
+    moving = np.zeros(kin.s.shape, bool)
     for name in ("ds", "dds", "dalpha", "ddalpha", "dtheta", "ddtheta"):
         rate = np.abs(getattr(kin, name))
         moving |= rate > REST_TOL * max(1.0, float(rate.max()))
     if moving[-1]:
         return math.inf
     last = np.flatnonzero(moving)
-    return float(response.t[last[-1] + 1]) if last.size else float(response.t[0])
+    return float(t[last[-1] + 1]) if last.size else float(t[0])
 
 
 def _relative(num, den):

@@ -172,6 +172,11 @@ def errata(df, quantity="d_peak_tip"):
     return fig
 
 
+#: A response figure draws at most about this many points a line (every k-th step): some hundred a
+#: period of the arm's lowest mode, so a peak is drawn within a fraction of a percent.
+POINTS = 6000
+
+
 def paper_figure(groups, title_):
     """One of the paper's response figures, redone: tip v (top) and tip w (bottom), as printed
     (left: the paper's run and the FEM of the printed equations) and consistent (right: modal
@@ -193,10 +198,10 @@ def paper_figure(groups, title_):
         for col, (modal, fem) in enumerate((runs[:2], runs[2:])):
             for row, (field, _) in enumerate(rows):
                 ax = axes[row, col]
-                ax.plot(fem.t * time_scale, length_scale * getattr(fem, field), color=f"C{k}", lw=2.5, alpha=0.35,
-                        label=f"{label}: fem" if row == 0 else None)
-                ax.plot(modal.t * time_scale, length_scale * getattr(modal, field), color=f"C{k}", lw=0.8,
-                        label=f"{label}: modal" if row == 0 else None)
+                for r, style in ((fem, dict(lw=2.5, alpha=0.35)), (modal, dict(lw=0.8))):
+                    every = slice(None, None, max(1, len(r.t) // POINTS))
+                    ax.plot(r.t[every] * time_scale, length_scale * getattr(r, field)[every], color=f"C{k}",
+                            label=f"{label}: {r.params.solver}" if row == 0 else None, **style)
     printed, consistent = groups[0][1][0].params, groups[0][1][2].params
     axes[0, 0].set_title(f"as printed: paper, {printed.integrator} dt = {printed.dt:g} s, {printed.n_modes} modes; "
                          f"fem {groups[0][1][1].params.n_elements} el.", fontsize=8)

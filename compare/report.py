@@ -116,6 +116,23 @@ def _cost(spec):
     return steps * ((1.0 + (spec.n_modes / 8) ** 2) if spec.solver == "modal" else 1.0 + spec.n_elements / 16)
 
 
+class _Held(Cache):
+    """A cache that holds a stage's runs in memory in front of the disk cache ``store``: the
+    stage's studies read them back without touching the disk."""
+
+    def __init__(self, store, responses):
+        self.store, self.held = store, dict(responses)
+        self.root = store.root
+
+    def get(self, spec):
+        r = self.held.get(spec)
+        return r if r is not None else self.store.get(spec)
+
+    def put(self, response):
+        self.held[response.params] = response
+        return self.store.put(response)
+
+
 class _Stages:
     """Runs each stage's studies (callables taking sweep options) with one sweep per stage."""
 
@@ -127,9 +144,9 @@ class _Stages:
     def __call__(self, name, *studies):
         start = time.perf_counter()
         quiet = dict(self.options, progress=False)
-        specs = [s for study in studies for s in planned(partial(study, **quiet))]
-        sweep(sorted(set(specs), key=_cost, reverse=True), desc=name, progress=self.progress, **self.options)
-        out = [study(**quiet) for study in studies]
+        specs = sorted(set(s for study in studies for s in planned(partial(study, **quiet))), key=_cost, reverse=True)
+        held = _Held(self.cache, zip(specs, sweep(specs, desc=name, progress=self.progress, **self.options)))
+        out = [study(**dict(quiet, cache=held)) for study in studies]
         self.times[name] = time.perf_counter() - start
         return out
 
