@@ -287,9 +287,9 @@ def _section_convergence(doc, plan, results, references, defaults):
         doc.heading(f"{label}: {study}", 3)
         doc.figure(file, plots.convergence(df), f"{label}: {study} convergence of the tip deflection")
         doc.table(file, df, [df.columns[0], "tip", "free", "v_rel", "w_rel", "difference", "order", "seconds"])
-        orders = df["order"].dropna()
+        order, floor = _asymptotic(df)
         rows.append(dict(case=name, ramp=ramp, study=study, finest=df[df.columns[0]].iloc[-1],
-                         finest_error=df["tip"].iloc[-1], order=orders.iloc[-1] if len(orders) else math.nan,
+                         finest_error=df["tip"].iloc[-1], order=order, floor_at=floor,
                          reference_error=df.attrs["reference_error"], dt_sensitivity=df.attrs["dt_sensitivity"]))
     summary = pd.DataFrame(rows)
     doc.heading("Summary of the studies", 3)
@@ -321,12 +321,25 @@ def _section_convergence(doc, plan, results, references, defaults):
 
 
 #: The order each study should show once in its asymptotic range: cubic Hermite elements
-#: (deflections converge at h^4 under smooth loads) and Newmark (second order); the mode count
-#: has no fixed one.
+#: (deflections converge at h^4 under smooth loads; the moving point mass is not one) and
+#: Newmark (second order); the mode count has no fixed one.
 EXPECTED = {"mesh": 4.0, "dt": 2.0, "dt-2-modes": 2.0}
 #: What each study varies, for the text.
 STUDY_NAMES = {"modes": "mode count (h = 1/n)", "mesh": "mesh", "dt": "time step, 8 modes",
                "dt-2-modes": "time step, 2 modes"}
+
+
+def _asymptotic(df):
+    """A study's order over its asymptotic range, and where that range ends: the median of the
+    observed orders of the last three refinements before the finest differences stop falling
+    (the value from which they do, or NaN if the finest still falls)."""
+    d, orders = df["difference"].to_numpy(), df["order"].to_numpy()
+    end = len(d)
+    while end > 2 and d[end - 1] >= d[end - 2]:
+        end -= 1
+    window = orders[max(1, end - 3):end]
+    window = window[np.isfinite(window)]
+    return float(np.median(window)) if window.size else math.nan, df.iloc[end, 0] if end < len(d) else math.nan
 
 
 def _convergence_text(summary):
@@ -335,16 +348,23 @@ def _convergence_text(summary):
         s = summary[summary.study == study]
         orders = ", ".join(f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else ' ramped'} {r.order:.2g} "
                            f"(error {r.finest_error:.2g})" for r in s.itertuples())
-        expected = f"; expected {EXPECTED[study]:g} in the asymptotic range" if study in EXPECTED else ""
+        expected = f" (expected {EXPECTED[study]:g})" if study in EXPECTED else ""
         parts.append(f"{what}: {orders}{expected}")
-    text = "Observed order at the finest refinement, and that row's error: " + "; ".join(parts) + "."
+    text = ("Observed order (the median over the last three refinements before the differences stop "
+            "falling), and the finest row's error: " + "; ".join(parts) + ".")
+    floors = summary[summary.floor_at.notna()]
+    if len(floors):
+        text += (" The differences stop falling at " + ", ".join(f"{r.case}{'' if r.ramp != r.ramp else ' ramped'} "
+                 f"{r.study} {cell(r.floor_at)}" for r in floors.itertuples()) + ": past that the refinement is "
+                 "lost in a floor (round-off, or the time error left at matched dt), and the finer rows' orders "
+                 "mean nothing.")
     timed = summary[summary.dt_sensitivity > studies.DT_SENSITIVITY]
     if len(timed):
         text += (" In " + ", ".join(f"{r.case}{'' if r.ramp != r.ramp else ' ramped'} {r.study} "
                                     f"({100 * r.dt_sensitivity:.2g} %)" for r in timed.itertuples())
                  + ", halving dt changes the finest error by more than "
                  f"{100 * studies.DT_SENSITIVITY:g} %: there the finest rows measure the time error left over at "
-                 "matched dt, not the refinement, and their order means nothing.")
+                 "matched dt as much as the refinement.")
     two, eight = summary[summary.study == "dt-2-modes"], summary[summary.study == "dt"]
     if len(two) and len(eight):
         text += (f" With 2 modes the time step shows Newmark's order 2 (observed {two.order.min():.3g} to "
