@@ -565,8 +565,8 @@ def _header(doc, plan, computed, seconds, times, store):
     if plan.name == "quick":
         doc.text("**This is the reduced report (`--quick`)**: case 5 only, at coarse settings, for a first look and "
                  "for the tests. Run `flexarm reproduce` without `--quick` for the whole report.")
-    doc.text("L. Zhao, \"Dynamic response of a space flexible arm with a moving mass\", *Journal of "
-             "Vibroengineering* 25(3), 2023 (doi:10.21595/jve.2023.22227): its runs redone with the paper's "
+    doc.text("L. Zhao, \"Dynamic response of a space flexible arm with a moving mass\", Journal of "
+             "Vibroengineering 25(3), 2023 (doi:10.21595/jve.2023.22227): its runs redone with the paper's "
              "assumed-mode method as printed (`paper`) and as derived afresh (`consistent`), each checked by an "
              "independent finite-element solution of the same equations; the equations, the two formulations and "
              "the six errata E1-E6 are in flexarm's `docs/theory.md`.")
