@@ -123,6 +123,18 @@ class FormedOps(BandedOps):
             self._bands[op] = self._form({op: 1.0}, 2 * self.u + 1, 0, len(self))
         return self._bands[op]
 
+    def stacks(self, a, b):
+        """M, C, K formed at times a:b (at most :attr:`block`), as :meth:`BandedOps.stacks`; the
+        arrays of the previous call go back to the pool."""
+        out = []
+        for op in "MCK":
+            _, old = self._blocks.pop(("stacks", op), (0, None))
+            if old is not None:
+                self._pool.give([old])
+            self._blocks["stacks", op] = (a, self._form({op: 1.0}, 2 * self.u + 1, a, b))
+            out.append(self._blocks["stacks", op][1])
+        return (*out, np.ascontiguousarray(self.F[a:b]))
+
     def factorize(self, a_m, a_c, a_k):
         if len(self) == 1:                          # one time: its block is the batch
             return self.at(0).factorize(a_m, a_c, a_k)

@@ -21,6 +21,18 @@ def band_from_coo(rows, cols, vals, n, u):
     return B
 
 
+def band_from_dense(A, u=None):
+    """The band stacks (nt, n, 2u + 1) of dense stacks A (nt, n, n), u = n - 1 by default."""
+    nt, n, _ = A.shape
+    u = n - 1 if u is None else u
+    j, k = np.divmod(np.arange(n * (2 * u + 1)), 2 * u + 1)
+    i = j + k - u
+    ok = (i >= 0) & (i < n)
+    B = np.zeros((nt, n * (2 * u + 1)))
+    B[:, ok] = A[:, i[ok], j[ok]]
+    return B.reshape(nt, n, 2 * u + 1)
+
+
 def _dense(ops):
     """M, C, K of banded operators as dense stacks (nt, n, n)."""
     return tuple(dense_from_band(A, ops.u) for A in (ops.M, ops.C, ops.K))
@@ -113,6 +125,10 @@ class BandedOps(Operators):
 
     def dense(self):
         return _dense(self)
+
+    def stacks(self, a, b):
+        """Band stacks (b - a, n, 2u + 1) of M, C, K and F (b - a, n), as :meth:`Operators.stacks`."""
+        return tuple(np.ascontiguousarray(A, float) for A in (self.M[a:b], self.C[a:b], self.K[a:b], self.F[a:b]))
 
     def pencil(self, t):
         """(K_s, M_s) at time t as sparse CSR matrices (n, n)."""

@@ -8,19 +8,30 @@ inside the segment, and the next segment restarts from the state reached (plus t
 This is what keeps every scheme second order across a break (docs/theory.md,
 section 5).
 
-Two kernels run a segment. ``transition`` (small dense systems): the scheme is applied
-to unit states for a whole chunk of steps at once, giving each step as one matrix, so
-the time loop is one matrix-vector product per step. ``direct``: the scheme is applied
-step by step (large or banded systems).
+Three kernels run a segment; each evaluates the coefficients in numpy a chunk of times at
+a time (:meth:`System.operators`) and then steps through the chunk. ``compiled`` (the
+default): the scheme's family's compiled loop (:mod:`flexarm.timestep.kernels`) on the
+coefficients as stacks, a block of times per call. ``transition`` (small dense systems): the
+scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
+matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
+applied step by step in Python (large or banded systems). The numbers agree to round-off.
 """
 
+import os
+from contextlib import nullcontext
+from functools import cache
+
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from .errors import NonFiniteError, ParameterError
 
-CHUNK_BYTES = 32e6      # the direct kernel evaluates about this much of coefficients at a time
-TRANSITION_UP_TO = 24   # unknowns: kernel "auto" takes the transition kernel up to here
-KERNELS = ("transition", "direct")
+CHUNK_BYTES = 32e6      # the direct and compiled kernels evaluate about this much of coefficients at a time
+TRANSITION_UP_TO = 24   # unknowns: kernel "numpy" takes the transition kernel up to here, else direct
+KERNELS = ("compiled", "transition", "direct")
+#: Kernel "auto" is this environment variable's value if set: "compiled" (the default) or
+#: "numpy", the numpy kernels chosen by size (:attr:`System.kernel`), for comparing them.
+KERNEL_VARIABLE = "FLEXARM_KERNEL"
 
 
 class System:
@@ -41,7 +52,8 @@ class System:
         ``(a, b, n)``: every segment inside [a, b] gets at least n steps, whatever dt (a
         short feature of the coefficients that dt would step over).
     kernel : {'transition', 'direct'} or None
-        The kernel to use; None chooses by size (transition up to :data:`TRANSITION_UP_TO` unknowns).
+        The numpy kernel to use when they are asked for (:data:`KERNEL_VARIABLE`); None chooses
+        by size (transition up to :data:`TRANSITION_UP_TO` unknowns).
     """
 
     n_dof: int
@@ -119,7 +131,9 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     observe : callable
         ``observe(t, left, X) -> (nt, k)``: what to keep of the displacements X (nt, n_dof)
         at times t (nt,); ``left`` (nt,) flags the one-sided limits at segment ends.
-    kernel : {'auto', 'transition', 'direct'}
+    kernel : {'auto', 'compiled', 'transition', 'direct'}
+        'auto': 'compiled', or the numpy kernel chosen by size when the environment variable
+        :data:`KERNEL_VARIABLE` is "numpy".
     progress : callable, optional
         ``progress(n)`` after every chunk of n steps (a tqdm bar's ``update``).
     every : int
@@ -138,10 +152,25 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     NonFiniteError
         When the displacements overflow; its ``t`` is the first time they do.
     """
-    if kernel == "auto":
-        kernel = system.kernel or ("transition" if system.n_dof <= TRANSITION_UP_TO else "direct")
-    if kernel not in KERNELS:
-        raise ParameterError("kernel", kernel, "auto, transition or direct")
+    kernel = resolve(kernel, system)
+    with _one_blas_thread() if kernel == "compiled" else nullcontext():
+        return _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, every)
+
+
+@cache
+def _blas():
+    return ThreadpoolController()
+
+
+def _one_blas_thread():
+    """BLAS on one thread while the compiled kernel runs: its numpy parts are small products,
+    which OpenBLAS's threads make 10-50 times slower on a busy 2-core machine (measured on the
+    FEM's band forming, fem.assembly)."""
+    return _blas().limit(limits=1, user_api="blas")
+
+
+def _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, every):
+    """:func:`integrate` with a kernel of :data:`KERNELS`."""
     x, v = np.asarray(x0, float), np.asarray(v0, float)
     jump_times = set(system.jump_times)
     if 0.0 in jump_times:
@@ -162,6 +191,19 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
         if t[-1] in jump_times and t[-1] < t_end:
             v = v + system.velocity_jump(t[-1], x)
     return np.concatenate(t_out), np.concatenate(out)
+
+
+def resolve(kernel, system):
+    """The kernel that ``kernel`` ('auto' or one of :data:`KERNELS`) names for a system."""
+    if kernel == "auto":
+        kernel = os.environ.get(KERNEL_VARIABLE) or "compiled"
+        if kernel == "numpy":
+            kernel = system.kernel or ("transition" if system.n_dof <= TRANSITION_UP_TO else "direct")
+        elif kernel != "compiled":
+            raise ParameterError(KERNEL_VARIABLE, kernel, "compiled or numpy (or unset)")
+    if kernel not in KERNELS:
+        raise ParameterError("kernel", kernel, "auto, " + ", ".join(KERNELS))
+    return kernel
 
 
 def _col(x):
@@ -186,6 +228,8 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
+            elif kernel == "compiled":
+                state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1])
             else:
                 state, X = _run_direct(scheme, ops, h, state)
         if not np.isfinite(X).all():
@@ -252,3 +296,24 @@ def _run_direct(scheme, ops, h, state, check=64):
         if i % check == check - 1 and not np.isfinite(X[i]).all():
             break                                    # stop: the caller reports the first bad step
     return state, X
+
+
+def _run_compiled(scheme, ops, h, state, t):
+    """The compiled kernel of the scheme's family on a chunk of nt steps (at times t, (nt,)),
+    :attr:`Operators.block` times a call. Returns the final state and the displacements (nt, n),
+    NaN after a non-finite one."""
+    from .kernels import KERNELS as COMPILED            # imported (numba, its cache) on first use
+
+    kernel, k, nt = COMPILED[scheme.family], scheme.constants(h), len(ops)
+    X = np.full((nt, ops.n), np.nan)
+    flat = [np.array(s[0, :, 0]) for s in state]
+    args = flat + [np.empty(0)] * (scheme.family == "newmark" and scheme.n_state == 3)     # Newmark: no A
+    block = ops.block or nt
+    for a in range(0, nt, block):
+        b = min(a + block, nt)
+        done = kernel(*ops.stacks(a, b), k, *args, X[a:b])
+        if done < 0:
+            raise np.linalg.LinAlgError(f"singular matrix at t = {t[a - 1 - done]:.6g} s")
+        if done < b - a:
+            break                                       # stop: the caller reports the first bad step
+    return tuple(_col(s) for s in flat), X

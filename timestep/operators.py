@@ -32,10 +32,14 @@ class Operators:
     paired : bool
         True when the unknowns are ``x = [p; q]`` in the paper's block form (Eqs. 23-24), so
         that :meth:`eliminate` can solve as the paper does. False here.
+    block : int or None
+        How many times :meth:`stacks` gives at once (the compiled kernel's unit of work);
+        None: the whole batch.
     """
 
     __slots__ = ()              # so that a subclass's __slots__ (BandedStep, made every step) take effect
     paired = False
+    block = None
 
     def __len__(self):
         """The number of times nt."""
@@ -109,6 +113,13 @@ class Operators:
     def at(self, i):
         """Time i of the batch as operators of one time (the direct kernel's unit of work)."""
         return self[i:i + 1]
+
+    def stacks(self, a, b):
+        """M, C, K and F at times a:b (at most :attr:`block` of them) for the compiled kernels
+        (:mod:`flexarm.timestep.kernels`): C-ordered float band stacks (b - a, n, 2u + 1) as in
+        :mod:`flexarm.timestep.banded`, here the dense matrices as the band u = n - 1, and F (b - a, n)."""
+        from .banded import band_from_dense
+        return tuple(band_from_dense(A) for A in self[a:b].dense()) + (np.ascontiguousarray(self.F[a:b], float),)
 
     def release(self):
         """Hand back memory held for the batch; called by the driver once the batch is done."""

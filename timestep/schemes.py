@@ -5,7 +5,14 @@ and states of shape (nt, n, k), so the same lines serve a run (k = 1), the trans
 matrix of a step (unit states, k = state size + 1, the last column carrying the forcing)
 and the amplification matrix of a stability analysis. A state is a tuple of ``n_state``
 arrays (nt, n, k) whose first entry is the displacement at the current step.
+
+The compiled kernels (:mod:`flexarm.timestep.kernels`) run the same steps: a scheme names its
+``family`` (the kernel that executes it) and gives its ``constants``; the elementwise parts of
+its update (predictors, correctors, right-hand sides) are the functions below, which the
+numpy step calls on arrays and the compiled kernels on each entry.
 """
+
+import numpy as np
 
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
@@ -27,12 +34,18 @@ class Scheme(Protocol):
         difference); 1, those at t_{n+1} (the implicit schemes).
     n_state : int
         The number of arrays in a state.
+    family : {'central-difference', 'newmark'}
+        The compiled kernel that executes :meth:`step` (:data:`flexarm.timestep.kernels.FAMILIES`).
     """
 
     name: str
     explicit: bool
     offset: int
     n_state: int
+    family: str
+
+    def constants(self, h):
+        """The numbers the family's compiled kernel needs at step h (s): a float array."""
 
     def start(self, ops, h, x, v):
         """The state at the start of a segment.
@@ -84,7 +97,9 @@ class CentralDifference:
 
     elimination: solve each step by the paper's elimination of p (Eqs. 31-32) when the
     operators are in the paired block form; otherwise (or if False) by a direct solve of the
-    coupled system. The state is (x_n, x_{n-1}).
+    coupled system. The state is (x_n, x_{n-1}). The compiled kernel solves by a row-pivoted
+    LU of the coupled matrix in the order [p; q], which eliminates p first: its Schur
+    complement is the paper's K* (Eq. 32); the numbers agree to round-off (tests/test_kernels.py).
     """
 
     elimination: bool = True
@@ -92,6 +107,11 @@ class CentralDifference:
     explicit: ClassVar[bool] = True
     offset: ClassVar[int] = 0
     n_state: ClassVar[int] = 2
+    family: ClassVar[str] = "central-difference"
+
+    def constants(self, h):
+        """[h]."""
+        return np.array([h], float)
 
     def start(self, ops, h, x, v):
         """Eqs. 35-40: the initial acceleration from the equations, then x_{-1}."""
@@ -101,8 +121,7 @@ class CentralDifference:
     def step(self, ops, h, state, w):
         """Eqs. 27-30: (2M + h C) x_{n+1} = 4M x_n - (2M - h C) x_{n-1} - 2h^2 (K x_n + F)."""
         x, x_prev = state
-        rhs = (ops.mv("M", 4.0 * x - 2.0 * x_prev) + h * ops.mv("C", x_prev)
-               - 2.0 * h * h * (ops.mv("K", x) + ops.force(w)))
+        rhs = cd_rhs(ops.mv("M", cd_combination(x, x_prev)), ops.mv("C", x_prev), ops.mv("K", x), ops.force(w), h)
         solve = ops.eliminate(2.0, h) if self.elimination and ops.paired else ops.factorize(2.0, h, 0.0)
         return solve(rhs), x
 
@@ -129,11 +148,27 @@ class NewmarkFamily:
     rho_inf: float | None = None
     explicit: ClassVar[bool] = False
     offset: ClassVar[int] = 1
+    family: ClassVar[str] = "newmark"
 
     @property
     def n_state(self):
         """3 for Newmark, (x, v, a); 4 for generalized-alpha, (x, v, a, A)."""
         return 3 if self.alpha_m == self.alpha_f == 0.0 else 4
+
+    @property
+    def c(self):
+        """A_{n+1} = A_part + c a_{n+1}: 1 for Newmark."""
+        return 1.0 if self.n_state == 3 else (1.0 - self.alpha_f) / (1.0 - self.alpha_m)
+
+    def weights(self, h):
+        """(a_m, a_c, a_k) of the matrix solved each step, M + gamma' h C + beta' h^2 K."""
+        c = self.c
+        return 1.0, h * self.gamma * c, h * h * self.beta * c
+
+    def constants(self, h):
+        """[h, beta, gamma, alpha_m, alpha_f, c, a_m, a_c, a_k, n_state]."""
+        return np.array([h, self.beta, self.gamma, self.alpha_m, self.alpha_f, self.c, *self.weights(h),
+                         self.n_state], float)
 
     def start(self, ops, h, x, v):
         """(x, v, a[, A]) with a from the equations of motion at the start."""
@@ -143,25 +178,47 @@ class NewmarkFamily:
     def step(self, ops, h, state, w):
         """Predict, solve (M + gamma' h C + beta' h^2 K) a_{n+1} = -residual(predictor), correct."""
         x, v, a = state[:3]
-        b, g, am, af = self.beta, self.gamma, self.alpha_m, self.alpha_f
+        b, g, am, af, c = self.beta, self.gamma, self.alpha_m, self.alpha_f, self.c
         if self.n_state == 3:                            # Newmark: A = a
-            c = 1.0
-            x_pred = x + h * v + (h * h * (0.5 - b)) * a
-            v_pred = v + (h * (1.0 - g)) * a
+            x_pred, v_pred = newmark_predict(x, v, a, h, b, g)
         else:
-            A = state[3]
-            A_part = (af * a - am * A) / (1.0 - am)     # A_{n+1} = A_part + c a_{n+1}
-            c = (1.0 - af) / (1.0 - am)
-            x_pred = x + h * v + h * h * ((0.5 - b) * A + b * A_part)
-            v_pred = v + h * ((1.0 - g) * A + g * A_part)
-        solve = ops.factorize(1.0, h * g * c, h * h * b * c)
-        a_new = solve(-ops.residual(x_pred, v_pred, w=w))
-        new = (x_pred + h * h * b * c * a_new, v_pred + h * g * c * a_new, a_new)
+            x_pred, v_pred, A_part = alpha_predict(x, v, a, state[3], h, b, g, am, af)
+        a_new = ops.factorize(*self.weights(h))(-ops.residual(x_pred, v_pred, w=w))
+        new = newmark_correct(x_pred, v_pred, a_new, h, b, g, c) + (a_new,)
         return new if self.n_state == 3 else new + (A_part + c * a_new,)
 
     def finish(self, ops, h, state):
         """(x, v) of the state."""
         return state[0], state[1]
+
+
+# The elementwise parts of the updates: the numpy steps call them on arrays, the compiled
+# kernels on each entry (numbers, the same expressions, so the same rounding).
+
+def cd_combination(x, x_prev):
+    """4 x_n - 2 x_{n-1}, which central difference's right-hand side multiplies by M."""
+    return 4.0 * x - 2.0 * x_prev
+
+
+def cd_rhs(Mz, Cx_prev, Kx, F, h):
+    """Eq. 27's right-hand side from M (4 x_n - 2 x_{n-1}), C x_{n-1}, K x_n and F."""
+    return Mz + h * Cx_prev - 2.0 * h * h * (Kx + F)
+
+
+def newmark_predict(x, v, a, h, b, g):
+    """Newmark's predictors (x_pred, v_pred)."""
+    return x + h * v + (h * h * (0.5 - b)) * a, v + (h * (1.0 - g)) * a
+
+
+def alpha_predict(x, v, a, A, h, b, g, am, af):
+    """Generalized-alpha's predictors (x_pred, v_pred) and A_part, A_{n+1} = A_part + c a_{n+1}."""
+    A_part = (af * a - am * A) / (1.0 - am)
+    return x + h * v + h * h * ((0.5 - b) * A + b * A_part), v + h * ((1.0 - g) * A + g * A_part), A_part
+
+
+def newmark_correct(x_pred, v_pred, a_new, h, b, g, c):
+    """(x_{n+1}, v_{n+1}) from the predictors and a_{n+1}."""
+    return x_pred + h * h * b * c * a_new, v_pred + h * g * c * a_new
 
 
 def newmark():

@@ -1,0 +1,130 @@
+"""The compiled kernels against today's numpy kernels, the pivoting banded LU against LAPACK's,
+and non-finite detection in the compiled loop."""
+
+import multiprocessing
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.linalg import lapack, solve_banded
+
+from flexarm import fem, modal
+from flexarm.arm import cases
+from flexarm.arm.errors import ModelWarning
+from flexarm.timestep import NonFiniteError, kernels, schemes
+from flexarm.timestep.banded import band_from_dense, dense_from_band
+from flexarm.timestep.driver import integrate
+
+from test_integrators import LinearSystem
+
+#: Compiled vs today's kernel, max |difference| of the four observations over the tip's peak,
+#: on every registered case up to just past its first break, both formulations, 2 modes / 2
+#: elements. Measured: central difference 4.7e-13 (fem; today's transition and direct kernels
+#: differ by 7.6e-13 there), 2.7e-14 (modal); Newmark and generalized-alpha 7.0e-14 (fem),
+#: 4.3e-15 (modal). The bound is the issue's 1e-12, a margin of 2x on the worst.
+AGREEMENT = 1e-12
+SOLVERS = {"modal": (modal.solve, dict(n_modes=2), "transition", 1e-2),
+           "fem": (fem.solve, dict(n_elements=2), "direct", 1e-3)}
+
+
+def short(name):
+    """A registered case up to 0.1 s past its first break (0.5 s without one)."""
+    case = cases.get(name)
+    breaks = [b for b in case.motion.breaks if b < case.t_end]
+    return replace(case, t_end=min(case.t_end, breaks[0] + 0.1 if breaks else 0.5))
+
+
+def observations(r):
+    return np.column_stack([r.tip_v, r.tip_w, r.mass_v, r.mass_w])
+
+
+@pytest.mark.parametrize("integrator", schemes.INTEGRATORS)
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_compiled_kernel_agrees_with_todays_on_every_case(solver, integrator):
+    solve, resolution, old, dt_cd = SOLVERS[solver]
+    dt = dt_cd if integrator == "central-difference" else 0.02      # central difference: under its limit
+    worst = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModelWarning)                  # coarse on purpose
+        for name in cases.names():
+            case = short(name)
+            for formulation in ("paper", "consistent"):
+                run = dict(dt=dt, formulation=formulation, integrator=integrator, **resolution)
+                a, b = solve(case, kernel="compiled", **run), solve(case, kernel=old, **run)
+                assert np.array_equal(a.t, b.t)
+                worst = max(worst, np.max(np.abs(observations(a) - observations(b))) / np.max(np.hypot(b.tip_v, b.tip_w)))
+    assert 0.0 < worst < AGREEMENT             # > 0: the two kernels are really different code
+
+
+def band_matrix(rng, n, u, pivoting):
+    """A random band matrix (n, n) of half-bandwidth u; ``pivoting``: a tiny diagonal, so that
+    partial pivoting must swap rows."""
+    A = np.triu(np.tril(rng.normal(size=(n, n)), u), -u)
+    np.fill_diagonal(A, 1e-3 * rng.normal(size=n) if pivoting else 4 * u + rng.normal(size=n))
+    return A
+
+
+def factor(A, u):
+    """band_lu's factors of A (n, n) in LAPACK's layout (n, 3u + 1), pivots and the return code."""
+    B = band_from_dense(A[None], u)[0]
+    W, piv = np.zeros((len(A), 3 * u + 1)), np.empty(len(A), np.int64)
+    kernels.combine(W, B, B, B, 1.0, 0.0, 0.0)
+    return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u))
+
+
+@pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])
+def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
+    A = band_matrix(rng, n, u, pivoting=True)
+    W, piv, info = factor(A, u)
+    ab = np.zeros((3 * u + 1, n))                  # LAPACK's band storage of the same matrix
+    for j in range(n):
+        for i in range(max(0, j - u), min(n, j + u + 1)):
+            ab[2 * u + i - j, j] = A[i, j]
+    lu, lapack_piv, lapack_info = lapack.dgbtrf(ab, u, u)
+    assert info == -1 and lapack_info == 0
+    assert np.array_equal(piv, lapack_piv) and np.any(piv != np.arange(n))    # the same row swaps, and some
+    assert np.allclose(W, lu.T, rtol=1e-12, atol=1e-12 * np.abs(lu).max())
+    b = rng.normal(size=n)
+    x = b.copy()
+    kernels.band_solve(W, u, u, piv, x)
+    expected = solve_banded((u, u), ab[u:], b)
+    assert np.max(np.abs(x - expected)) < 1e-12 * np.max(np.abs(expected))
+    # backward stable: the tiny diagonal, unpivoted, would have amplified the round-off
+    assert np.max(np.abs(A @ x - b)) < 1e-10 * np.max(np.abs(b))
+
+
+def test_band_lu_reports_a_zero_pivot(rng):
+    A = band_matrix(rng, 10, 2, pivoting=False)
+    A[:, 4] = 0.0
+    assert factor(A, 2)[2] == 4
+
+
+def test_band_stacks_of_dense_matrices(rng):
+    A = rng.normal(size=(3, 6, 6))
+    assert np.array_equal(dense_from_band(band_from_dense(A), 5), A)
+    assert band_from_dense(A).shape == (3, 6, 11)
+
+
+def test_non_finite_run_stops_at_the_same_time_as_todays_kernels():
+    """x grows 1.2x a step: the step that overflows 1.8e308 is decided by round-off, so the
+    kernels agree to one step."""
+    unstable = LinearSystem([[1.0, 0.0], [0.0, 1.0]], np.zeros((2, 2)), [[-400.0, 0.0], [0.0, 1.0]])
+    times = {}
+    for kernel in ("compiled", "transition", "direct"):
+        with pytest.raises(NonFiniteError) as info:
+            integrate(unstable, 500.0, 0.01, np.array([1.0, 0.0]), np.zeros(2), schemes.newmark(), lambda t, l, X: X, kernel)
+        times[kernel] = info.value.t
+    assert 35.0 < times["compiled"] < 35.2
+    assert abs(times["compiled"] - times["direct"]) <= 0.01 and abs(times["compiled"] - times["transition"]) <= 0.01
+
+
+def _forked_run(_):
+    return fem.solve(short("case3"), n_elements=3, dt=0.01).tip_w
+
+
+def test_forked_workers_run_the_compiled_kernel():
+    here = fem.solve(short("case3"), n_elements=3, dt=0.01).tip_w
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        for tip_w in pool.map(_forked_run, range(2)):
+            assert np.array_equal(tip_w, here)
