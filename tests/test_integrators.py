@@ -1,11 +1,14 @@
-"""The schemes against exact solutions: observed order, breaks, jumps, kernels, the paper's elimination."""
+"""The schemes against exact solutions: observed order, breaks, jumps, kernels, the paper's elimination.
+
+``run`` uses the default kernel (the compiled one); the order tests run against the numpy
+kernels too."""
 
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
 from flexarm.timestep import schemes
-from flexarm.timestep.driver import System, integrate
+from flexarm.timestep.driver import KERNELS, System, integrate
 from flexarm.timestep.operators import DenseOps
 
 SCHEMES = {"central-difference": schemes.CentralDifference(), "newmark": schemes.newmark(),
@@ -64,7 +67,8 @@ class LinearSystem(System):
         return A
 
 
-def run(system, scheme, dt, t_end, x0, v0, kernel="auto"):
+def run(system, scheme, dt, t_end, x0, v0, kernel=None):
+    kernel = kernel or KERNEL
     t, X = integrate(system, t_end, dt, np.asarray(x0, float), np.asarray(v0, float), scheme,
                      lambda t, left, X: X, kernel)
     return t, X
@@ -78,10 +82,18 @@ def observed_order(system, scheme, dts, t_end, x0, v0, exact=None):
 
 
 DTS = (0.02, 0.01, 0.005)
+KERNEL = "auto"
+
+
+@pytest.fixture(params=KERNELS)
+def kernel(request, monkeypatch):
+    """Runs the test with each kernel as the default of ``run``."""
+    monkeypatch.setitem(globals(), "KERNEL", request.param)
+    return request.param
 
 
 @pytest.mark.parametrize("name", SCHEMES)
-def test_damped_oscillator_second_order(name):
+def test_damped_oscillator_second_order(name, kernel):
     omega, zeta, t_end = 3.0, 0.05, 4.0
     sys_ = LinearSystem([[1.0]], [[2 * zeta * omega]], [[omega**2]])
     wd = omega * np.sqrt(1 - zeta**2)
@@ -96,13 +108,13 @@ def gyroscopic_pair(**kw):
 
 
 @pytest.mark.parametrize("name", SCHEMES)
-def test_gyroscopic_pair_second_order(name):
+def test_gyroscopic_pair_second_order(name, kernel):
     p1, p2, _ = observed_order(gyroscopic_pair(), SCHEMES[name], DTS, 3.0, [0.1, -0.2], [0.3, 0.0])
     assert 1.9 < p1 < 2.1 and 1.9 < p2 < 2.1
 
 
 @pytest.mark.parametrize("name", SCHEMES)
-def test_second_order_across_a_break_and_first_order_without_it(name):
+def test_second_order_across_a_break_and_first_order_without_it(name, kernel):
     kw = dict(t_b=1.25, K_after=[[12.0, 0.5], [0.3, 10.0]], F_after=[-1.0, 0.6])
     p1, p2, _ = observed_order(gyroscopic_pair(**kw), SCHEMES[name], DTS, 3.0, [0.1, -0.2], [0.3, 0.0])
     assert 1.9 < p1 < 2.1 and 1.9 < p2 < 2.1
@@ -115,7 +127,7 @@ def test_second_order_across_a_break_and_first_order_without_it(name):
 
 
 @pytest.mark.parametrize("name", SCHEMES)
-def test_velocity_jump_applied_and_restarted(name):
+def test_velocity_jump_applied_and_restarted(name, kernel):
     sys_ = gyroscopic_pair(t_b=1.0, velocity_jumps={1.0: [0.5, -0.25]})
     p1, p2, errors = observed_order(sys_, SCHEMES[name], DTS, 2.5, [0.1, -0.2], [0.3, 0.0])
     assert 1.9 < p1 < 2.1 and 1.9 < p2 < 2.1
@@ -124,9 +136,10 @@ def test_velocity_jump_applied_and_restarted(name):
 
 
 @pytest.mark.parametrize("name", SCHEMES)
-def test_transition_and_direct_kernels_agree_to_round_off(name):
+@pytest.mark.parametrize("other", ["transition", "compiled"])
+def test_kernels_agree_to_round_off(name, other):
     sys_ = gyroscopic_pair(t_b=0.77, K_after=[[12.0, 0.5], [0.3, 10.0]], velocity_jumps={0.77: [0.1, 0.2]})
-    _, a = run(sys_, SCHEMES[name], 0.01, 2.0, [0.1, -0.2], [0.3, 0.0], kernel="transition")
+    _, a = run(sys_, SCHEMES[name], 0.01, 2.0, [0.1, -0.2], [0.3, 0.0], kernel=other)
     t, b = run(sys_, SCHEMES[name], 0.01, 2.0, [0.1, -0.2], [0.3, 0.0], kernel="direct")
     assert len(t) == 201 and np.isclose(t[77], 0.77)
     assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(b))
