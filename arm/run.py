@@ -79,7 +79,8 @@ def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False, 
     observe : callable, optional
         What to keep of each step (:func:`flexarm.timestep.driver.integrate`); default the
         system's own, the tip and under-the-mass deflections.
-    kernel : {'auto', 'transition', 'direct'}
+    kernel : {'auto', 'compiled', 'transition', 'direct'}
+        As :func:`flexarm.timestep.driver.integrate`.
     progress : bool
         Show a progress bar (tqdm, on stderr) once the run has taken 2 s.
     every : int
@@ -91,7 +92,7 @@ def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False, 
     Response
     """
     if kernel not in ("auto",) + KERNELS:
-        raise ParameterError("kernel", kernel, "auto, " + " or ".join(KERNELS))
+        raise ParameterError("kernel", kernel, "auto, " + ", ".join(KERNELS))
     every = integer_in("every", every, 1, 10**12)
     scheme = spec.scheme() if scheme is None else scheme
     steps = check_cost(spec, system, every)

@@ -1,13 +1,15 @@
 """Wall time of the comparison studies on cases 1-5: cold (empty cache) and warm, and the
 speedup from 1 to 2 local workers.
 
-    python benchmarks/bench_studies.py [--set full|quick] [--repeat 3]
+    python benchmarks/bench_studies.py [--set full|quick] [--repeat 3] [--kernels compiled|numpy]
 
 The set is what ``flexarm compare``, ``converge`` (modes and mesh at its default dt = 1e-3 s,
 dt with the default 8 modes) and ``errata`` run by default on cases 1-5 (``full``), or on
 case 5 alone (``quick``). The cold run uses a fresh cache folder; warm runs read it back
 (median). The worker speedup is the median over repeats of modal vs FEM agreement on case 5
-(16 runs), uncached, with 1 and with 2 workers.
+(16 runs), uncached, with 1 and with 2 workers. ``--kernels numpy`` runs everything with
+today's numpy kernels (the environment variable of :data:`flexarm.timestep.driver.KERNEL_VARIABLE`,
+which the workers inherit), for the time before the compiled kernels.
 """
 
 import argparse
@@ -19,6 +21,7 @@ import time
 from flexarm.arm import RunSpec
 from flexarm.compare import agreement, errata, studies
 from flexarm.compare.cache import Cache
+from flexarm.timestep.driver import KERNEL_VARIABLE
 
 CASES = ("case1", "case2", "case3", "case4a", "case4b", "case4c", "case5")
 
@@ -46,9 +49,11 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--set", choices=("full", "quick"), default="quick")
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--kernels", choices=("compiled", "numpy"), default="compiled")
     args = p.parse_args()
+    os.environ[KERNEL_VARIABLE] = args.kernels
     names = CASES if args.set == "full" else ("case5",)
-    print(f"{os.cpu_count()} cores; the {args.set} set: {', '.join(names)}")
+    print(f"{os.cpu_count()} cores; the {args.set} set: {', '.join(names)}; {args.kernels} kernels")
     with tempfile.TemporaryDirectory() as root:
         cold = timed(lambda: study_set(names, cache=Cache(root), progress=False))
         warm = [timed(lambda: study_set(names, cache=Cache(root), progress=False)) for _ in range(args.repeat)]

@@ -38,8 +38,8 @@ def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consist
     moving : {'mass', 'load'}
     rho_inf : float, optional
         Generalized-alpha's rho_inf in [0, 1] (default 0.9); only with that integrator.
-    kernel : {'auto', 'transition', 'direct'}
-        How the driver steps (the numbers agree to round-off).
+    kernel : {'auto', 'compiled', 'transition', 'direct'}
+        How the driver steps (:func:`flexarm.timestep.integrate`; the numbers agree to round-off).
     progress : bool
         Show a progress bar (stderr) once the run has taken 2 s.
     every : int

@@ -52,7 +52,7 @@ class System:
         ``(a, b, n)``: every segment inside [a, b] gets at least n steps, whatever dt (a
         short feature of the coefficients that dt would step over).
     kernel : {'transition', 'direct'} or None
-        The numpy kernel to use when they are asked for (:data:`KERNEL_VARIABLE`); None chooses
+        The numpy kernel that kernel "auto" takes when :data:`KERNEL_VARIABLE` is "numpy"; None chooses
         by size (transition up to :data:`TRANSITION_UP_TO` unknowns).
     """
 

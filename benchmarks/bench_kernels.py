@@ -1,0 +1,118 @@
+"""Median wall time of a run with today's numpy kernel and with the compiled one, measured in the
+same run, per solver, integrator and size (case 3).
+
+    python benchmarks/bench_kernels.py [--repeat 3] [--steps 10000] [--solver modal fem]
+
+modal at 5, 10, 40 modes (today's kernel: transition), fem at 8, 32, 128, 512 elements (today's:
+direct). The implicit integrators step at dt = 1e-3 s; central difference at 0.8 of its
+stability limit. A run takes ``--steps`` steps (a fifth of them at 40 modes and 512 elements,
+whose old runs take minutes). Also printed: the time to evaluate the coefficients over the
+same grid (numpy, chunk by chunk as the driver does: the part no kernel removes), and for the
+compiled kernel the time spent in its compiled loop itself.
+"""
+
+import argparse
+import statistics
+import time
+import warnings
+from dataclasses import replace
+
+import numpy as np
+
+from flexarm.arm import RunSpec, cases
+from flexarm.arm.errors import ModelWarning
+from flexarm.arm.run import run
+from flexarm.fem.solver import system as fem_system
+from flexarm.modal.solver import system as modal_system
+from flexarm.timestep import driver, frozen, kernels, schemes
+
+SIZES = {"modal": (5, 10, 40), "fem": (8, 32, 128, 512)}
+OLD = {"modal": "transition", "fem": "direct"}
+LARGE = {"modal": 40, "fem": 512}
+
+
+def median_time(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def spec_of(solver, size, integrator, steps):
+    """The RunSpec of case 3 with ``steps`` steps of this integrator (and its system)."""
+    case = cases.get("case3")
+    resolution = {"n_modes": size} if solver == "modal" else {"n_elements": size}
+    spec = RunSpec(case, solver, dt=1e-3, integrator=integrator, **resolution)
+    system = (modal_system if solver == "modal" else fem_system)(spec)
+    dt = 1e-3
+    if integrator == "central-difference":
+        dt = 0.8 * frozen.STABILITY_MARGIN * 2.0 / system.highest_frequency(1e-3)
+    case = replace(case, t_end=steps * dt)
+    spec = replace(spec, case=case, dt=dt)
+    return spec, (modal_system if solver == "modal" else fem_system)(spec)
+
+
+def coefficient_time(system, spec, repeat):
+    """Evaluating the coefficients over the run's grid in the driver's chunks (numpy)."""
+    def evaluate():
+        for h, t in driver.grid(spec.case.t_end, spec.dt, system.breaks, system.min_steps):
+            left = np.zeros(len(t), bool)
+            for i0 in range(0, len(t) - 1, 4096):
+                k = np.arange(i0, min(i0 + 4096, len(t) - 1)) + 1
+                system.operators(t[k], left[k]).release()
+    return median_time(evaluate, repeat)
+
+
+class LoopTimer:
+    """Wraps the compiled kernels to add up the time spent inside them."""
+
+    def __init__(self):
+        self.total, self.real = 0.0, dict(kernels.KERNELS)
+
+    def __enter__(self):
+        for name, fn in self.real.items():
+            kernels.KERNELS[name] = self._timed(fn)
+        return self
+
+    def _timed(self, fn):
+        def timed(*args):
+            start = time.perf_counter()
+            out = fn(*args)
+            self.total += time.perf_counter() - start
+            return out
+        return timed
+
+    def __exit__(self, *exc):
+        kernels.KERNELS.update(self.real)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--steps", type=int, default=10000)
+    p.add_argument("--solver", nargs="+", default=["modal", "fem"], choices=["modal", "fem"])
+    args = p.parse_args()
+    warnings.simplefilter("ignore", ModelWarning)
+    print(f"case3; {args.steps} steps ({args.steps // 5} at 40 modes and 512 elements); medians of {args.repeat}")
+    print(f"{'solver':6s} {'integrator':19s} {'size':>5s} {'steps':>6s} {'today':>9s} {'compiled':>9s} {'ratio':>7s}"
+          f" {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
+    for solver in args.solver:
+        for integrator in schemes.INTEGRATORS:
+            for size in SIZES[solver]:
+                steps = args.steps // 5 if size == LARGE[solver] else args.steps
+                spec, system = spec_of(solver, size, integrator, steps)
+                go = lambda kernel: run(spec, system, kernel=kernel)
+                go("compiled")                                      # warm up (and compile)
+                old, new = median_time(lambda: go(OLD[solver]), args.repeat), median_time(lambda: go("compiled"), args.repeat)
+                with LoopTimer() as loop:
+                    go("compiled")
+                coeffs = coefficient_time(system, spec, args.repeat)
+                n = driver.count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
+                print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {old / new:6.1f}x"
+                      f" {coeffs:7.3f}s {loop.total:7.3f}s {1e6 * old / n:9.1f}us {1e6 * new / n:12.1f}us", flush=True)
+
+
+if __name__ == "__main__":
+    main()
