@@ -15,6 +15,7 @@ from flexarm.arm.errors import ModelWarning
 from flexarm.timestep import NonFiniteError, kernels, schemes
 from flexarm.timestep.banded import band_from_dense, dense_from_band
 from flexarm.timestep.driver import integrate
+from flexarm.timestep.operators import PairedOps
 
 from test_integrators import LinearSystem
 
@@ -78,7 +79,7 @@ def band_matrix(rng, n, u, pivoting):
 
 def factor(A, u):
     """band_lu's factors of A (n, n) in LAPACK's layout (n, 3u + 1), pivots and the return code."""
-    B = band_from_dense(A[None], u)[0]
+    B = band_from_dense(A[None])[0, :, len(A) - 1 - u:len(A) + u]
     W, piv = np.zeros((len(A), 3 * u + 1)), np.empty(len(A), np.int64)
     kernels.combine(W, B, B, B, 1.0, 0.0, 0.0)
     return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u))
@@ -111,10 +112,15 @@ def test_band_lu_reports_a_zero_pivot(rng):
     assert factor(A, 2)[2] == 4
 
 
-def test_band_stacks_of_dense_matrices(rng):
+def test_band_stacks_of_dense_and_paired_matrices(rng):
     A = rng.normal(size=(3, 6, 6))
     assert np.array_equal(dense_from_band(band_from_dense(A), 5), A)
     assert band_from_dense(A).shape == (3, 6, 11)
+    ops = PairedOps(*rng.normal(size=(7, 4, 3, 3)), *rng.normal(size=(2, 4, 3)))
+    *stacks, F = ops.stacks(1, 3)
+    for band, dense in zip(stacks, ops[1:3].dense()):
+        assert np.array_equal(dense_from_band(band, 5), dense)
+    assert np.array_equal(F, ops.F[1:3])
 
 
 def test_non_finite_run_stops_at_the_same_time_as_todays_kernels():

@@ -21,16 +21,19 @@ def band_from_coo(rows, cols, vals, n, u):
     return B
 
 
-def band_from_dense(A, u=None):
-    """The band stacks (nt, n, 2u + 1) of dense stacks A (nt, n, n), u = n - 1 by default."""
-    nt, n, _ = A.shape
-    u = n - 1 if u is None else u
-    j, k = np.divmod(np.arange(n * (2 * u + 1)), 2 * u + 1)
-    i = j + k - u
-    ok = (i >= 0) & (i < n)
-    B = np.zeros((nt, n * (2 * u + 1)))
-    B[:, ok] = A[:, i[ok], j[ok]]
-    return B.reshape(nt, n, 2 * u + 1)
+def full_band(nt, n):
+    """A zero band stack (nt, n, 2n - 1) of dense n x n matrices (u = n - 1) and the view of it
+    (nt, n, n) whose [t, j, i] is entry (i, j): assigning the transposed matrices fills it."""
+    B = np.zeros((nt, n, 2 * n - 1))
+    s0, s1, s2 = B.strides
+    return B, np.lib.stride_tricks.as_strided(B[:, :, n - 1:], (nt, n, n), (s0, s1 - s2, s2))
+
+
+def band_from_dense(A):
+    """The band stacks (nt, n, 2n - 1) of dense stacks A (nt, n, n): u = n - 1."""
+    B, columns = full_band(*A.shape[:2])
+    columns[...] = A.transpose(0, 2, 1)
+    return B
 
 
 def _dense(ops):

@@ -112,6 +112,22 @@ def combine(W, M, C, K, am, ac, ak):
 
 
 @_jit
+def paired_bands(M, Cv, C1, Kp, K1, K2, Kq, BM, BC, BK):
+    """Fill the zero band stacks BM, BC, BK (nt, 2n, 4n - 1; u = 2n - 1) with the coupled M, C, K
+    of the paper's blocks (nt, n, n each; :class:`~flexarm.timestep.operators.PairedOps`):
+    [[M, 0], [0, M]], [[Cv, C1], [-C1, Cv]], [[Kp, K1], [K2, Kq]]; entry (i, j) at [t, j, u + i - j]."""
+    nt, n = M.shape[0], M.shape[1]
+    u = 2 * n - 1
+    for t in range(nt):
+        for j in range(n):
+            for i in range(n):
+                d, below, above = u + i - j, u + n + i - j, u - n + i - j
+                BM[t, j, d], BM[t, n + j, d] = M[t, i, j], M[t, i, j]
+                BC[t, j, d], BC[t, j, below], BC[t, n + j, above], BC[t, n + j, d] = Cv[t, i, j], -C1[t, i, j], C1[t, i, j], Cv[t, i, j]
+                BK[t, j, d], BK[t, j, below], BK[t, n + j, above], BK[t, n + j, d] = Kp[t, i, j], K2[t, i, j], K1[t, i, j], Kq[t, i, j]
+
+
+@_jit
 def _finite(x):
     for xi in x:
         if not np.isfinite(xi):

@@ -194,6 +194,16 @@ class PairedOps(Operators):
             top, bottom = mv(self.Kp, p) + mv(self.K1, q), mv(self.K2, p) + mv(self.Kq, q)
         return np.concatenate([top, bottom], axis=1)
 
+    def stacks(self, a, b):
+        """The coupled M, C, K as band stacks (b - a, 2n, 4n - 1), formed from the blocks by
+        :func:`~flexarm.timestep.kernels.paired_bands`, and F."""
+        from .kernels import paired_bands
+        n = self.M.shape[-1]
+        out = [np.zeros((b - a, 2 * n, 4 * n - 1)) for _ in "MCK"]
+        blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
+        paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), *out)
+        return (*out, np.ascontiguousarray(self.F[a:b], float))
+
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
         zero = np.zeros_like(self.M)
