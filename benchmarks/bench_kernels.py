@@ -8,7 +8,7 @@ direct). The implicit integrators step at dt = 1e-3 s; central difference at 0.8
 stability limit. A run takes ``--steps`` steps (a fifth of them at 40 modes and 512 elements,
 whose old runs take minutes). Also printed: the time to evaluate the coefficients over the
 same grid (numpy, chunk by chunk as the driver does: the part no kernel removes), and for the
-compiled kernel the time spent in its compiled loop itself.
+compiled kernel the time spent in its compiled loop itself. The two kernels run in turn; the ratio is the median of the pairs'.
 """
 
 import argparse
@@ -31,13 +31,21 @@ OLD = {"modal": "transition", "fem": "direct"}
 LARGE = {"modal": 40, "fem": 512}
 
 
+def timed(fn):
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
 def median_time(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return statistics.median(timed(fn) for _ in range(repeat))
+
+
+def paired_medians(a, b, repeat):
+    """Medians of a's and b's times and of their ratios, run in turn (a busy machine slows both alike)."""
+    pairs = [(timed(a), timed(b)) for _ in range(repeat)]
+    return (statistics.median(p[0] for p in pairs), statistics.median(p[1] for p in pairs),
+            statistics.median(p[0] / p[1] for p in pairs))
 
 
 def spec_of(solver, size, integrator, steps):
@@ -105,12 +113,12 @@ def main():
                 spec, system = spec_of(solver, size, integrator, steps)
                 go = lambda kernel: run(spec, system, kernel=kernel)
                 go("compiled")                                      # warm up (and compile)
-                old, new = median_time(lambda: go(OLD[solver]), args.repeat), median_time(lambda: go("compiled"), args.repeat)
+                old, new, ratio = paired_medians(lambda: go(OLD[solver]), lambda: go("compiled"), args.repeat)
                 with LoopTimer() as loop:
                     go("compiled")
                 coeffs = coefficient_time(system, spec, args.repeat)
                 n = driver.count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
-                print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {old / new:6.1f}x"
+                print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {ratio:6.1f}x"
                       f" {coeffs:7.3f}s {loop.total:7.3f}s {1e6 * old / n:9.1f}us {1e6 * new / n:12.1f}us", flush=True)
 
 

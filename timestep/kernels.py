@@ -9,8 +9,10 @@ factorizes it by a banded LU with partial pivoting (LAPACK dgbtf2's algorithm: t
 fill and operations) and solves as dgbtrs. The state is updated in place.
 
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
-``__pycache__`` (or, where that is read-only, in numba's user cache dir; ``NUMBA_CACHE_DIR``
-overrides both), so a new process (a sweep's worker too) loads it instead of compiling.
+``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
+``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
+of compiling. The first run after an install compiles what it uses (measured: 13 s for the
+FEM's Newmark run on a busy 2-core machine; loading it afterwards about 1 s).
 """
 
 import numpy as np
@@ -20,7 +22,17 @@ from . import schemes
 
 FAMILIES = ("central-difference", "newmark")
 
-_jit = njit(cache=True, nogil=True)
+
+def _jit(f):
+    """``njit(cache=True)``; where no cache folder is writable (neither beside this file nor
+    numba's user cache dir), numba refuses to cache, and the kernels are compiled in every
+    process instead."""
+    try:
+        return njit(cache=True, nogil=True)(f)
+    except RuntimeError:                    # "cannot cache function ...: no locator available"
+        return njit(nogil=True)(f)
+
+
 cd_combination, cd_rhs = _jit(schemes.cd_combination), _jit(schemes.cd_rhs)
 newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alpha_predict)
 newmark_correct = _jit(schemes.newmark_correct)
