@@ -85,7 +85,7 @@ def factor(A, u):
     return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u))
 
 
-@pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])
+@pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])        # 7: kernels.FIXED_BAND
 def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
     A = band_matrix(rng, n, u, pivoting=True)
     W, piv, info = factor(A, u)

@@ -33,6 +33,19 @@ def _jit(f):
         return njit(nogil=True)(f)
 
 
+def _inline(f):
+    """Inlined (numba IR) where it is called, so that a constant bandwidth there reaches every loop."""
+    try:
+        return njit(cache=True, inline="always", nogil=True)(f)
+    except RuntimeError:                    # as _jit
+        return njit(inline="always", nogil=True)(f)
+
+
+#: The half-bandwidth compiled with constant loop bounds (the FEM's: measured 1.7x faster LU
+#: and 2x faster products at 132 and 516 unknowns; the same operations); others run the same
+#: code with variable bounds.
+FIXED_BAND = 7
+
 cd_combination, cd_rhs = _jit(schemes.cd_combination), _jit(schemes.cd_rhs)
 newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alpha_predict)
 newmark_correct = _jit(schemes.newmark_correct)
@@ -67,6 +80,12 @@ def band_lu(W, kl, ku, piv, m):
         for i in range(km):
             col_j[kv + 1 + i] *= inv
             m[i] = col_j[kv + 1 + i]
+        if km == kl and ju == j + ku:           # a full kl x ku update (the same operations, fixed bounds)
+            for c in range(1, ku + 1):
+                r, y = kv - c, W[j + c, kv - c]
+                for i in range(kl):
+                    W[j + c, r + 1 + i] -= m[i] * y
+            continue
         for col in range(j + 1, ju + 1):
             r = kv + j - col
             y, below = W[col, r], W[col, r + 1:r + 1 + km]
@@ -97,21 +116,25 @@ def band_solve(W, kl, ku, piv, b):
 
 
 @_jit
-def mv_add(A, x, y):
+def mv_add(A, x, y, u):
     """y += A x for a band A (n, 2u + 1), ``A[j, k] = S[j + k - u, j]``; x, y (n,). Column by
     column, as BLAS dgbmv."""
-    n, u = A.shape[0], A.shape[1] // 2
+    n = A.shape[0]
     for j in range(n):
         xj = x[j]
-        for i in range(max(0, j - u), min(n, j + u + 1)):
-            y[i] += A[j, i - j + u] * xj
+        if u <= j < n - u:                      # a whole column (fixed bounds)
+            for k in range(2 * u + 1):
+                y[j - u + k] += A[j, k] * xj
+        else:
+            for i in range(max(0, j - u), min(n, j + u + 1)):
+                y[i] += A[j, i - j + u] * xj
 
 
 @_jit
-def combine(W, M, C, K, am, ac, ak):
+def combine(W, M, C, K, am, ac, ak, u):
     """W <- a_m M + a_c C + a_k K (bands (n, 2u + 1)) in the layout of :func:`band_lu`
     (n, 3u + 1), the fill zero; K is not read when a_k = 0."""
-    n, u = M.shape[0], M.shape[1] // 2
+    n = M.shape[0]
     for j in range(n):
         for r in range(u):
             W[j, r] = 0.0
@@ -155,18 +178,26 @@ def central_difference(M, C, K, F, k, x, x_prev, X):
 
     Returns the number of steps done: nt, fewer after a non-finite displacement (its row the
     last written), or -(1 + step) at a singular matrix."""
+    u = M.shape[2] // 2
+    if u == FIXED_BAND:
+        return _central_difference(M, C, K, F, k, x, x_prev, X, FIXED_BAND)
+    return _central_difference(M, C, K, F, k, x, x_prev, X, u)
+
+
+@_inline
+def _central_difference(M, C, K, F, k, x, x_prev, X, u):
     nt, n = F.shape
-    h, u = k[0], M.shape[2] // 2
+    h = k[0]
     W, piv, m = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u)
     z, Mz, Cx, Kx = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for t in range(nt):
         for i in range(n):
             z[i] = cd_combination(x[i], x_prev[i])
         Mz[:], Cx[:], Kx[:] = 0.0, 0.0, 0.0
-        mv_add(M[t], z, Mz)
-        mv_add(C[t], x_prev, Cx)
-        mv_add(K[t], x, Kx)
-        combine(W, M[t], C[t], K[t], 2.0, h, 0.0)
+        mv_add(M[t], z, Mz, u)
+        mv_add(C[t], x_prev, Cx, u)
+        mv_add(K[t], x, Kx, u)
+        combine(W, M[t], C[t], K[t], 2.0, h, 0.0, u)
         if band_lu(W, u, u, piv, m) >= 0:
             return -(1 + t)
         for i in range(n):
@@ -184,9 +215,17 @@ def central_difference(M, C, K, F, k, x, x_prev, X):
 def newmark(M, C, K, F, k, x, v, a, A, X):
     """Newmark and generalized-alpha (:class:`~flexarm.timestep.schemes.NewmarkFamily`), as
     :func:`central_difference`, from (x, v, a, A) (n,) (A unused by Newmark, n_state = 3)."""
+    u = M.shape[2] // 2
+    if u == FIXED_BAND:
+        return _newmark(M, C, K, F, k, x, v, a, A, X, FIXED_BAND)
+    return _newmark(M, C, K, F, k, x, v, a, A, X, u)
+
+
+@_inline
+def _newmark(M, C, K, F, k, x, v, a, A, X, u):
     nt, n = F.shape
     h, b, g, am, af, c, wm, wc, wk = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8]
-    alpha, u = k[9] == 4.0, M.shape[2] // 2
+    alpha = k[9] == 4.0
     W, piv, m = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u)
     xp, vp, Ap, r = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for t in range(nt):
@@ -196,10 +235,10 @@ def newmark(M, C, K, F, k, x, v, a, A, X):
             else:
                 xp[i], vp[i] = newmark_predict(x[i], v[i], a[i], h, b, g)
         r[:] = F[t]
-        mv_add(C[t], vp, r)
-        mv_add(K[t], xp, r)
+        mv_add(C[t], vp, r, u)
+        mv_add(K[t], xp, r, u)
         r[:] = -r
-        combine(W, M[t], C[t], K[t], wm, wc, wk)
+        combine(W, M[t], C[t], K[t], wm, wc, wk, u)
         if band_lu(W, u, u, piv, m) >= 0:
             return -(1 + t)
         band_solve(W, u, u, piv, r)
