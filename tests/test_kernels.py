@@ -81,7 +81,7 @@ def factor(A, u):
     """band_lu's factors of A (n, n) in LAPACK's layout (n, 3u + 1), pivots and the return code."""
     B = band_from_dense(A[None])[0, :, len(A) - 1 - u:len(A) + u]
     W, piv = np.zeros((len(A), 3 * u + 1)), np.empty(len(A), np.int64)
-    kernels.combine(W, B, B, B, 1.0, 0.0, 0.0)
+    kernels.combine(W, B, B, B, 1.0, 0.0, 0.0, u)
     return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u))
 
 
