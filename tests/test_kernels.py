@@ -12,7 +12,7 @@ from scipy.linalg import lapack, solve_banded
 from flexarm import fem, modal
 from flexarm.arm import cases
 from flexarm.arm.errors import ModelWarning
-from flexarm.timestep import NonFiniteError, kernels, schemes
+from flexarm.timestep import NonFiniteError, ParameterError, driver, kernels, schemes
 from flexarm.timestep.banded import band_from_dense, dense_from_band
 from flexarm.timestep.driver import integrate
 from flexarm.timestep.operators import PairedOps
@@ -145,3 +145,15 @@ def test_forked_workers_run_the_compiled_kernel():
     with multiprocessing.get_context("fork").Pool(2) as pool:
         for tip_w in pool.map(_forked_run, range(2)):
             assert np.array_equal(tip_w, here)
+
+
+def test_kernel_variable_selects_todays_kernels_or_is_refused(monkeypatch):
+    system = LinearSystem([[1.0]], [[0.0]], [[4.0]])
+    assert driver.resolve("auto", system) == "compiled"
+    monkeypatch.setenv(driver.KERNEL_VARIABLE, "numpy")
+    assert driver.resolve("auto", system) == "transition" and driver.resolve("direct", system) == "direct"
+    monkeypatch.setenv(driver.KERNEL_VARIABLE, "fast")
+    with pytest.raises(ParameterError, match="FLEXARM_KERNEL"):
+        driver.resolve("auto", system)
+    with pytest.raises(ParameterError, match="kernel"):
+        driver.resolve("numba", system)

@@ -12,10 +12,10 @@ its update (predictors, correctors, right-hand sides) are the functions below, w
 numpy step calls on arrays and the compiled kernels on each entry.
 """
 
-import numpy as np
-
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
+
+import numpy as np
 
 from .errors import ParameterError, checked
 
