@@ -18,6 +18,7 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+from threadpoolctl import threadpool_info
 
 from flexarm.arm import RunSpec, cases
 from flexarm.arm.errors import ModelWarning
@@ -103,7 +104,9 @@ def main():
     p.add_argument("--solver", nargs="+", default=["modal", "fem"], choices=["modal", "fem"])
     args = p.parse_args()
     warnings.simplefilter("ignore", ModelWarning)
-    print(f"case3; {args.steps} steps ({args.steps // 5} at 40 modes and 512 elements); medians of {args.repeat}")
+    blas = max((lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"), default=None)
+    print(f"case3; {args.steps} steps ({args.steps // 5} at 40 modes and 512 elements); medians of {args.repeat}; "
+          f"BLAS threads {blas} (the compiled kernel's run uses 1; OPENBLAS_NUM_THREADS=1 gives both 1)")
     print(f"{'solver':6s} {'integrator':19s} {'size':>5s} {'steps':>6s} {'today':>9s} {'compiled':>9s} {'ratio':>7s}"
           f" {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
     for solver in args.solver:

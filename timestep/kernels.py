@@ -80,18 +80,16 @@ def band_lu(W, kl, ku, piv, m):
         for i in range(km):
             col_j[kv + 1 + i] *= inv
             m[i] = col_j[kv + 1 + i]
-        if km == kl and ju == j + ku:           # a full kl x ku update (the same operations, fixed bounds)
-            for c in range(1, ku + 1):
-                r, y = kv - c, W[j + c, kv - c]
-                for i in range(kl):
-                    W[j + c, r + 1 + i] -= m[i] * y
-            continue
         for col in range(j + 1, ju + 1):
             r = kv + j - col
-            y, below = W[col, r], W[col, r + 1:r + 1 + km]
+            y = W[col, r]
             if y != 0.0:
-                for i in range(km):
-                    below[i] -= m[i] * y
+                if km == kl:                    # whole columns: fixed bounds
+                    for i in range(kl):
+                        W[col, r + 1 + i] -= m[i] * y
+                else:
+                    for i in range(km):
+                        W[col, r + 1 + i] -= m[i] * y
     return singular
 
 
