@@ -20,7 +20,7 @@ class FemSystem(ArmSystem):
     (:mod:`flexarm.fem.layout`).
     """
 
-    kernel = "direct"       # banded solves step by step (flexarm.timestep.driver)
+    kernel = "direct"       # of the numpy kernels, banded solves step by step (flexarm.timestep.driver)
     limit_scaling = "like the element size squared, h^2"
 
     def __init__(self, case, n_elements=32, formulation="consistent", moving="mass", grading=1.0):
