@@ -157,3 +157,12 @@ def test_kernel_variable_selects_todays_kernels_or_is_refused(monkeypatch):
         driver.resolve("auto", system)
     with pytest.raises(ParameterError, match="kernel"):
         driver.resolve("numba", system)
+
+
+def test_singular_step_matrix_is_refused_like_todays_kernels():
+    """Newmark's M + beta h^2 K is zero for K = -M / (beta h^2)."""
+    h, beta = 0.01, schemes.newmark().beta
+    singular = LinearSystem([[1.0]], [[0.0]], [[-1.0 / (beta * h * h)]])
+    for kernel in ("compiled", "direct"):
+        with pytest.raises(np.linalg.LinAlgError):
+            integrate(singular, 1.0, h, np.array([1.0]), np.zeros(1), schemes.newmark(), lambda t, l, X: X, kernel)

@@ -3,7 +3,8 @@
 :mod:`~flexarm.timestep.operators` (the coefficients at a batch of times, dense and paired),
 :mod:`~flexarm.timestep.banded` (band storage), :mod:`~flexarm.timestep.schemes` (central
 difference, Newmark, generalized-alpha), :mod:`~flexarm.timestep.driver` (the time grid,
-breaks, velocity jumps and kernels), :mod:`~flexarm.timestep.frozen` (frozen-time
+breaks, velocity jumps and kernels), :mod:`~flexarm.timestep.kernels` (the compiled time
+loops, numba; imported on first use), :mod:`~flexarm.timestep.frozen` (frozen-time
 frequencies and the central-difference limit).
 """
 
