@@ -42,9 +42,10 @@ def _inline(f):
         return njit(inline="always", nogil=True)(f)
 
 
-#: The half-bandwidth compiled with constant loop bounds (the FEM's: measured 1.7x faster LU
-#: and 2x faster products at 132 and 516 unknowns; the same operations); others run the same
-#: code with variable bounds.
+#: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
+#: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
+#: faster, on the FEM's own, which pivot about every other column, a step 10-20 % faster);
+#: others run the same code with variable bounds.
 FIXED_BAND = 7
 
 cd_combination, cd_rhs = _jit(schemes.cd_combination), _jit(schemes.cd_rhs)
