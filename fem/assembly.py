@@ -131,8 +131,8 @@ class FormedOps(BandedOps):
             _, old = self._blocks.pop(("stacks", op), (0, None))
             if old is not None:
                 self._pool.give([old])
-            self._blocks["stacks", op] = (a, self._form({op: 1.0}, 2 * self.u + 1, a, b))
-            out.append(self._blocks["stacks", op][1])
+            out.append(self._form({op: 1.0}, 2 * self.u + 1, a, b))
+            self._blocks["stacks", op] = (a, out[-1])
         return (*out, np.ascontiguousarray(self.F[a:b]))
 
     def factorize(self, a_m, a_c, a_k):

@@ -21,18 +21,13 @@ def band_from_coo(rows, cols, vals, n, u):
     return B
 
 
-def full_band(nt, n):
-    """A zero band stack (nt, n, 2n - 1) of dense n x n matrices (u = n - 1) and the view of it
-    (nt, n, n) whose [t, j, i] is entry (i, j): assigning the transposed matrices fills it."""
+def band_from_dense(A):
+    """The band stacks (nt, n, 2n - 1) of dense stacks A (nt, n, n): u = n - 1. Column j of A
+    goes to row j from entry n - 1 - j, written through a strided view of the band."""
+    nt, n, _ = A.shape
     B = np.zeros((nt, n, 2 * n - 1))
     s0, s1, s2 = B.strides
-    return B, np.lib.stride_tricks.as_strided(B[:, :, n - 1:], (nt, n, n), (s0, s1 - s2, s2))
-
-
-def band_from_dense(A):
-    """The band stacks (nt, n, 2n - 1) of dense stacks A (nt, n, n): u = n - 1."""
-    B, columns = full_band(*A.shape[:2])
-    columns[...] = A.transpose(0, 2, 1)
+    np.lib.stride_tricks.as_strided(B[:, :, n - 1:], (nt, n, n), (s0, s1 - s2, s2))[...] = A.transpose(0, 2, 1)
     return B
 
 

@@ -11,9 +11,9 @@ fill and operations) and solves as dgbtrs. The state is updated in place.
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
 ``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
-of compiling. The first run after an install compiles what it uses (measured on a busy 2-core
-machine: the first ``flexarm run case3 --solver fem`` 16 s, later ones 5.6-6.4 s; a forked
-sweep worker imports numba and loads the kernels in 0.5 s).
+of compiling. The first run after an install compiles what it uses, about 10 s on a busy
+2-core machine (README, Kernels); a forked sweep worker imports numba and loads the kernels in
+0.5 s.
 """
 
 import numpy as np
