@@ -21,8 +21,6 @@ from numba import njit
 
 from . import schemes
 
-FAMILIES = ("central-difference", "newmark")
-
 
 def _jit(f):
     """``njit(cache=True)``; where no cache folder is writable (neither beside this file nor
@@ -253,4 +251,5 @@ def _newmark(M, C, K, F, k, x, v, a, A, X, u):
     return nt
 
 
+#: The compiled kernel of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`).
 KERNELS = {"central-difference": central_difference, "newmark": newmark}
