@@ -21,6 +21,16 @@ def band_from_coo(rows, cols, vals, n, u):
     return B
 
 
+def band_from_dense(A):
+    """The band stacks (nt, n, 2n - 1) of dense stacks A (nt, n, n): u = n - 1. Column j of A
+    goes to row j from entry n - 1 - j, written through a strided view of the band."""
+    nt, n, _ = A.shape
+    B = np.zeros((nt, n, 2 * n - 1))
+    s0, s1, s2 = B.strides
+    np.lib.stride_tricks.as_strided(B[:, :, n - 1:], (nt, n, n), (s0, s1 - s2, s2))[...] = A.transpose(0, 2, 1)
+    return B
+
+
 def _dense(ops):
     """M, C, K of banded operators as dense stacks (nt, n, n)."""
     return tuple(dense_from_band(A, ops.u) for A in (ops.M, ops.C, ops.K))
@@ -113,6 +123,10 @@ class BandedOps(Operators):
 
     def dense(self):
         return _dense(self)
+
+    def stacks(self, a, b):
+        """Band stacks (b - a, n, 2u + 1) of M, C, K and F (b - a, n), as :meth:`Operators.stacks`."""
+        return tuple(np.ascontiguousarray(A, float) for A in (self.M[a:b], self.C[a:b], self.K[a:b], self.F[a:b]))
 
     def pencil(self, t):
         """(K_s, M_s) at time t as sparse CSR matrices (n, n)."""

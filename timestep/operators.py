@@ -32,10 +32,14 @@ class Operators:
     paired : bool
         True when the unknowns are ``x = [p; q]`` in the paper's block form (Eqs. 23-24), so
         that :meth:`eliminate` can solve as the paper does. False here.
+    block : int or None
+        How many times :meth:`stacks` gives at once (the compiled kernel's unit of work);
+        None: the whole batch.
     """
 
     __slots__ = ()              # so that a subclass's __slots__ (BandedStep, made every step) take effect
     paired = False
+    block = None
 
     def __len__(self):
         """The number of times nt."""
@@ -110,6 +114,13 @@ class Operators:
         """Time i of the batch as operators of one time (the direct kernel's unit of work)."""
         return self[i:i + 1]
 
+    def stacks(self, a, b):
+        """M, C, K and F at times a:b (at most :attr:`block` of them) for the compiled kernels
+        (:mod:`flexarm.timestep.kernels`): C-ordered float band stacks (b - a, n, 2u + 1) as in
+        :mod:`flexarm.timestep.banded`, here the dense matrices as the band u = n - 1, and F (b - a, n)."""
+        from .banded import band_from_dense
+        return tuple(band_from_dense(A) for A in self[a:b].dense()) + (np.ascontiguousarray(self.F[a:b], float),)
+
     def release(self):
         """Hand back memory held for the batch; called by the driver once the batch is done."""
 
@@ -182,6 +193,16 @@ class PairedOps(Operators):
         else:
             top, bottom = mv(self.Kp, p) + mv(self.K1, q), mv(self.K2, p) + mv(self.Kq, q)
         return np.concatenate([top, bottom], axis=1)
+
+    def stacks(self, a, b):
+        """The coupled M, C, K as band stacks (b - a, 2n, 4n - 1), formed from the blocks by
+        :func:`~flexarm.timestep.kernels.paired_bands`, and F."""
+        from .kernels import paired_bands
+        n = self.M.shape[-1]
+        out = [np.zeros((b - a, 2 * n, 4 * n - 1)) for _ in "MCK"]
+        blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
+        paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), *out)
+        return (*out, np.ascontiguousarray(self.F[a:b], float))
 
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
