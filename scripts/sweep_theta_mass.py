@@ -29,9 +29,12 @@ FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formul
 
 def numbers(flag, text):
     try:
-        return [float(x) for x in text.split(",")]
+        values = [float(x) for x in text.split(",")]
     except ValueError:
-        raise ParameterError(flag, text, "comma-separated numbers") from None
+        values = []
+    if not values or len(set(values)) < len(values):
+        raise ParameterError(flag, text, "comma-separated numbers, each once")
+    return values
 
 
 def case(theta_deg, mass):
@@ -86,6 +89,8 @@ def main(argv=None):
         grid = [(t, m) for t in thetas for m in masses]
         specs = [RunSpec(case(t, m), args.solver, dt=args.dt, formulation=args.formulation, **resolution)
                  for t, m in grid]
+        if args.scheduler and args.workers:
+            raise ParameterError("--workers", args.workers, "unset with --scheduler (the cluster has its workers)")
         responses = sweep(specs, executor=executor(args), workers=args.workers, cache=not args.no_cache)
     except ParameterError as e:
         sys.stderr.write(f"{p.prog}: error: {ParameterError(FLAGS.get(e.name, e.name), e.value, e.valid)}\n")
@@ -95,7 +100,7 @@ def main(argv=None):
     peak = df.pivot(index="mass", columns="theta_deg", values="peak_tip")
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
-    im = ax.pcolormesh(np.arange(len(thetas)), np.arange(len(masses)), 1e3 * peak.to_numpy(), shading="nearest")
+    im = ax.pcolormesh(np.arange(len(peak.columns)), np.arange(len(peak.index)), 1e3 * peak.to_numpy(), shading="nearest")
     ax.set_xticks(range(len(thetas)), [f"{t:g}" for t in peak.columns])
     ax.set_yticks(range(len(masses)), [f"{m:g}" for m in peak.index])
     for (i, j), value in np.ndenumerate(1e3 * peak.to_numpy()):
