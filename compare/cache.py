@@ -3,7 +3,7 @@
 A run's numbers are a function of its :class:`~flexarm.arm.RunSpec` and of the code that
 computed them, so the key is both: the spec as JSON and a hash of every source file of the
 layers that compute a run (arm, timestep, modal, fem, the package's ``__init__``) with the versions of
-numpy, scipy and scikit-fem. Editing a line of a solver therefore misses the cache, where the
+numpy, scipy, scikit-fem and numba (the compiled kernels). Editing a line of a solver therefore misses the cache, where the
 package version alone would not change while you develop. Entries live in one folder per
 fingerprint, so a folder of stale entries can be deleted whole.
 
@@ -29,7 +29,7 @@ from ..arm.spec import RunSpec
 #: The subpackages whose code computes a run's numbers (compare and the CLI do not).
 COMPUTING = ("arm", "timestep", "modal", "fem")
 #: Libraries whose version changes a run's numbers.
-LIBRARIES = ("numpy", "scipy", "scikit-fem")
+LIBRARIES = ("numpy", "scipy", "scikit-fem", "numba")
 FIELDS = ("t", "tip_v", "tip_w", "mass_v", "mass_w")
 
 
