@@ -118,7 +118,8 @@ def _cost(spec):
 
 class _Held(Cache):
     """A cache that holds a stage's runs in memory in front of the disk cache ``store``: the
-    stage's studies read them back without touching the disk."""
+    stage's studies read them back without touching the disk (a Cache, so that ``sweep``
+    takes it as one; it has no folder of its own)."""
 
     def __init__(self, store, responses):
         self.store, self.held = store, dict(responses)
@@ -166,10 +167,6 @@ def _figure_runs(plan, number):
 def _sweep_figures(plan, **options):
     specs = [s for n in plan.figures for _, runs in _figure_runs(plan, n) for s in runs]
     return dict(zip(specs, sweep(specs, **options)))
-
-
-def _label(spec):
-    return {"modal": f"modal {spec.n_modes} modes", "fem": f"fem {spec.n_elements} elements"}[spec.solver]
 
 
 def _section_figures(doc, plan, runs):
@@ -273,7 +270,7 @@ def _references(plan):
     return out
 
 
-def _section_convergence(doc, plan, results, references, defaults):
+def _section_convergence(doc, plan, results, defaults):
     doc.heading("3. Convergence")
     doc.text(f"Mode count and mesh at dt = {plan.study_dt:g} s (Newmark): every error is against a reference run "
              "at the same dt, so the time error, which both share, cancels; each study also reruns its finest "
@@ -552,7 +549,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         _header(doc, plan, computed, seconds, stage.times, store)
         _section_figures(doc, plan, figure_runs)
         _section_agreement(doc, agree)
-        _section_convergence(doc, plan, [(s[:4], r) for s, r in zip(studies_, results)], references, defaults)
+        _section_convergence(doc, plan, [(s[:4], r) for s, r in zip(studies_, results)], defaults)
         _section_errata(doc, impact)
         _section_findings(doc, found)
         _section_limits(doc, impact, warned)
