@@ -71,7 +71,9 @@ class Response:
         """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units) with the run's specification as
         ``# key = json`` comment lines above; returns the path. Numbers are written in the
         shortest form that reads back exactly; ``pandas.read_csv(path, comment="#")`` reads the
-        file as a table. The file is written whole or not at all."""
+        file as a table with its column names, ``numpy.loadtxt(path, delimiter=",", comments=("#",
+        "t,"))`` as an array (the names row, which numpy cannot take, counts as a comment). The
+        file is written whole or not at all."""
         data = np.column_stack([self.t, self.tip_v, self.tip_w, self.mass_v, self.mass_w])
         spec = self.params.to_dict() if self.params is not None else {}
         lines = [TITLE] + [f"{k} = {json.dumps(v)}" for k, v in spec.items()]

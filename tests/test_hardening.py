@@ -6,6 +6,7 @@ import sys
 import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from flexarm import modal
@@ -103,8 +104,11 @@ def test_the_csv_is_plain_and_exact(tmp_path):
     path = r.to_csv(tmp_path / "r.csv")
     lines = path.read_text().splitlines()
     assert "," not in lines[0] and "0.01," in lines[lines.index("t,v_tip,w_tip,v_mass,w_mass") + 2]
-    data = np.loadtxt(path, delimiter=",", skiprows=lines.index("t,v_tip,w_tip,v_mass,w_mass") + 1)
+    data = np.loadtxt(path, delimiter=",", comments=("#", "t,"))          # the recipe of to_csv's docstring
     assert np.array_equal(data[:, 0], r.t) and np.array_equal(data[:, 2], r.tip_w)
+    table = pd.read_csv(path, comment="#")
+    assert list(table.columns) == lines[lines.index("t,v_tip,w_tip,v_mass,w_mass")].split(",")
+    assert np.array_equal(table["w_tip"].to_numpy(), r.tip_w)
 
 
 def test_the_summary_counts_steps_not_samples(capsys):
