@@ -428,11 +428,21 @@ def _section_errata(doc, df):
         if r.largest_tip == 0.0:
             doc.text(f"**{r.switch}** ({r.what}) changes nothing on these variants.")
             continue
-        doc.text(f"**{r.switch}** ({r.what}) changes the response by up to {100 * r.largest_tip:.3g} % of its peak "
-                 f"({r.where}; the peak itself by {100 * r.d_peak_tip:+.3g} %), the median over all variants "
-                 f"{100 * r.median_tip:.3g} %.")
+        doc.text(f"**{r.switch}** ({r.what}) changes the response by up to {_share(r.largest_tip)} "
+                 f"({r.where}; the peak itself {_change(r.d_peak_tip)}), the median over all variants "
+                 f"{_share(r.median_tip)}.")
     doc.table("errata_impact", df, ["case", "ramp", "start", "base", "switch", "d_peak_tip", "d_peak_v", "d_peak_w",
                                     "d_free_v", "d_free_w", "tip"])
+
+
+def _share(x):
+    """A fraction of the preset's peak as text: '3.5 % of ...', or from 2 on '12 times ...'."""
+    return f"{100 * x:.3g} % of the preset's peak" if x < 2 else f"{x:.3g} times the preset's peak"
+
+
+def _change(d):
+    """A relative change as text: 'by +7.4 %', or from +100 % on '12 times as large'."""
+    return f"by {100 * d:+.3g} %" if d < 1 else f"{1 + d:.3g} times as large"
 
 
 def _section_findings(doc, df):
