@@ -222,13 +222,31 @@ def _figure_text(table):
             f"the {big[1]}: {big[2]:.3g} times the consistent peak (FEM, both).")
 
 
+def _name(row):
+    """A study's case as text, with ' ramped' if it has a ramp."""
+    ramp = row.ramp
+    return f"{row.case}{'' if ramp is None or ramp != ramp else ' ramped'}"
+
+
+def _variants(df, keys=("case", "formulation", "moving", "start", "ramp")):
+    """What a table's variants cover, in words: 'case1, case2; paper and consistent; ...'."""
+    words = {"case": lambda v: ", ".join(v), "formulation": lambda v: " and ".join(v) + " formulations",
+             "moving": lambda v: " and ".join(f"moving {m}" for m in v), "start": lambda v: " and ".join(v) + (" start" if len(v) == 1 else " starts"),
+             "ramp": lambda v: "each rate-step case also with ramps of " + ", ".join(f"{r:g} s" for r in v)}
+    parts = []
+    for key in keys:
+        values = [v for v in dict.fromkeys(df[key]) if v is not None and v == v]
+        if values:
+            parts.append(words[key]([str(v) for v in values] if key != "ramp" else values))
+    return "; ".join(parts)
+
+
 def _section_agreement(doc, df):
     doc.heading("2. Modal vs FEM agreement")
     run = df.attrs["run"]
     checked = df[df.ok.notna()]
     failed = checked[checked.ok == False]                    # noqa: E712
-    doc.text(f"Every case, both formulations, moving mass and load, both starts, and the rate-step cases also "
-             f"with 0.5 s ramps: the modal run ({run['n_modes']} modes) against the FEM run ({run['n_elements']} "
+    doc.text(f"The variants ({_variants(df)}): the modal run ({run['n_modes']} modes) against the FEM run ({run['n_elements']} "
              f"elements), both {run['integrator']} at dt = {run['dt']:g} s, the settings of flexarm's agreement "
              f"thresholds (`thresholds.toml`, shared with `flexarm compare --check` and the tests; each limit is "
              f"1.5 times the error measured when it was set). The primary measure `tip` is max |d_modal - d_fem| / "
@@ -343,7 +361,7 @@ def _convergence_text(summary):
     parts = []
     for study, what in STUDY_NAMES.items():
         s = summary[summary.study == study]
-        orders = ", ".join(f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else ' ramped'} {r.order:.2g} "
+        orders = ", ".join(f"{_name(r)} {r.order:.2g} "
                            f"(error {r.finest_error:.2g})" for r in s.itertuples())
         expected = f" (expected {EXPECTED[study]:g})" if study in EXPECTED else ""
         parts.append(f"{what}: {orders}{expected}")
@@ -351,24 +369,30 @@ def _convergence_text(summary):
             "falling), and the finest row's error: " + "; ".join(parts) + ".")
     floors = summary[summary.floor_at.notna()]
     if len(floors):
-        text += (" The differences stop falling at " + ", ".join(f"{r.case}{'' if r.ramp != r.ramp else ' ramped'} "
+        text += (" The differences stop falling at " + ", ".join(f"{_name(r)} "
                  f"{r.study} {cell(r.floor_at)}" for r in floors.itertuples()) + ": past that the refinement is "
                  "lost in a floor (round-off, or the time error left at matched dt), and the finer rows' orders "
                  "mean nothing.")
     timed = summary[summary.dt_sensitivity > studies.DT_SENSITIVITY]
     if len(timed):
-        text += (" In " + ", ".join(f"{r.case}{'' if r.ramp != r.ramp else ' ramped'} {r.study} "
+        text += (" In " + ", ".join(f"{_name(r)} {r.study} "
                                     f"({100 * r.dt_sensitivity:.2g} %)" for r in timed.itertuples())
                  + ", halving dt changes the finest error by more than "
                  f"{100 * studies.DT_SENSITIVITY:g} %: there the finest rows measure the time error left over at "
                  "matched dt as much as the refinement.")
     two, eight = summary[summary.study == "dt-2-modes"], summary[summary.study == "dt"]
     if len(two) and len(eight):
-        text += (f" With 2 modes the time step shows Newmark's order 2 (observed {two.order.min():.3g} to "
-                 f"{two.order.max():.3g}); with 8 modes it is {eight.order.min():.2g} to {eight.order.max():.2g} "
-                 "down to the finest dt: the higher modes, excited by the motion's breaks, are not yet resolved "
-                 "(omega dt is not small), so the 8-mode error is still pre-asymptotic and an error bound from the "
-                 "last difference, not from an order, is the honest one.")
+        span = lambda s: f"{s.order.min():.3g}" + ("" if s.order.min() == s.order.max() else f" to {s.order.max():.3g}")
+        if two.order.min() > 0.9 * EXPECTED["dt"] > eight.order.max():
+            text += (f" With 2 modes the time step shows Newmark's order 2 (observed {span(two)}); with 8 modes it "
+                     f"is {span(eight)} down to the finest dt: the higher modes, excited by the motion's breaks, are "
+                     "not yet resolved (omega dt is not small), so the 8-mode error is still pre-asymptotic and an "
+                     "error bound from the last difference, not from an order, is the honest one.")
+        else:
+            text += (f" The time step's observed order is {span(two)} with 2 modes and {span(eight)} with 8: "
+                     + ("both near Newmark's 2." if min(two.order.min(), eight.order.min()) > 0.9 * EXPECTED["dt"]
+                        else "these steps are too coarse to show Newmark's asymptotic order 2, and an error bound "
+                        "from the last difference, not from an order, is the honest one."))
     modes = summary[summary.study == "modes"]
     for case, rows in modes.groupby("case"):
         sharp, smooth = rows[rows.ramp.isna()].finest_error, rows[rows.ramp.notna()].finest_error
@@ -406,7 +430,7 @@ def _section_errata(doc, df):
     doc.heading("4. The errata")
     run = df.attrs["run"]
     doc.text(f"Each erratum switch flipped alone from `paper` (towards consistent) and reverted alone from "
-             f"`consistent`, on every case, both starts and the 0.5 s-ramped variants (modal, {run['n_modes']} "
+             f"`consistent`, on {_variants(df, ('case', 'start', 'ramp'))} (modal, {run['n_modes']} "
              f"modes, dt = {run['dt']:g} s, {run['integrator']}). `d_peak_tip` is the change of the peak tip "
              "deflection |(v, w)| relative to the preset's (+0.1: 10 % larger); `tip` the primary measure of the "
              "whole response against the preset's. `all` is the other preset.")

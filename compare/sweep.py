@@ -168,6 +168,11 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
                     store.put(response)
                 done[spec] = response
                 bar.update(counts[spec])
+    except KeyboardInterrupt:
+        if own:                                  # stop the workers now: waiting for them can hang
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.terminate()
+        raise
     finally:
         for future in futures:
             future.cancel()

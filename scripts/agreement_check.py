@@ -4,12 +4,11 @@ Both solvers run the case at the given discretization (default: flexarm's agreem
 10 modes against 32 elements, Newmark, dt = 2e-3 s), for each formulation asked for. The measure
 is flexarm's primary one, max |d_modal - d_fem| / max |d_fem| of the tip deflection d = (v, w).
 Writes the table (CSV) and the two responses overlaid (a figure per formulation if several: the
-name gets the formulation). Exit status 0 within the tolerance, 1 past it, 2 for bad input.
+name gets the formulation). Exit status 0 within the tolerance, 1 past it, 2 for bad input, 3 if a run failed (went non-finite).
 
     python scripts/agreement_check.py my_arm.toml --tolerance 0.005 && echo agreed
 """
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import pandas as pd
 
 from flexarm.arm import ParameterError, RunSpec, cases
 from flexarm.arm.errors import checked
+from flexarm.cli import Parser, guarded
 from flexarm.compare import measures, plots, sweep
 
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formulation": "--formulation",
@@ -31,7 +31,7 @@ def output(flag, path, suffixes):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = Parser(description=__doc__.split("\n\n")[0])
     p.add_argument("case", help="a .toml case file or a registered case (flexarm cases)")
     p.add_argument("--tolerance", type=float, default=0.01, help="largest accepted difference, relative (default 0.01)")
     p.add_argument("--modes", type=int, default=10, help="modal modes per direction (default 10)")
@@ -75,4 +75,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(guarded(Path(sys.argv[0]).name, main, failed=3))

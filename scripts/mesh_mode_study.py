@@ -9,7 +9,6 @@ flexarm.compare.sweep (in parallel, cached).
     python scripts/mesh_mode_study.py my_arm.toml --modes 2,4,8,16 --elements 4,8,16,32 --dt 1e-3
 """
 
-import argparse
 import sys
 import tempfile
 from functools import partial
@@ -19,6 +18,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from flexarm.arm import ParameterError, RunSpec, cases
+from flexarm.cli import Parser, guarded
 from flexarm.compare import planned, studies, sweep
 from flexarm.compare.cache import Cache
 
@@ -28,9 +28,12 @@ FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formul
 
 def counts(flag, text):
     try:
-        return [int(x) for x in text.split(",")]
+        values = [int(x) for x in text.split(",")]
     except ValueError:
-        raise ParameterError(flag, text, "comma-separated integers, coarse to fine") from None
+        values = []
+    if len(values) < 2 or any(a >= b for a, b in zip(values, values[1:])):
+        raise ParameterError(flag, text, "two or more comma-separated integers, coarse to fine (increasing)")
+    return values
 
 
 def output(flag, path, suffixes):
@@ -41,7 +44,7 @@ def output(flag, path, suffixes):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = Parser(description=__doc__.split("\n\n")[0])
     p.add_argument("case", help="a .toml case file or a registered case (flexarm cases)")
     p.add_argument("--modes", default="1,2,4,8,16", help="mode counts, coarse to fine (default 1,2,4,8,16)")
     p.add_argument("--elements", default="2,4,8,16,32", help="element counts, coarse to fine (default 2,4,8,16,32)")
@@ -100,4 +103,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(guarded(Path(sys.argv[0]).name, main))

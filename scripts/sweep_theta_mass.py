@@ -8,7 +8,6 @@ cluster with --scheduler), cached, resumable. Writes the table (CSV) and a heat 
     python scripts/sweep_theta_mass.py --theta 0,15,30,45 --mass 0.5,1,2 --out sweep.csv --plot sweep.png
 """
 
-import argparse
 import math
 import sys
 from dataclasses import replace
@@ -21,6 +20,7 @@ from matplotlib.figure import Figure
 from flexarm.arm import PAPER_ARM, ParameterError, RunSpec
 from flexarm.arm.cases import Case
 from flexarm.arm.motion import segments
+from flexarm.cli import Parser, guarded
 from flexarm.compare import measures, sweep
 
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formulation": "--formulation",
@@ -62,7 +62,7 @@ def executor(args):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = Parser(description=__doc__.split("\n\n")[0])
     p.add_argument("--theta", default="0,22.5,45", help="elevations (degrees), comma-separated (default 0,22.5,45)")
     p.add_argument("--mass", default="0.5,1,2", help="moving masses (kg), comma-separated (default 0.5,1,2)")
     p.add_argument("--solver", choices=("modal", "fem"), default="modal")
@@ -115,4 +115,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(guarded(Path(sys.argv[0]).name, main))

@@ -114,3 +114,13 @@ def test_reproduce_refuses_a_file_as_its_folder(tmp_path, capsys):
     target.write_text("keep me")
     assert main(["reproduce", "--quick", "--out", str(target)]) == 2
     assert "--out" in capsys.readouterr().err and target.read_text() == "keep me"
+
+
+def test_the_text_describes_only_what_was_run(reports):
+    folder, first, *_ = reports
+    index = (folder / "index.md").read_text()
+    assert first["plan"].convergence == (("case5", None),) and " ramped" not in index
+    assert "case5; paper and consistent formulations; moving mass and moving load; straight start" in index
+    summary = pd.read_csv(folder / "convergence_summary.csv")
+    two, eight = (summary[summary.study == s].order for s in ("dt-2-modes", "dt"))
+    assert ("shows Newmark's order 2" in index) == bool(two.min() > 1.8 > eight.max())   # claimed where measured

@@ -91,10 +91,13 @@ def test_agreement_check_exit_status_follows_the_tolerance(tmp_path, case):
     ("sweep_theta_mass", ["--workers", "0", "--theta", "0", "--mass", "1"], "--workers"),
     ("mesh_mode_study", ["case5", "--modes", "2,100"], "--modes"),
     ("mesh_mode_study", ["case5", "--elements", "8"], "--elements"),
+    ("mesh_mode_study", ["case5", "--modes", "4,2,1"], "--modes"),
+    ("mesh_mode_study", ["case5", "--elements", "2,2,4"], "--elements"),
     ("mesh_mode_study", ["missing.toml"], "case file"),
     ("agreement_check", ["case5", "--tolerance", "-1"], "--tolerance"),
     ("agreement_check", ["case5", "--formulation", "papr"], "--formulation"),
     ("agreement_check", ["case5", "--out", "no/such/dir/a.csv"], "--out"),
+    ("agreement_check", ["case5", "--tolerance", "x"], "argument --tolerance"),
 ])
 def test_bad_input_is_one_line_naming_the_option_and_exit_2(name, args, flag, tmp_path):
     done = run(name, *args, cwd=tmp_path)
@@ -102,3 +105,13 @@ def test_bad_input_is_one_line_naming_the_option_and_exit_2(name, args, flag, tm
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{name}.py: error: {flag}"), done.stderr
     assert list(tmp_path.iterdir()) == []                      # refused before any work
+
+
+def test_a_run_gone_non_finite_is_one_line_and_its_own_exit_status(tmp_path):
+    example = (SCRIPTS.parent / "examples" / "custom_case.toml").read_text()
+    heavy = tmp_path / "heavy.toml"                      # a 1e7 kg mass: the step diverges
+    heavy.write_text("\n".join("m = 1e7" if line.startswith("m =") else line for line in example.splitlines()))
+    done = run("agreement_check", heavy, "--dt", "0.004", cwd=tmp_path)
+    assert done.returncode == 3, (done.stdout, done.stderr)
+    lines = done.stderr.strip().splitlines()            # a run that finished first may warn first, one line
+    assert "non-finite at t =" in lines[-1] and "Traceback" not in done.stderr, done.stderr

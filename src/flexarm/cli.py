@@ -21,8 +21,8 @@ PROG = "flexarm"
 PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line on stderr and exit code 2."""
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr and exit code 2 (also for the scripts/)."""
 
     def error(self, message):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
@@ -287,14 +287,15 @@ def cmd_errata(args):
 def cmd_reproduce(args):
     from .compare import report
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError("--out", args.out, "a directory (this is a file)")
     try:
+        if out.exists() and not out.is_dir():
+            raise ParameterError("--out", args.out, "a directory (this is a file)")
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=out):
             pass
-    except OSError:
-        raise ParameterError("--out", args.out, "a directory that exists or can be made, and is writable") from None
+    except OSError as e:
+        raise ParameterError("--out", args.out, f"a directory that exists or can be made, and is writable "
+                             f"({e.strerror or e})") from None
     options = _sweep_options(args)
     done = report.reproduce(out, quick=args.quick, **options)
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in done["stages"].items())
@@ -311,10 +312,10 @@ def _add_sweep_flags(s, out="write the whole table as CSV"):
 
 
 def parser():
-    p = _Parser(prog=PROG, description="Dynamics of a space flexible arm with a moving mass "
+    p = Parser(prog=PROG, description="Dynamics of a space flexible arm with a moving mass "
                 "(Zhao 2023): the paper's assumed-mode method and an independent FEM check.")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     s = sub.add_parser("cases", help="list the registered cases")
     s.set_defaults(func=cmd_cases)
@@ -433,28 +434,38 @@ FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_in
 def main(argv=None):
     """The command line; returns the exit code (0 done, 1 failed, 2 refused, 130 interrupted)."""
     args = parser().parse_args(argv)
+    return guarded(PROG, lambda: args.func(args))
+
+
+def guarded(prog, command, failed=1):
+    """Run ``command()`` as a command line does; returns its exit code (``command``'s own, or 0).
+
+    Every error is one line on stderr, never a traceback: a ParameterError (exit 2, its parameter
+    named as the command line spells it, :data:`FLAGS`), a run gone non-finite (``failed``), Ctrl-C
+    (130), an unwritable file (1); a warning is one line too. For the ``scripts/`` as well.
+    """
     formatwarning = warnings.formatwarning
-    warnings.formatwarning = lambda message, category, *rest: f"{PROG}: warning: {message}\n"
+    warnings.formatwarning = lambda message, category, *rest: f"{prog}: warning: {message}\n"
     try:
-        code = args.func(args)
+        code = command()
     except ParameterError as e:
         flag = FLAGS.get(e.name)
-        sys.stderr.write(f"{PROG}: error: {ParameterError(flag, e.value, e.valid) if flag else e}\n")
+        sys.stderr.write(f"{prog}: error: {ParameterError(flag, e.value, e.valid) if flag else e}\n")
         return 2
     except (ImportError, NotImplementedError) as e:
-        sys.stderr.write(f"{PROG}: error: {e}\n")
+        sys.stderr.write(f"{prog}: error: {e}\n")
         return 2
     except NonFiniteError as e:
-        sys.stderr.write(f"{PROG}: {e}\n")
-        return 1
+        sys.stderr.write(f"{prog}: {e}\n")
+        return failed
     except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted; files already written are complete, none is half-written\n")
+        sys.stderr.write(f"{prog}: interrupted; files already written are complete, none is half-written\n")
         return 130
     except BrokenPipeError:                 # the reader went away (| head): stop quietly, as Unix tools do
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except OSError as e:
-        sys.stderr.write(f"{PROG}: error: could not write {e.filename or ''}: {e.strerror or e}\n")
+        sys.stderr.write(f"{prog}: error: could not write {e.filename or ''}: {e.strerror or e}\n")
         return 1
     finally:
         warnings.formatwarning = formatwarning
