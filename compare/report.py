@@ -33,7 +33,7 @@ from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
 from . import agreement, errata, measures, plots, studies
 from .cache import Cache
 from .document import Document, cell
-from .sweep import planned, sweep
+from .sweep import _cache, planned, sweep
 
 #: The paper's own run, as printed: its formulation, its central difference at dt = 1e-3 s, 5 modes.
 PRINTED = dict(solver="modal", formulation="paper", integrator="central-difference", n_modes=5, dt=1e-3)
@@ -187,9 +187,9 @@ def _section_figures(doc, plan, runs):
                "Spectral radius of the amplification matrix against dt, the paper's single-DOF example", ("svg",))
     doc.text(f"The spectral radius first exceeds 1 at dt = {critical:.5f} s; the paper gives 0.0283 s. "
              "The amplification matrix is one step of the scheme applied to unit states, not the printed Eq. 44.")
-    rows = []
     for number in plan.figures:
         groups = [(key, [runs[s] for s in specs]) for key, specs in _figure_runs(plan, number)]
+        rows = []
         for (name, moving), (printed, paper_fem, modal, fem) in groups:
             for column, (m, f) in (("printed", (printed, paper_fem)), ("consistent", (modal, fem))):
                 pm, pf = measures.peaks(m), measures.peaks(f)
@@ -199,10 +199,9 @@ def _section_figures(doc, plan, runs):
         doc.heading(f"Fig. {number}: {FIGURES[number][1]}", 3)
         doc.figure(f"fig{number}", plots.paper_figure(groups, f"Fig. {number}: {FIGURES[number][1]}"),
                    f"Paper Fig. {number} redone: as printed (left) and consistent (right), modal and FEM", ("svg",))
-        table = pd.DataFrame([r for r in rows if r["figure"] == number])
+        table = pd.DataFrame(rows)
         doc.table(f"fig{number}_peaks", table)
         doc.text(_figure_text(table))
-    return pd.DataFrame(rows)
 
 
 def _figure_text(table):
@@ -560,8 +559,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     start = time.perf_counter()
     plan = PLANS["quick" if quick else "full"]
     with tempfile.TemporaryDirectory() as scratch:
-        store = cache if isinstance(cache, Cache) else Cache(scratch) if cache is False else \
-            Cache() if cache is True else Cache(cache)
+        store = _cache(cache) or Cache(scratch)
         stores = store.stores
         stage = _Stages(store, executor, workers, progress)
         doc = Document("flexarm: the paper reproduced and cross-checked")
@@ -583,7 +581,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         _header(doc, plan, computed, seconds, stage.times, store)
         _section_figures(doc, plan, figure_runs)
         _section_agreement(doc, agree)
-        _section_convergence(doc, plan, [(s[:4], r) for s, r in zip(studies_, results)], defaults)
+        _section_convergence(doc, plan, list(zip(studies_, results)), defaults)
         _section_errata(doc, impact)
         _section_findings(doc, found)
         _section_limits(doc, impact, warned)

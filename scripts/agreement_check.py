@@ -16,18 +16,11 @@ import pandas as pd
 
 from flexarm.arm import ParameterError, RunSpec, cases
 from flexarm.arm.errors import checked
-from flexarm.cli import Parser, guarded
+from flexarm.cli import Parser, guarded, output
 from flexarm.compare import measures, plots, sweep
 
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formulation": "--formulation",
          "moving": "--moving", "workers": "--workers"}
-
-
-def output(flag, path, suffixes):
-    """Refuse, before any work, a file that cannot be written or drawn."""
-    if Path(path).suffix.lower().lstrip(".") not in suffixes or not Path(path).resolve().parent.is_dir():
-        raise ParameterError(flag, path, "a file ending in ." + ", .".join(suffixes) + " in an existing directory")
-    return path
 
 
 def main(argv=None):

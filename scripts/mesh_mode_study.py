@@ -18,7 +18,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from flexarm.arm import ParameterError, RunSpec, cases
-from flexarm.cli import Parser, guarded
+from flexarm.cli import Parser, guarded, output
 from flexarm.compare import planned, studies, sweep
 from flexarm.compare.cache import Cache
 
@@ -34,13 +34,6 @@ def counts(flag, text):
     if len(values) < 2 or any(a >= b for a, b in zip(values, values[1:])):
         raise ParameterError(flag, text, "two or more comma-separated integers, coarse to fine (increasing)")
     return values
-
-
-def output(flag, path, suffixes):
-    """Refuse, before any work, a file that cannot be written or drawn."""
-    if Path(path).suffix.lower().lstrip(".") not in suffixes or not Path(path).resolve().parent.is_dir():
-        raise ParameterError(flag, path, "a file ending in ." + ", .".join(suffixes) + " in an existing directory")
-    return path
 
 
 def main(argv=None):

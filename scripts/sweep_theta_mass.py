@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from flexarm.arm import PAPER_ARM, ParameterError, RunSpec
 from flexarm.arm.cases import Case
 from flexarm.arm.motion import segments
-from flexarm.cli import Parser, guarded
+from flexarm.cli import Parser, guarded, output
 from flexarm.compare import measures, sweep
 
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "formulation": "--formulation",
@@ -41,13 +41,6 @@ def case(theta_deg, mass):
     motion = segments([(8.0, {"s": ("rate", 0.25), "alpha": ("rate", math.pi / 8)}),
                        (12.0, {"s": ("rate", 0.0), "alpha": ("rate", 0.0)})], (0.0, 0.0, math.radians(theta_deg)))
     return Case(f"theta{theta_deg:g}-m{mass:g}", replace(PAPER_ARM, m=mass), motion, 12.0)
-
-
-def output(flag, path, suffixes):
-    """Refuse, before any work, a file that cannot be written or drawn."""
-    if Path(path).suffix.lower().lstrip(".") not in suffixes or not Path(path).resolve().parent.is_dir():
-        raise ParameterError(flag, path, "a file ending in ." + ", .".join(suffixes) + " in an existing directory")
-    return path
 
 
 def executor(args):

@@ -29,8 +29,9 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _output(flag, path, formats=None):
-    """Refuse, before any work, an output path that cannot be written (or of an unknown format)."""
+def output(flag, path, formats=None):
+    """Refuse, before any work, an output path that cannot be written (or of an unknown format);
+    returns the path. For the scripts/ as well."""
     if path is None:
         return None
     if formats is not None and Path(path).suffix.lower().lstrip(".") not in formats:
@@ -58,9 +59,9 @@ def cmd_cases(args):
 
 
 def cmd_run(args):
-    out = _output("--out", args.out, ("csv",))
-    plot = _output("--plot", args.plot, PLOT_FORMATS)
-    xdmf = _output("--xdmf", args.xdmf, ("xdmf",))
+    out = output("--out", args.out, ("csv",))
+    plot = output("--plot", args.plot, PLOT_FORMATS)
+    xdmf = output("--xdmf", args.xdmf, ("xdmf",))
     case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
     if args.rho_inf is not None and args.integrator != "generalized-alpha":
         raise ParameterError("--rho-inf", args.rho_inf, "unset unless --integrator generalized-alpha")
@@ -103,7 +104,7 @@ def cmd_run(args):
 
 
 def cmd_stability(args):
-    plot = _output("--plot", args.plot, PLOT_FORMATS)
+    plot = output("--plot", args.plot, PLOT_FORMATS)
     dt_max = None if args.dt_max is None else checked("--dt-max", args.dt_max, lambda v: 0.0 < v <= 1.0, "0 < dt <= 1 s")
     case_only = (("--modes", args.modes), ("--elements", args.elements), ("--solver", args.solver),
                  ("--formulation", args.formulation), ("--moving", args.moving))
@@ -192,8 +193,8 @@ def _table(df, columns, out):
 
 def cmd_compare(args):
     from .compare import agreement
-    out = _output("--out", args.out, ("csv",))
-    write = _output("--write-thresholds", args.write_thresholds, ("toml",))
+    out = output("--out", args.out, ("csv",))
+    write = output("--write-thresholds", args.write_thresholds, ("toml",))
     if write and args.check:
         raise ParameterError("--write-thresholds", write, "unset with --check (a new file is measured, not checked)")
     names = [cases.get(c).name for c in args.case] if args.case else None
@@ -228,7 +229,7 @@ def cmd_compare(args):
 def cmd_converge(args):
     from .arm import RunSpec
     from .compare import plots, studies
-    out, plot = _output("--out", args.out, ("csv",)), _output("--plot", args.plot, PLOT_FORMATS)
+    out, plot = output("--out", args.out, ("csv",)), output("--plot", args.plot, PLOT_FORMATS)
     name, solver, *_ = studies.STUDIES[args.study]
     solver = solver or args.solver or "modal"
     if args.solver is not None and args.solver != solver:
@@ -265,7 +266,7 @@ def cmd_converge(args):
 
 def cmd_errata(args):
     from .compare import errata, plots
-    out, plot = _output("--out", args.out, ("csv",)), _output("--plot", args.plot, PLOT_FORMATS)
+    out, plot = output("--out", args.out, ("csv",)), output("--plot", args.plot, PLOT_FORMATS)
     names = [cases.get(c).name for c in args.case] if args.case else None
     given = {k: v for k, v in (("n_modes", args.modes), ("dt", args.dt)) if v is not None}
     run = dict(errata.RUN, **given)
