@@ -24,12 +24,22 @@ MAX_ELEMENTS = 512
 #: weight release excite every mode, and Newmark's phase error of the second mode (about
 #: 160 rad/s) accumulates over the 10-12 s of a run.
 DEFAULT_DT = 1.25e-4
+#: The geometrically exact model's limit: its cost grows with the elements (about 0.2 ms a step
+#: at 16 in Exudyn), and 32 already converge the tip deflection to 1e-5 of its peak on case 5.
+MAX_CABLES = 128
 #: Per solver: its resolution parameter, default, range and the reason for the range.
 SOLVERS = {"modal": ("n_modes", 8, MAX_MODES, "the modes are verified to round-off up to 40"),
            "fem": ("n_elements", 32, MAX_ELEMENTS, "past 512 elements the round-off of skfem's global-monomial "
-                   "Hermite basis exceeds 1e-5 of the tip deflection")}
+                   "Hermite basis exceeds 1e-5 of the tip deflection"),
+           "exudyn": ("n_elements", 16, MAX_CABLES, "ANCF cable elements; past 128 a run costs minutes for "
+                      "nothing measurable")}
 #: Per solver: its own options, their defaults and ranges.
-SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": (1.0, 1e-3, 1e3, "the last/first element length; 1 is uniform")}}
+SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": (1.0, 1e-3, 1e3, "the last/first element length; 1 is uniform")},
+                  "exudyn": {"tolerance": (1e-10, 1e-14, 1e-4, "Newton's tolerance on the increment, relative")}}
+#: Per solver: its default integrator and the others it runs. Exudyn's is its own
+#: generalized-alpha (index-3 constraints); it models the consistent physics only.
+SOLVER_INTEGRATORS = {"modal": ("newmark",) + INTEGRATORS, "fem": ("newmark",) + INTEGRATORS,
+                      "exudyn": ("generalized-alpha", "generalized-alpha")}
 
 
 def resolution(solver, value):
@@ -54,18 +64,24 @@ class RunSpec:
     case : str, path or Case
         A registered case, a TOML case file or a Case (:func:`flexarm.arm.cases.get`); its
         options (ramp, start, beam_weight) are the case's.
-    solver : {'modal', 'fem'}
+    solver : {'modal', 'fem', 'exudyn'}
+        'exudyn' is the geometrically exact multibody model (:mod:`flexarm.multibody`, the
+        ``flexarm[exudyn]`` extra): consistent formulation and generalized-alpha only.
     n_modes : int, optional
         Modes per direction, 1 to :data:`MAX_MODES` (modal only; default 8).
     n_elements : int, optional
-        Hermite elements, 1 to :data:`MAX_ELEMENTS` (fem only; default 32).
+        Elements: Hermite, 1 to :data:`MAX_ELEMENTS` (fem; default 32), or ANCF cables, 1 to
+        :data:`MAX_CABLES` (exudyn; default 16).
     grading : float, optional
         Last/first element length (fem only; default 1, uniform).
+    tolerance : float, optional
+        Newton's relative tolerance (exudyn only; default 1e-10).
     dt : float
         The largest time step (s), 0 < dt <= t_end; steps end exactly at the motion's breaks.
     formulation : str or Formulation
         See :meth:`Formulation.parse`.
-    integrator : {'central-difference', 'newmark', 'generalized-alpha'}
+    integrator : {'central-difference', 'newmark', 'generalized-alpha'}, optional
+        Default newmark (exudyn: generalized-alpha).
     rho_inf : float, optional
         Generalized-alpha's spectral radius at infinite frequency, in [0, 1] (default 0.9);
         only with that integrator.
@@ -85,9 +101,10 @@ class RunSpec:
     n_modes: int | None = None
     n_elements: int | None = None
     grading: float | None = None
+    tolerance: float | None = None
     dt: float = DEFAULT_DT
     formulation: Formulation = Formulation()
-    integrator: str = "newmark"
+    integrator: str | None = None
     rho_inf: float | None = None
     moving: str = "mass"
 
@@ -95,29 +112,34 @@ class RunSpec:
         set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("case", cases.get(self.case))
         one_of("solver", self.solver, tuple(SOLVERS))
-        for solver, (name, default, *_) in SOLVERS.items():
-            self._own(solver, name, default, lambda v, s=solver: resolution(s, v))
-        for solver, options in SOLVER_OPTIONS.items():
-            for name, (default, *_) in options.items():
-                self._own(solver, name, default, lambda v, s=solver, n=name: option(s, n, v))
+        name, default, *_ = SOLVERS[self.solver]
+        self._own(name, default, lambda v: resolution(self.solver, v))
+        for name, (default, *_) in SOLVER_OPTIONS[self.solver].items():
+            self._own(name, default, lambda v, n=name: option(self.solver, n, v))
+        for solver in SOLVERS:                              # the other solvers' own fields stay unset
+            for name in {SOLVERS[solver][0], *SOLVER_OPTIONS[solver]} - {SOLVERS[self.solver][0],
+                                                                         *SOLVER_OPTIONS[self.solver]}:
+                if getattr(self, name) is not None:
+                    raise ParameterError(name, getattr(self, name), f"unset with solver {self.solver} (a {solver} option)")
         t_end = self.case.t_end
         set_("dt", checked("dt", self.dt, lambda v: 0.0 < v <= t_end, f"0 < dt <= t_end = {t_end:g} s"))
         set_("formulation", Formulation.parse(self.formulation))
-        one_of("integrator", self.integrator, INTEGRATORS)
+        default, *integrators = SOLVER_INTEGRATORS[self.solver]
+        set_("integrator", default if self.integrator is None else self.integrator)
+        one_of("integrator", self.integrator, tuple(integrators))
+        if self.solver == "exudyn" and self.formulation != Formulation():
+            raise ParameterError("formulation", str(self.formulation), "consistent with solver exudyn (a geometrically "
+                                 "exact model of the physics; it has no paper variant)")
         if self.integrator == "generalized-alpha":        # checked by the scheme itself
             set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:
             raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
         one_of("moving", self.moving, MOVING)
 
-    def _own(self, solver, name, default, check):
-        """Field ``name``, an option of ``solver``: checked (or its default) for that solver, refused
-        for another."""
+    def _own(self, name, default, check):
+        """Field ``name``, an option of this solver: checked, or its default."""
         value = getattr(self, name)
-        if solver == self.solver:
-            object.__setattr__(self, name, check(default if value is None else value))
-        elif value is not None:
-            raise ParameterError(name, value, f"unset with solver {self.solver} (a {solver} option)")
+        object.__setattr__(self, name, check(default if value is None else value))
 
     def __repr__(self):
         data = self.to_dict()

@@ -2,8 +2,8 @@
 
 A run's numbers are a function of its :class:`~flexarm.arm.RunSpec` and of the code that
 computed them, so the key is both: the spec as JSON and a hash of every source file of the
-layers that compute a run (arm, timestep, modal, fem, the package's ``__init__``) with the versions of
-numpy, scipy, scikit-fem and numba (the compiled kernels). Editing a line of a solver therefore misses the cache, where the
+layers that compute a run (arm, timestep, modal, fem, multibody, the package's ``__init__``) with the
+versions of numpy, scipy, scikit-fem, numba (the compiled kernels) and exudyn. Editing a line of a solver therefore misses the cache, where the
 package version alone would not change while you develop. Entries live in one folder per
 fingerprint, so a folder of stale entries can be deleted whole.
 
@@ -27,9 +27,9 @@ from ..arm.response import Response
 from ..arm.spec import RunSpec
 
 #: The subpackages whose code computes a run's numbers (compare and the CLI do not).
-COMPUTING = ("arm", "timestep", "modal", "fem")
-#: Libraries whose version changes a run's numbers.
-LIBRARIES = ("numpy", "scipy", "scikit-fem", "numba")
+COMPUTING = ("arm", "timestep", "modal", "fem", "multibody")
+#: Libraries whose version changes a run's numbers (exudyn's only if installed: the extra).
+LIBRARIES = ("numpy", "scipy", "scikit-fem", "numba", "exudyn")
 FIELDS = ("t", "tip_v", "tip_w", "mass_v", "mass_w")
 
 
@@ -46,7 +46,11 @@ def fingerprint():
             h.update(f"{root.name}/{path.name}\0".encode())
             h.update(path.read_bytes())
     for lib in LIBRARIES:
-        h.update(f"{lib} {metadata.version(lib)}\0".encode())
+        try:
+            version = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            version = "absent"
+        h.update(f"{lib} {version}\0".encode())
     return h.hexdigest()[:16]
 
 

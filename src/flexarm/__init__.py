@@ -22,8 +22,10 @@ import inspect
 import time
 
 __version__ = "0.1.0"
-__all__ = ["arm", "timestep", "modal", "fem", "compare", "run", "__version__"]
-_SUBPACKAGES = ("arm", "timestep", "modal", "fem", "compare")
+__all__ = ["arm", "timestep", "modal", "fem", "multibody", "compare", "run", "__version__"]
+_SUBPACKAGES = ("arm", "timestep", "modal", "fem", "multibody", "compare")
+#: The subpackage of each solver whose name is not its own.
+MODULES = {"exudyn": "multibody"}
 
 
 def run(spec, **options):
@@ -43,7 +45,7 @@ def run(spec, **options):
     from .arm import ParameterError, RunSpec
     if not isinstance(spec, RunSpec):
         raise ParameterError("spec", spec, "a flexarm.arm.RunSpec (e.g. RunSpec('case3', 'fem'))")
-    solver_run = importlib.import_module(f"{__name__}.{spec.solver}").run
+    solver_run = importlib.import_module(f"{__name__}.{MODULES.get(spec.solver, spec.solver)}").run
     known = [p for p in inspect.signature(solver_run).parameters if p != "spec"]
     for name in options:
         if name not in known:

@@ -1,0 +1,159 @@
+"""The arm as an Exudyn multibody model: geometrically exact, extensible ANCF cable elements
+(Euler-Bernoulli bending in both planes) clamped to a root whose direction is prescribed, and
+the moving mass as a point mass tied to the material point under it.
+
+Everything here is in the global frame of THEORY section 1 (Z up, gravity along -Z); the
+solver (:mod:`flexarm.multibody.solver`) projects the result onto the frame turning with the
+root. Nothing here knows the linear model's equations.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arm.errors import ParameterError
+
+INSTALL = 'pip install "flexarm[exudyn]"'
+
+
+def exudyn():
+    """The ``exudyn`` module, or a ParameterError that says how to install it."""
+    try:
+        import exudyn
+    except ImportError:
+        raise ParameterError("solver", "exudyn", f"a solver whose package is installed: {INSTALL} "
+                             "(or pip install exudyn)") from None
+    return exudyn
+
+
+def axes(alpha, theta):
+    """The rotating frame's axes e_x, e_y, e_z in global components (columns of A = A1 A2,
+    paper Eq. 2), for arrays of poses: shape (3, k, 3), ``axes[i, j]`` is e_i at pose j."""
+    ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    z = np.zeros_like(ca)
+    return np.array([np.stack([ca * ct, -sa * ct, st], -1),        # A e_x: the arm's axis
+                     np.stack([sa, ca, z], -1),                   # A e_y
+                     np.stack([-ca * st, sa * st, ct], -1)])      # A e_z
+
+
+@dataclass
+class Model:
+    """An assembled Exudyn system of the arm and handles to its parts.
+
+    Attributes
+    ----------
+    mbs : exudyn MainSystem
+    container : exudyn SystemContainer
+        Keeps ``mbs`` alive.
+    h : float
+        Element length (m); ``cables[e]`` spans [e h, (e + 1) h] of the undeformed arm.
+    cables : list of int
+        The ANCF cable objects, root to tip.
+    slope : list of int
+        The three coordinate constraints that prescribe the root's slope vector (x, y, z): their
+        offsets are the slope's displacement from (1, 0, 0), set before each step (:meth:`clamp`).
+    points : list of int
+        Per element, a body-position marker that is moved to the mass along the element.
+    carriers : list of int
+        Per element, the spherical joint that ties the mass to ``points[e]`` (a moving mass),
+        or the force ``-m g e_Z`` applied there (a moving load); one is active at a time.
+    """
+
+    mbs: object
+    container: object
+    h: float
+    cables: list
+    slope: list
+    points: list
+    carriers: list
+    moving: str
+
+    def clamp(self, offset):
+        """Prescribe the root slope e_x - (1, 0, 0) = ``offset`` (3,) for the coming step."""
+        for item, value in zip(self.slope, offset):
+            self.mbs.SetObjectParameter(item, "offset", float(value))
+
+    def element(self, s):
+        """The element holding arc length ``s`` (m) and the local coordinate there: (e, x)."""
+        e = min(int(s // self.h), len(self.cables) - 1)
+        return e, s - e * self.h
+
+    def place(self, e_old, s, weight):
+        """Move the mass (or load) to arc length ``s`` (m) from element ``e_old``; return its element."""
+        e, x = self.element(s)
+        mbs = self.mbs
+        if e != e_old:
+            if self.moving == "mass":
+                mbs.SetObjectParameter(self.carriers[e_old], "activeConnector", False)
+                mbs.SetObjectParameter(self.carriers[e], "activeConnector", True)
+            else:
+                mbs.SetLoadParameter(self.carriers[e_old], "loadVector", [0.0, 0.0, 0.0])
+                mbs.SetLoadParameter(self.carriers[e], "loadVector", [0.0, 0.0, -weight])
+        mbs.SetMarkerParameter(self.points[e], "localPosition", [x, 0.0, 0.0])
+        return e
+
+    def position(self, s):
+        """The current global position (m) of the arm's material point at arc length ``s``: (3,)."""
+        exu = exudyn()
+        e, x = self.element(s)
+        return np.asarray(self.mbs.GetObjectOutputBody(self.cables[e], exu.OutputVariableType.Position,
+                                                       localPosition=[x, 0.0, 0.0]))
+
+
+def build(case, n_elements, moving):
+    """The Exudyn model of a case's arm, clamped at the origin along X (the pose alpha = theta = 0:
+    :meth:`Model.clamp` turns it), with the mass (or load) at s(0).
+
+    Parameters
+    ----------
+    case : Case
+    n_elements : int
+        ANCF cable elements of equal length on [0, L].
+    moving : {'mass', 'load'}
+        A bare arm (m = 0) carries neither.
+
+    Returns
+    -------
+    Model
+    """
+    exu = exudyn()
+    from exudyn.itemInterface import (CoordinateConstraint, Force, LoadMassProportional, MarkerBodyMass,
+                                      MarkerBodyPosition, MarkerNodeCoordinate, MarkerNodePosition, MassPoint,
+                                      NodePoint, NodePointGround, NodePointSlope1, ObjectANCFCable, SphericalJoint)
+    arm = case.arm
+    if arm.EI_y != arm.EI_z:
+        raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", "I_y = I_z with solver exudyn "
+                             "(its ANCF cable has one bending stiffness)")
+    container = exu.SystemContainer()
+    mbs = container.AddSystem()
+    h = arm.L / n_elements
+    nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[k * h, 0, 0, 1, 0, 0])) for k in range(n_elements + 1)]
+    cables = [mbs.AddObject(ObjectANCFCable(length=h, massPerLength=arm.rho_A, bendingStiffness=arm.EI_y,
+                                            axialStiffness=arm.E * arm.A, nodeNumbers=[nodes[k], nodes[k + 1]]))
+              for k in range(n_elements)]
+    ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
+    root = [mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=k)) for k in range(6)]
+    fixed = [mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, root[k]])) for k in range(6)]
+    slope = fixed[3:]                                      # the root stays at the origin
+    if case.beam_weight and arm.g:
+        for c in cables:
+            mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=c)),
+                                             loadVector=[0.0, 0.0, -arm.g]))
+    s0 = float(case.motion.evaluate(0.0).s[0])
+    e0, x0 = min(int(s0 // h), n_elements - 1), s0 - min(int(s0 // h), n_elements - 1) * h
+    points = [mbs.AddMarker(MarkerBodyPosition(bodyNumber=c, localPosition=[x0 if e == e0 else 0.0, 0, 0]))
+              for e, c in enumerate(cables)]
+    weight = arm.m * arm.g
+    if moving == "mass" and arm.m:
+        node = mbs.AddNode(NodePoint(referenceCoordinates=[s0, 0.0, 0.0]))
+        mbs.AddObject(MassPoint(nodeNumber=node, mass=arm.m))
+        at_mass = mbs.AddMarker(MarkerNodePosition(nodeNumber=node))
+        if weight:
+            mbs.AddLoad(Force(markerNumber=at_mass, loadVector=[0.0, 0.0, -weight]))
+        carriers = [mbs.AddObject(SphericalJoint(markerNumbers=[p, at_mass], activeConnector=e == e0))
+                    for e, p in enumerate(points)]
+    else:
+        carriers = [mbs.AddLoad(Force(markerNumber=p, loadVector=[0.0, 0.0, -weight if e == e0 else 0.0]))
+                    for e, p in enumerate(points)]
+    mbs.Assemble()
+    return Model(mbs, container, h, cables, slope, points, carriers, "mass" if moving == "mass" and arm.m else "load")
