@@ -22,20 +22,21 @@ import pandas as pd
 from ..arm import cases
 from ..arm.errors import ParameterError
 from ..arm.response import Response
-from ..arm.spec import MAX_ELEMENTS, MAX_MODES, RunSpec
+from ..arm.spec import SOLVERS, RunSpec
 from ..timestep.frozen import STABILITY_MARGIN
 from . import measures
 from .sweep import sweep
 
-#: Per study: the spec field it varies, the solver it needs, its default values, the length
-#: whose refinement it is (h) and its default reference (from the values).
+#: Per study: the spec field it varies, the solvers it suits (the first is the CLI's default),
+#: its default values, the length whose refinement it is (h) and its default reference (from
+#: the values, within the solver's range).
 STUDIES = {
-    "modes": ("n_modes", "modal", (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
-              lambda spec, n: 1.0 / n, lambda values: min(2 * max(values), MAX_MODES)),
-    "mesh": ("n_elements", "fem", (2, 4, 8, 16, 32, 64, 128, 256),
-             lambda spec, n: spec.case.arm.L / n, lambda values: min(2 * max(values), MAX_ELEMENTS)),
+    "modes": ("n_modes", ("modal",), (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
+              lambda spec, n: 1.0 / n, lambda values, high: min(2 * max(values), high)),
+    "mesh": ("n_elements", ("fem", "exudyn"), (2, 4, 8, 16, 32, 64, 128, 256),
+             lambda spec, n: spec.case.arm.L / n, lambda values, high: min(2 * max(values), high)),
     "dt": ("dt", None, (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
-           lambda spec, dt: dt, lambda values: min(values) / 2),
+           lambda spec, dt: dt, lambda values, high: min(values) / 2),
 }
 #: A mode or mesh study's errors count as free of time error when halving dt changes its finest
 #: row's error by less than this fraction.
@@ -89,10 +90,10 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
         primary error: Richardson from the last observed order, or the last refinement),
         ``time_error``, ``dt_sensitivity``.
     """
-    name, solver, defaults, h_of, default_reference = _study(study)
+    name, solvers, defaults, h_of, default_reference = _study(study)
     given = values is not None
-    if solver is not None and base.solver != solver:
-        raise ParameterError("base.solver", base.solver, f"{solver} for the {study} study")
+    if solvers is not None and base.solver not in solvers:
+        raise ParameterError("base.solver", base.solver, f"{' or '.join(solvers)} for the {study} study")
     values = list(defaults if values is None else values)
     if study == "dt" and base.scheme().explicit:
         limit = stable_dt(base)
@@ -103,7 +104,7 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
             values = [v for v in values if v <= limit]
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
-    reference = default_reference(values) if reference is None else reference
+    reference = default_reference(values, SOLVERS[base.solver][2]) if reference is None else reference
     specs = [replace(base, **{name: v}) for v in values]
     ref = replace(base, **{name: reference})
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []

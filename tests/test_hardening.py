@@ -62,9 +62,9 @@ def test_cli_errors_name_the_flag():
 
 
 def test_an_interrupt_prints_one_line_and_exits_130(monkeypatch, capsys):
-    def interrupted(*args, **kwargs):
+    def interrupted(spec, kernel="auto", progress=False, every=1):
         raise KeyboardInterrupt
-    monkeypatch.setattr(modal, "solve", interrupted)
+    monkeypatch.setattr(modal, "run", interrupted)
     assert main(["run", "case1"]) == 130
     assert capsys.readouterr().err.count("\n") == 1
 

@@ -36,7 +36,9 @@ def test_defaults_are_the_solvers_own():
 
 
 @pytest.mark.parametrize("kwargs, named", [
-    (dict(solver="exudyn"), "solver"),
+    (dict(solver="abaqus"), "solver"),
+    (dict(solver="exudyn", grading=2.0), "grading"),     # a fem option with the exudyn solver
+    (dict(solver="exudyn", n_elements=129), "n_elements"),
     (dict(n_elements=8), "n_elements"),                 # a fem option with the modal solver
     (dict(solver="fem", n_modes=5), "n_modes"),
     (dict(grading=2.0), "grading"),

@@ -63,24 +63,25 @@ def cmd_run(args):
     plot = output("--plot", args.plot, PLOT_FORMATS)
     xdmf = output("--xdmf", args.xdmf, ("xdmf",))
     case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
-    if args.rho_inf is not None and args.integrator != "generalized-alpha":
+    integrator = args.integrator or ("generalized-alpha" if args.solver == "exudyn" else "newmark")
+    if args.rho_inf is not None and integrator != "generalized-alpha":
         raise ParameterError("--rho-inf", args.rho_inf, "unset unless --integrator generalized-alpha")
-    common = dict(dt=args.dt, formulation=args.formulation, integrator=args.integrator, moving=args.moving,
-                  rho_inf=args.rho_inf)
-    if args.solver == "modal":
-        for flag, value in (("--elements", args.elements), ("--xdmf", args.xdmf), ("--snapshots", args.snapshots)):
-            if value is not None:
-                raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
-        from . import modal
-        response = modal.solve(case, n_modes=SOLVERS["modal"][1] if args.modes is None else args.modes, progress=True,
-                               every=args.out_every, **common)
-    else:
-        if args.modes is not None:
-            raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
-        from . import fem
-        snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
-        response = fem.solve(case, n_elements=SOLVERS["fem"][1] if args.elements is None else args.elements,
-                             snapshots=snapshots, progress=True, every=args.out_every, **common)
+    unset = {"modal": ("--elements", "--xdmf", "--snapshots"), "fem": ("--modes",), "exudyn": ("--modes", "--xdmf",
+                                                                                           "--snapshots")}
+    for flag in unset[args.solver]:
+        value = getattr(args, flag[2:])
+        if value is not None:
+            raise ParameterError(flag, value, f"unset with --solver {args.solver}"
+                                 + (" (use --elements)" if flag == "--modes" else " (a fem option)"))
+    from .arm import RunSpec
+    resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
+    spec = RunSpec(case, args.solver, dt=args.dt, formulation=args.formulation, integrator=integrator,
+                   moving=args.moving, rho_inf=args.rho_inf, **resolution)
+    options = dict(progress=True, every=args.out_every)
+    if args.solver == "fem" and (args.snapshots is not None or xdmf):
+        options["snapshots"] = args.snapshots if args.snapshots is not None else 0.05
+    from . import run
+    response = run(spec, **options)
     from .compare import plots
     count = (f"{len(response.t) - 1} steps" if args.out_every == 1
              else f"{len(response.t)} samples (every {args.out_every}th step)")
@@ -323,18 +324,21 @@ def parser():
 
     s = sub.add_parser("run", help="run one case and write its response")
     s.add_argument("case", help="a registered case (flexarm cases) or a .toml case file")
-    s.add_argument("--solver", choices=("modal", "fem"), default="modal",
-                   help="modal: the paper's assumed modes (default); fem: the independent Hermite-beam FEM")
+    s.add_argument("--solver", choices=("modal", "fem", "exudyn"), default="modal",
+                   help="modal: the paper's assumed modes (default); fem: the independent Hermite-beam FEM; exudyn: "
+                   "the geometrically exact multibody model (the flexarm[exudyn] extra; consistent physics only)")
     s.add_argument("--modes", type=int, help="modes per direction, 1 to 40 (modal, default 8)")
-    s.add_argument("--elements", type=int, help="Hermite elements, 1 to 512 (fem, default 32)")
+    s.add_argument("--elements", type=int, help="Hermite elements, 1 to 512 (fem, default 32), or ANCF cables, "
+                   "1 to 128 (exudyn, default 16)")
     s.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="largest time step (s), 0 < dt <= the case's end time; default 1.25e-4 (within 1 %% of the "
                    "converged tip deflection on every registered case; 1e-3 is 8x cheaper and 1.5-6 %% off)")
     s.add_argument("--formulation", default="consistent",
                    help="paper, consistent, or a preset with switches: paper+E1+E4, consistent-E5")
-    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark",
+    s.add_argument("--integrator", choices=INTEGRATORS,
                    help="newmark (default, unconditionally stable), generalized-alpha (damps the highest "
-                   "frequencies) or central-difference (the paper's; refused past its stability limit)")
+                   "frequencies; exudyn's only one) or central-difference (the paper's; refused past its stability "
+                   "limit)")
     s.add_argument("--rho-inf", type=float, help="generalized-alpha's rho_inf in [0, 1] (default 0.9)")
     s.add_argument("--moving", choices=("mass", "load"), default="mass",
                    help="the moving mass (default), or its weight alone: a moving load")
@@ -429,7 +433,8 @@ def parser():
 #: The API's parameter names as the command line spells them, for error messages.
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
-         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers"}
+         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers",
+         "tolerance": "--tolerance"}
 
 
 def main(argv=None):
