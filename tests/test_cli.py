@@ -86,6 +86,31 @@ def test_run_fem_writes_an_xdmf_series(tmp_path):
             assert abs(t - r.t[i]) < 1e-12 and data["w"][-1] == r.tip_w[i] and data["v"][-1] == r.tip_v[i]
 
 
+@pytest.mark.parametrize("fmt, files, said", [(None, ["arm.xdmf"], "data inline, XML"), ("xml", ["arm.xdmf"], "data inline, XML"),
+                                              ("hdf", ["arm.h5", "arm.xdmf"], "data in HDF5, arm.h5 beside it")])
+def test_run_fem_writes_xdmf_data_inline_or_in_hdf5(tmp_path, capsys, fmt, files, said):
+    import meshio
+    case = tmp_path / "short.toml"
+    case.write_text("t_end = 0.2\n[[segment]]\nuntil = 0.2\nalpha_rate = 1.0\n")
+    (out := tmp_path / "out").mkdir()
+    assert main(["run", str(case), "--solver", "fem", "--elements", "2", "--dt", "0.01", "--snapshots", "0.1",
+                 "--xdmf", str(out / "arm.xdmf")] + (["--xdmf-format", fmt] if fmt else [])) == 0
+    assert f"(3 snapshots; {said}" in capsys.readouterr().out and sorted(os.listdir(out)) == files
+    with meshio.xdmf.TimeSeriesReader(str(out / "arm.xdmf")) as reader:
+        reader.read_points_cells()
+        assert reader.num_steps == 3 and reader.read_data(2)[1]["v"].shape == (3,)
+
+
+def test_run_refuses_an_h5_it_could_not_replace_before_any_work(tmp_path):
+    (tmp_path / "arm.h5").write_text("kept")
+    os.chmod(tmp_path / "arm.h5", 0o444)
+    p = subprocess.run([sys.executable, "-m", "flexarm", "run", "case3", "--solver", "fem", "--xdmf", "arm.xdmf"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 2 and p.stdout == "" and len(p.stderr.strip().splitlines()) == 1
+    assert "arm.h5" in p.stderr and "read-only" in p.stderr and "--xdmf-format xml" in p.stderr
+    assert os.listdir(tmp_path) == ["arm.h5"]
+
+
 def test_a_case_files_options_are_kept_unless_overridden(tmp_path, capsys):
     case = tmp_path / "opts.toml"
     case.write_text('start = "static"\nbeam_weight = false\n[[segment]]\nuntil = 0.2\nalpha_rate = 0.5\n')
@@ -107,6 +132,9 @@ def test_a_case_files_options_are_kept_unless_overridden(tmp_path, capsys):
     (["stability", "--dt-max", "-1"], "--dt-max"),
     (["run", "case1", "--rho-inf", "0.5"], "--rho-inf"),
     (["run", "case1.csv"], "case"),
+    (["run", "case1", "--solver", "fem", "--xdmf", "a.xdmf", "--xdmf-format", "h5"], "--xdmf-format"),
+    (["run", "case1", "--solver", "fem", "--xdmf-format", "hdf"], "--xdmf-format"),
+    (["run", "case1", "--solver", "fem", "--xdmf", "a:b.xdmf"], "--xdmf"),
 ])
 def test_outputs_and_options_are_checked_before_any_work(tmp_path, argv, named):
     p = subprocess.run([sys.executable, "-m", "flexarm", *argv], capture_output=True, text=True, cwd=tmp_path)
@@ -114,7 +142,8 @@ def test_outputs_and_options_are_checked_before_any_work(tmp_path, argv, named):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("flag", [["--xdmf", "a.xdmf"], ["--snapshots", "0.1"], ["--elements", "4"]])
+@pytest.mark.parametrize("flag", [["--xdmf", "a.xdmf"], ["--xdmf-format", "hdf"], ["--snapshots", "0.1"],
+                                  ["--elements", "4"]])
 def test_fem_options_are_refused_for_the_modal_solver(flag):
     p = subprocess.run([sys.executable, "-m", "flexarm", "run", "case1", *flag], capture_output=True, text=True)
     assert p.returncode == 2 and flag[0] in p.stderr and len(p.stderr.strip().splitlines()) == 1

@@ -68,7 +68,8 @@ def cmd_run(args):
     common = dict(dt=args.dt, formulation=args.formulation, integrator=args.integrator, moving=args.moving,
                   rho_inf=args.rho_inf)
     if args.solver == "modal":
-        for flag, value in (("--elements", args.elements), ("--xdmf", args.xdmf), ("--snapshots", args.snapshots)):
+        for flag, value in (("--elements", args.elements), ("--xdmf", args.xdmf), ("--xdmf-format", args.xdmf_format),
+                            ("--snapshots", args.snapshots)):
             if value is not None:
                 raise ParameterError(flag, value, "unset with --solver modal (a fem option)")
         from . import modal
@@ -78,6 +79,13 @@ def cmd_run(args):
         if args.modes is not None:
             raise ParameterError("--modes", args.modes, "unset with --solver fem (use --elements)")
         from . import fem
+        if args.xdmf_format is not None and not xdmf:
+            raise ParameterError("--xdmf-format", args.xdmf_format, "unset without --xdmf")
+        if xdmf and args.xdmf_format != "xml":      # its .h5 checked too, whether or not auto picks HDF
+            try:
+                output("--xdmf", str(fem.xdmf.h5_path(xdmf)))
+            except ParameterError as e:
+                raise ParameterError("--xdmf", e.value, f"{e.valid}, or --xdmf-format xml") from None
         snapshots = args.snapshots if args.snapshots is not None else (0.05 if xdmf else None)
         response = fem.solve(case, n_elements=SOLVERS["fem"][1] if args.elements is None else args.elements,
                              snapshots=snapshots, progress=True, every=args.out_every, **common)
@@ -98,9 +106,11 @@ def cmd_run(args):
         plots.save(plots.response(response), plot)
         print(f"wrote {plot}")
     if xdmf:
-        from .fem import write_xdmf
-        write_xdmf(response.snapshots, xdmf)
-        print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots)")
+        from .fem import xdmf as xdmf_file
+        fmt = xdmf_file.chosen_format(response.snapshots, args.xdmf_format or "auto")
+        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt)
+        print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots; "
+              + ("data inline, XML)" if fmt == "XML" else f"data in HDF5, {xdmf_file.h5_path(xdmf).name} beside it)"))
 
 
 def cmd_stability(args):
@@ -349,6 +359,9 @@ def parser():
                    help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
     s.add_argument("--plot", help="draw tip v and w against t (" + ", ".join(PLOT_FORMATS[:3]) + ", ...)")
     s.add_argument("--xdmf", help="write the deflected arm as an XDMF time series for ParaView (fem)")
+    s.add_argument("--xdmf-format", choices=("auto", "xml", "hdf"),
+                   help="its data inline (xml), or in an .h5 file of the same name beside it (hdf); "
+                   "default auto: hdf past 1e5 snapshots x points")
     s.add_argument("--snapshots", type=float, metavar="DT",
                    help="keep the deflected arm every DT s (fem; default 0.05 with --xdmf)")
     s.set_defaults(func=cmd_run)
