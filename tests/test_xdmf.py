@@ -5,6 +5,7 @@ import os
 import shutil
 import xml.etree.ElementTree as ET
 from dataclasses import replace
+from pathlib import Path
 
 import meshio
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 
 from flexarm import fem
 from flexarm.arm import ParameterError, Snapshots, cases
+from flexarm.cli import main
 from flexarm.fem import xdmf
 
 
@@ -135,3 +137,12 @@ def test_bad_arguments_are_refused_before_any_file(snaps, tmp_path, kwargs, name
     with pytest.raises(ParameterError) as e:
         xdmf.write_xdmf(snaps, **kwargs)
     assert e.value.name == named and os.listdir(tmp_path) == []
+
+
+def test_the_threshold_is_stated_as_it_is(capsys):
+    stated = f"past {xdmf.HDF_ABOVE:.0e}".replace("e+0", "e") + " snapshots x points"     # past 1e5 snapshots ...
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    for text in (capsys.readouterr().out, (docs / "usage.md").read_text(), (docs / "fem.md").read_text()):
+        assert stated in " ".join(text.split())
