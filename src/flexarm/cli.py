@@ -66,13 +66,21 @@ def cmd_run(args):
     integrator = args.integrator or ("generalized-alpha" if args.solver == "exudyn" else "newmark")
     if args.rho_inf is not None and integrator != "generalized-alpha":
         raise ParameterError("--rho-inf", args.rho_inf, "unset unless --integrator generalized-alpha")
-    unset = {"modal": ("--elements", "--xdmf", "--snapshots"), "fem": ("--modes",), "exudyn": ("--modes", "--xdmf",
-                                                                                           "--snapshots")}
+    unset = {"modal": ("--elements", "--xdmf", "--xdmf-format", "--snapshots"), "fem": ("--modes",),
+             "exudyn": ("--modes", "--xdmf", "--xdmf-format", "--snapshots")}
     for flag in unset[args.solver]:
-        value = getattr(args, flag[2:])
+        value = getattr(args, flag[2:].replace("-", "_"))
         if value is not None:
             raise ParameterError(flag, value, f"unset with --solver {args.solver}"
                                  + (" (use --elements)" if flag == "--modes" else " (a fem option)"))
+    if args.xdmf_format is not None and not xdmf:
+        raise ParameterError("--xdmf-format", args.xdmf_format, "unset without --xdmf")
+    if xdmf and args.xdmf_format != "xml":          # its .h5 checked too, whether or not auto picks HDF
+        from .fem.xdmf import h5_path
+        try:
+            output("--xdmf", str(h5_path(xdmf)))
+        except ParameterError as e:
+            raise ParameterError("--xdmf", e.value, f"{e.valid}, or --xdmf-format xml") from None
     from .arm import RunSpec
     resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
     spec = RunSpec(case, args.solver, dt=args.dt, formulation=args.formulation, integrator=integrator,
@@ -99,9 +107,11 @@ def cmd_run(args):
         plots.save(plots.response(response), plot)
         print(f"wrote {plot}")
     if xdmf:
-        from .fem import write_xdmf
-        write_xdmf(response.snapshots, xdmf)
-        print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots)")
+        from .fem import xdmf as xdmf_file
+        fmt = xdmf_file.chosen_format(response.snapshots, args.xdmf_format or "auto")
+        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt)
+        print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots; "
+              + ("data inline, XML)" if fmt == "XML" else f"data in HDF5, {xdmf_file.h5_path(xdmf).name} beside it)"))
 
 
 def cmd_stability(args):
@@ -353,6 +363,9 @@ def parser():
                    help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
     s.add_argument("--plot", help="draw tip v and w against t (" + ", ".join(PLOT_FORMATS[:3]) + ", ...)")
     s.add_argument("--xdmf", help="write the deflected arm as an XDMF time series for ParaView (fem)")
+    s.add_argument("--xdmf-format", choices=("auto", "xml", "hdf"),
+                   help="its data inline (xml), or in an .h5 file of the same name beside it (hdf); "
+                   "default auto: hdf past 1e5 snapshots x points")
     s.add_argument("--snapshots", type=float, metavar="DT",
                    help="keep the deflected arm every DT s (fem; default 0.05 with --xdmf)")
     s.set_defaults(func=cmd_run)
