@@ -13,7 +13,7 @@ import numpy as np
 from . import __version__
 from .arm import NonFiniteError, ParameterError, cases
 from .arm.errors import checked
-from .arm.spec import DEFAULT_DT, SOLVERS
+from .arm.spec import DEFAULT_DT
 from .timestep.frozen import STABILITY_MARGIN
 from .timestep.schemes import INTEGRATORS
 
