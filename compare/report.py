@@ -30,7 +30,7 @@ from ..arm.errors import ModelWarning
 from ..arm.formulation import SWITCHES
 from ..arm.run import SMALL_DEFLECTION
 from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
-from . import agreement, errata, measures, plots, studies
+from . import agreement, errata, exact, measures, plots, studies
 from .cache import Cache
 from .document import Document, cell
 from .sweep import _cache, planned, sweep
@@ -44,7 +44,7 @@ FIGURES = {
     5: ([("case4a", "mass"), ("case4b", "mass"), ("case4c", "mass")], "case 4: constant azimuth rate, theta = 0, pi/8, pi/4"),
     6: ([("case5", "mass"), ("case5", "load")], "case 5: moving mass vs moving load"),
 }
-LIBRARIES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "pandas", "tqdm", "numba")
+LIBRARIES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "pandas", "tqdm", "numba", "exudyn")
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,13 @@ class Plan:
         That reference: Richardson's extrapolation of modal runs at 2 dt and dt.
     errata : dict
         Keywords of :func:`~flexarm.compare.errata.impact`.
+    exact : dict
+        The geometrically exact model's section (run only where Exudyn is installed): ``smooth``
+        (case, ramp) variants for :func:`~flexarm.compare.exact.gaps`, ``rough`` the paper's cases
+        as it runs them, ``origin`` (case, ramp) for :func:`~flexarm.compare.exact.origin`,
+        ``settings`` (the exact model's n_elements and dt), and its own convergence on case 5:
+        ``mesh`` (elements, coarse to the reference) at ``mesh_dt`` and ``dts`` (to the
+        reference).
     findings : dict
         The discretization of the paper's findings' runs (keywords of RunSpec; default
         :data:`~flexarm.compare.errata.RUN`).
@@ -98,6 +105,9 @@ class Plan:
     reference_dt: float = 1.25e-4
     errata: dict = field(default_factory=dict)
     findings: dict = field(default_factory=lambda: dict(errata.RUN))
+    exact: dict = field(default_factory=lambda: dict(smooth=exact.SMOOTH, rough=exact.ROUGH, origin=("case5", None),
+                                                     settings=exact.EXACT, linear=exact.LINEAR, mesh=(4, 8, 16),
+                                                     mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4)))
 
 
 PLANS = {
@@ -106,7 +116,10 @@ PLANS = {
                   convergence=(("case5", None),), study_dt=2e-3, modes=(2, 4, 8), mode_reference=16,
                   mesh=(4, 8, 16), mesh_reference=32, dts=(4e-3, 2e-3, 1e-3), settings_modes=(4, 8),
                   settings_dts=(2e-3, 1e-3), defaults=("case5",), reference_modes=12, reference_dt=5e-4,
-                  errata=dict(names=["case5"], starts=("straight",)), findings=dict(errata.RUN, n_modes=5, dt=2e-3)),
+                  errata=dict(names=["case5"], starts=("straight",)), findings=dict(errata.RUN, n_modes=5, dt=2e-3),
+                  exact=dict(smooth=(("case5", None),), rough=(), origin=None, settings=dict(n_elements=8, dt=1e-3),
+                             linear={"modal": dict(n_modes=8, dt=1e-3), "fem": dict(n_elements=16, dt=1e-3)},
+                             mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3))),
 }
 
 
@@ -480,7 +493,7 @@ def _section_findings(doc, df):
 
 
 def _section_limits(doc, impact, warned):
-    doc.heading("6. Limits of the model")
+    doc.heading("7. Limits of the model")
     presets = impact[impact.switch == "all"]
     rows = []
     for r in presets.itertuples():
@@ -523,6 +536,142 @@ def _section_limits(doc, impact, warned):
         doc.text(f"The runs of this report raised {len(warned)} distinct warnings of the model's range "
                  "(each names its run):")
         doc.table("model_warnings", pd.DataFrame({"warning": warned}))
+
+
+def _has_exudyn():
+    import importlib.util
+    return importlib.util.find_spec("exudyn") is not None
+
+
+def _exact_studies(plan):
+    """The exact model's studies: the gaps on the smooth variants and on the paper's own runs,
+    the origin of the gap, and the exact model's mesh and time-step convergence on case 5."""
+    x = plan.exact
+    settings, linear = x["settings"], x["linear"]
+    out = [partial(exact.gaps, exact.variants(x["smooth"]), exact=settings, linear=linear)]
+    if x["rough"]:
+        out.append(partial(exact.gaps, [cases.get(n) for n in x["rough"]], exact=settings, linear=linear,
+                           time_check=True))
+    if x["origin"]:
+        out.append(partial(exact.origin, cases.get(x["origin"][0], ramp=x["origin"][1], start="static"),
+                           exact=settings, linear=linear["modal"]))
+    case5 = cases.get("case5", start="static")
+    out += [partial(studies.convergence, RunSpec(case5, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
+                    x["mesh"][-1], time_check=False),
+            partial(studies.convergence, RunSpec(case5, "exudyn", n_elements=settings["n_elements"]), "dt",
+                    x["dts"][:-1], x["dts"][-1])]
+    return out
+
+
+def _section_exact(doc, plan, results):
+    doc.heading("6. Against the geometrically exact model")
+    if results is None:
+        doc.text("Not run: Exudyn is not installed (`pip install \"flexarm[exudyn]\"` adds it).")
+        return
+    x = plan.exact
+    smooth, *rest = results
+    rough = rest.pop(0) if x["rough"] else None
+    origin = rest.pop(0) if x["origin"] else None
+    mesh, dts = rest
+    n, dt = x["settings"]["n_elements"], x["settings"]["dt"]
+    doc.text("The modal and FEM solvers share one linear, small-deflection model; their agreement (section 2) "
+             "proves the discretizations, not the model. Here the same cases run in a geometrically exact flexible "
+             f"multibody model (`flexarm.multibody`: Exudyn's ANCF cable elements, {n} of them, extensible, exact "
+             "kinematics, the moving mass a point mass jointed to the material point under it; generalized-alpha, "
+             f"dt = {dt:g} s), against the consistent linear model (modal {x['linear']['modal']['n_modes']} modes, FEM "
+             f"{x['linear']['fem']['n_elements']} elements, Newmark, dt = {x['linear']['modal']['dt']:g} s). The exact run is the reference: `v_rel`, `w_rel` are max |linear - exact| over the run "
+             "relative to the exact run's peak, `tip` the primary measure.")
+    doc.heading("The smooth cases, static start", 3)
+    doc.table("exact_gaps", smooth, ["case", "beam_weight", "solver", "tip", "v_rel", "w_rel", "v_peak", "w_peak",
+                                     "exact_ms", "linear_ms"])
+    doc.text(_exact_text(smooth))
+    if origin is not None:
+        doc.heading(f"Where the gap comes from ({origin.attrs['case']}, the arm's weight)", 3)
+        doc.table("exact_origin", origin)
+        doc.text(_origin_text(origin))
+    if rough is not None:
+        doc.heading("The paper's own runs: rate steps, the straight start, Yau-Fung", 3)
+        doc.table("exact_paper_runs", rough, ["case", "start", "solver", "tip", "v_rel", "w_rel", "v_peak", "w_peak",
+                                              "exact_error"])
+        worst = rough.loc[rough.tip.idxmax()]
+        doc.text(f"As the paper runs them (straight start, the arm's weight, the rate steps' impulses), the linear "
+                 f"model is {_pct(rough.tip.min())} to {_pct(rough.tip.max())} of the exact peak away "
+                 f"(primary measure; worst {worst.case}, whose exact peak tip v is {worst.v_peak:.3g} m, "
+                 f"w {worst.w_peak:.3g} m). The impulses excite every mode, and the exact model's own time error "
+                 f"is larger here: halving its dt changes it by up to {_pct(rough.exact_error.max())} "
+                 "(`exact_error`), so these gaps hold to about that.")
+    doc.heading("The exact model's own convergence (case 5, the arm's weight, static start)", 3)
+    for name, df in (("exact_mesh", mesh), ("exact_dt", dts)):
+        doc.table(name, df, [c for c in ("n_elements", "dt", "tip", "v_rel", "w_rel", "difference", "order",
+                                         "seconds") if c in df])
+    errs = [_error_at(mesh, "n_elements", n), _error_at(dts, "dt", dt)]
+    close = smooth[smooth.tip < 10 * max(errs)].drop_duplicates(["case", "beam_weight"])
+    doc.text(f"At the section's settings the exact model's own error is about {errs[0]:.2g} of its peak from the "
+             f"elements and {errs[1]:.2g} from the time step (measured on case 5 only). "
+             + ("Every gap above is more than ten times larger: the gaps are the linear model's, not the exact "
+                "model's discretization." if not len(close) else
+                "The gaps of " + ", ".join(f"{r.case} ({'with' if r.beam_weight else 'without'} the arm's weight, "
+                                           f"{r.tip:.2g})" for r in close.itertuples())
+                + " are less than ten times that: they carry the exact model's own error."))
+
+
+def _error_at(df, name, value):
+    """A convergence study's error at ``value`` of its parameter: its row's, or the reference's
+    own estimate if ``value`` is the reference (NaN if neither)."""
+    rows = df[np.isclose(df[name].astype(float), value)]
+    if len(rows):
+        return float(rows.tip.iloc[0])
+    return df.attrs["reference_error"] if f"{name}={value!r}" in df.attrs["reference"] else math.nan
+
+
+def _pct(x):
+    return f"{100 * x:.2g} %"
+
+
+def _exact_text(df):
+    parts = []
+    for weight, label in ((False, "Without the arm's weight"), (True, "With the arm's weight")):
+        rows = df[df.beam_weight == weight]
+        if not len(rows):
+            continue
+        v, w = rows.loc[rows.v_rel.idxmax()], rows.loc[rows.w_rel.idxmax()]
+        parts.append(f"{label} the linear model is within {_pct(v.v_rel)} (tip v, {v.case}) and {_pct(w.w_rel)} "
+                     f"(tip w, {w.case}) of the exact peaks.")
+    text = " ".join(parts)
+    weightless, weighing = df[~df.beam_weight], df[df.beam_weight]
+    if len(weightless) and len(weighing):
+        ratio = weighing.tip.max() / weightless.tip.max()
+        text += (f" The arm's weight makes the largest gap {ratio:.2g} times as large: the first-order equations "
+                 "describe the weightless arm to a few tenths of a percent, the sagged arm less well.")
+    modal, fem = df[df.solver == "modal"], df[df.solver == "fem"]
+    if len(modal) and len(fem):
+        text += (f" Modal and FEM give the same gaps to {_pct(np.max(np.abs(modal.tip.values - fem.tip.values)))} "
+                 "of the peak: the gap is the model's, not a discretization's.")
+    text += (f" A step of the exact model costs {df.exact_ms.median():.2g} ms (median), against "
+             f"{modal.linear_ms.median():.2g} ms for the modal and {fem.linear_ms.median():.2g} ms for the FEM "
+             "solver at their converged settings.") if len(modal) and len(fem) else ""
+    return text
+
+
+def _origin_text(df):
+    e = df.attrs["exponents"]
+    text = (f"The absolute gap of tip v grows like g^{e[('gravity', 'v')]:.2f} and like the turning^"
+            f"{e[('motion', 'v')]:.2f}; that of tip w like g^{e[('gravity', 'w')]:.2f} and the turning^"
+            f"{e[('motion', 'w')]:.2f} (fitted over the factors in the table).")
+    g, m = e[("gravity", "v")], e[("motion", "v")]
+    if 0.7 < g < 1.4 and 0.7 < m < 1.4:
+        text += (" For tip v both are near 1: the gap is a term the first-order equations leave out that is bilinear in the "
+                 "static sag and the motion (second order in the deflections, but growing like g, not g^2): the "
+                 "axial force of the turning acting on the sagged slopes and the Coriolis effects of the arm's "
+                 "foreshortening. It is not a geometric nonlinearity of the motion alone, which would grow like the "
+                 "turning squared.")
+    elif m >= 1.6:
+        text += " The gap grows faster than the motion: a nonlinearity in the motion itself."
+    elif g >= 1.6:
+        text += " The gap grows like g squared: the sagged arm's own geometric stiffening."
+    else:
+        text += " Neither a term bilinear in sag and motion nor a pure nonlinearity of either explains it alone."
+    return text
 
 
 def _versions():
@@ -572,6 +721,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
                                        partial(_defaults_and_settings, plan, references))
             impact, found = stage("errata", partial(errata.impact, **plan.errata),
                                   partial(errata.findings, run=plan.findings))
+            exact_results = stage("exact", *_exact_studies(plan)) if _has_exudyn() else None
         for w in caught:
             if not issubclass(w.category, ModelWarning):
                 warnings.warn(w.message, w.category)
@@ -584,6 +734,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         _section_convergence(doc, plan, list(zip(studies_, results)), defaults)
         _section_errata(doc, impact)
         _section_findings(doc, found)
+        _section_exact(doc, plan, exact_results)
         _section_limits(doc, impact, warned)
         folder = doc.write(out)
     return dict(folder=folder, plan=plan, computed=computed, seconds=time.perf_counter() - start, stages=stage.times)

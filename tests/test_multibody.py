@@ -136,3 +136,33 @@ def test_without_exudyn_the_solver_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "exudyn", None)
     with pytest.raises(ParameterError, match=r'pip install "flexarm\[exudyn\]"'):
         flexarm.run(RunSpec("case5", "exudyn", dt=0.1))
+
+
+def test_scaled_cases_scale_the_gravity_and_the_turning_only():
+    from flexarm.compare.exact import scaled
+    base = cases.get("case3", ramp=0.5)
+    case = scaled(base, gravity=2.0, motion=0.5)
+    t = np.linspace(0.0, base.t_end, 401)
+    a, b = base.motion.evaluate(t), case.motion.evaluate(t)
+    assert case.arm.g == 2 * base.arm.g and case.arm.m == base.arm.m
+    assert np.array_equal(a.s, b.s) and np.array_equal(a.dds, b.dds)
+    for q in ("alpha", "dalpha", "ddalpha", "theta", "dtheta", "ddtheta"):
+        assert np.allclose(getattr(b, q), 0.5 * getattr(a, q), rtol=1e-14, atol=1e-15), q
+    assert cases.from_dict(cases.to_dict(case)) == case        # sweepable and cacheable
+
+
+def test_the_gap_and_origin_tables_are_the_measures_of_their_runs():
+    from flexarm.compare import exact
+    from flexarm.compare.measures import errors as measure
+    case = replace(cases.get("case5", start="static", beam_weight=False), t_end=1.0)
+    settings, linear = dict(n_elements=4, dt=5e-3), {"modal": dict(n_modes=4, dt=5e-3)}
+    df = exact.gaps([case], exact=settings, linear=linear, cache=False, workers=1)
+    ref, lin = multibody.solve(case, dt=5e-3, n_elements=4), flexarm.modal.solve(case, n_modes=4, dt=5e-3)
+    assert len(df) == 1 and df.v_rel.iloc[0] == measure(lin, ref)["v_rel"] and df.v_peak.iloc[0] == np.abs(ref.tip_v).max()
+    o = exact.origin(case, gravities=(1.0, 2.0), motions=(1.0, 2.0), exact=settings, linear=linear["modal"],
+                     cache=False, workers=1)
+    assert list(zip(o.gravity, o.motion)) == [(1.0, 1.0), (2.0, 1.0), (1.0, 2.0)]
+    g2 = measure(flexarm.modal.solve(exact.scaled(case, gravity=2.0), n_modes=4, dt=5e-3),
+                 multibody.solve(exact.scaled(case, gravity=2.0), dt=5e-3, n_elements=4))
+    assert o.v_abs.iloc[1] == g2["v_abs"]
+    assert o.attrs["exponents"][("gravity", "v")] == pytest.approx(math.log2(o.v_abs.iloc[1] / o.v_abs.iloc[0]))

@@ -241,10 +241,10 @@ def cmd_converge(args):
     from .arm import RunSpec
     from .compare import plots, studies
     out, plot = output("--out", args.out, ("csv",)), output("--plot", args.plot, PLOT_FORMATS)
-    name, solver, *_ = studies.STUDIES[args.study]
-    solver = solver or args.solver or "modal"
-    if args.solver is not None and args.solver != solver:
-        raise ParameterError("--solver", args.solver, f"{solver} for --study {args.study}")
+    name, solvers, *_ = studies.STUDIES[args.study]
+    solver = args.solver or (solvers or ("modal",))[0]
+    if solvers and solver not in solvers:
+        raise ParameterError("--solver", args.solver, f"{' or '.join(solvers)} for --study {args.study}")
     kind = int if args.study != "dt" else float
     try:
         values = None if args.values is None else [kind(v) for v in args.values.split(",")]
@@ -253,7 +253,7 @@ def cmd_converge(args):
         raise ParameterError("--values" if args.reference is None else "--reference", args.values,
                              f"comma-separated {'integers' if kind is int else 'numbers'}") from None
     resolution = {"n_modes": args.modes} if solver == "modal" else {"n_elements": args.elements}
-    if args.modes is not None and solver != "modal" or args.elements is not None and solver != "fem":
+    if args.modes is not None and solver != "modal" or args.elements is not None and solver == "modal":
         raise ParameterError("--modes" if args.modes is not None else "--elements", args.modes or args.elements,
                              f"unset with the {solver} solver")
     base = RunSpec(cases.get(args.case, args.ramp, args.start), solver, dt=args.dt, formulation=args.formulation,
@@ -408,12 +408,13 @@ def parser():
     s.add_argument("--values", help="comma-separated, coarse to fine (default: modes 1..16, mesh 2..256, "
                    "dt 4e-3..1.25e-4)")
     s.add_argument("--reference", help="the reference's value (default: twice the finest count, or half the finest dt)")
-    s.add_argument("--solver", choices=("modal", "fem"), help="for --study dt (default modal)")
+    s.add_argument("--solver", choices=("modal", "fem", "exudyn"),
+                   help="for --study dt (default modal) and mesh (fem, the default, or exudyn)")
     s.add_argument("--modes", type=int, help="modal modes of a dt study (default 8)")
-    s.add_argument("--elements", type=int, help="fem elements of a dt study (default 32)")
+    s.add_argument("--elements", type=int, help="fem or exudyn elements of a dt study (default 32 or 16)")
     s.add_argument("--dt", type=float, default=1e-3, help="time step of a modes or mesh study (default 0.001)")
     s.add_argument("--formulation", default="consistent", help="default consistent")
-    s.add_argument("--integrator", choices=INTEGRATORS, default="newmark")
+    s.add_argument("--integrator", choices=INTEGRATORS, help="default newmark (exudyn: generalized-alpha)")
     s.add_argument("--moving", choices=("mass", "load"), default="mass")
     s.add_argument("--ramp", type=float, metavar="TAU", help="the case's rate steps as cosine ramps of TAU s")
     s.add_argument("--start", choices=cases.STARTS, help="default: the case's")
