@@ -52,7 +52,7 @@ def test_every_linked_file_exists_and_every_table_parses(reports):
         if link.endswith(".csv"):
             assert len(pd.read_csv(folder / link)) > 0, link
     for section in ("What was run", "1. The paper's runs", "2. Modal vs FEM", "3. Convergence", "4. The errata",
-                    "5. The paper's findings", "6. Limits of the model"):
+                    "5. The paper's findings", "6. Against the geometrically exact model", "7. Limits of the model"):
         assert f"## {section}" in index
     assert "reduced report" in index
 
@@ -124,3 +124,10 @@ def test_the_text_describes_only_what_was_run(reports):
     summary = pd.read_csv(folder / "convergence_summary.csv")
     two, eight = (summary[summary.study == s].order for s in ("dt-2-modes", "dt"))
     assert ("shows Newmark's order 2" in index) == bool(two.min() > 1.8 > eight.max())   # claimed where measured
+
+
+def test_without_exudyn_the_report_says_how_to_add_its_section():
+    from flexarm.compare.document import Document
+    doc = Document("x")
+    report._section_exact(doc, report.PLANS["quick"], None)
+    assert "pip install" in str(doc.blocks) and "flexarm[exudyn]" in str(doc.blocks)
