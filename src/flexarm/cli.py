@@ -447,8 +447,7 @@ def parser():
 #: The API's parameter names as the command line spells them, for error messages.
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
-         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers",
-         "tolerance": "--tolerance"}
+         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers"}
 
 
 def main(argv=None):
