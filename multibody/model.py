@@ -101,8 +101,9 @@ class Model:
 
 
 def build(case, n_elements, moving):
-    """The Exudyn model of a case's arm, clamped at the origin along X (the pose alpha = theta = 0:
-    :meth:`Model.clamp` turns it), with the mass (or load) at s(0).
+    """The Exudyn model of a case's arm, clamped at the origin, straight and at rest in the t = 0
+    pose (its reference configuration lies along X, the pose alpha = theta = 0; :meth:`Model.clamp`
+    turns it), with the mass (or load) at s(0).
 
     Parameters
     ----------
@@ -127,7 +128,10 @@ def build(case, n_elements, moving):
     container = exu.SystemContainer()
     mbs = container.AddSystem()
     h = arm.L / n_elements
-    nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[k * h, 0, 0, 1, 0, 0])) for k in range(n_elements + 1)]
+    start = case.motion.evaluate(0.0)
+    turn = axes(start.alpha, start.theta)[0, 0] - [1.0, 0.0, 0.0]   # e_x(0) - e_X: the t = 0 pose's displacement
+    nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[k * h, 0, 0, 1, 0, 0],
+                                         initialCoordinates=[*(k * h * turn), *turn])) for k in range(n_elements + 1)]
     cables = [mbs.AddObject(ObjectANCFCable(length=h, massPerLength=arm.rho_A, bendingStiffness=arm.EI_y,
                                             axialStiffness=arm.E * arm.A, nodeNumbers=[nodes[k], nodes[k + 1]]))
               for k in range(n_elements)]
@@ -145,7 +149,7 @@ def build(case, n_elements, moving):
               for e, c in enumerate(cables)]
     weight = arm.m * arm.g
     if moving == "mass" and arm.m:
-        node = mbs.AddNode(NodePoint(referenceCoordinates=[s0, 0.0, 0.0]))
+        node = mbs.AddNode(NodePoint(referenceCoordinates=[s0, 0.0, 0.0], initialCoordinates=list(s0 * turn)))
         mbs.AddObject(MassPoint(nodeNumber=node, mass=arm.m))
         at_mass = mbs.AddMarker(MarkerNodePosition(nodeNumber=node))
         if weight:

@@ -166,3 +166,15 @@ def test_the_gap_and_origin_tables_are_the_measures_of_their_runs():
                  multibody.solve(exact.scaled(case, gravity=2.0), dt=5e-3, n_elements=4))
     assert o.v_abs.iloc[1] == g2["v_abs"]
     assert o.attrs["exponents"][("gravity", "v")] == pytest.approx(math.log2(o.v_abs.iloc[1] / o.v_abs.iloc[0]))
+
+
+@pytest.mark.parametrize("name", ["case4b", "case4c"])
+def test_a_straight_start_in_an_inclined_pose_starts_there(name):
+    """Cases 4b and 4c start straight at theta = pi/8 and pi/4: the arm is built in that pose, at
+    rest, and agrees with the FEM (the arm built along X, its slope clamped to the pose, was a
+    constraint violation at t = 0 that Exudyn's first step could not solve)."""
+    case = replace(cases.get(name, ramp=0.5), t_end=0.3)
+    exact = multibody.solve(case, n_elements=4, dt=1e-3)
+    linear = fem.solve(case, n_elements=8, dt=1e-3)
+    assert np.array_equal(exact.t, linear.t) and abs(exact.tip_w[0]) < 1e-12 and abs(exact.tip_v[0]) < 1e-12
+    assert errors(linear, exact)["tip"] < 1e-2
