@@ -68,9 +68,9 @@ def run(spec, progress=False, every=1):
     every = integer_in("every", every, 1, 10**12)
     exu, case = exudyn(), spec.case
     motion = case.motion
-    segments = grid(case.t_end, spec.dt, motion.breaks, [(a, b, RAMP_STEPS) for a, b in motion.ramp_intervals])
-    steps = check_cost(spec, SimpleNamespace(breaks=motion.breaks, min_steps=[(a, b, RAMP_STEPS) for a, b in
-                                                                            motion.ramp_intervals]), every)
+    min_steps = [(a, b, RAMP_STEPS) for a, b in motion.ramp_intervals]
+    steps = check_cost(spec, SimpleNamespace(breaks=motion.breaks, min_steps=min_steps), every)   # before the grid
+    segments = grid(case.t_end, spec.dt, motion.breaks, min_steps)
     model = build(case, spec.n_elements, spec.moving)
     ss = settings(exu, spec.rho_inf, spec.tolerance)
     weight = case.arm.m * case.arm.g

@@ -178,3 +178,15 @@ def test_a_straight_start_in_an_inclined_pose_starts_there(name):
     linear = fem.solve(case, n_elements=8, dt=1e-3)
     assert np.array_equal(exact.t, linear.t) and abs(exact.tip_w[0]) < 1e-12 and abs(exact.tip_v[0]) < 1e-12
     assert errors(linear, exact)["tip"] < 1e-2
+
+
+def test_a_run_too_long_for_memory_is_refused_before_its_grid_is_built(monkeypatch):
+    """dt = 1e-9 on case 5 is 1.2e10 steps: refused as the linear solvers refuse it (naming dt),
+    not a MemoryError from building the grid of times first."""
+    from flexarm.multibody import solver
+
+    def grid(*args):
+        raise AssertionError("the grid was built before the cost was checked")
+    monkeypatch.setattr(solver, "grid", grid)
+    with pytest.raises(ParameterError, match="dt.*fits in memory"):
+        multibody.solve("case5", dt=1e-9)
