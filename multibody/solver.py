@@ -75,7 +75,7 @@ def run(spec, progress=False, every=1):
     ss = settings(exu, spec.rho_inf, spec.tolerance)
     weight = case.arm.m * case.arm.g
     times, tips, masses = [], [], []
-    state = dict(grid=Grid(motion, segments[0][1]), count=0, static=False)
+    state = dict(grid=Grid(motion, segments[0][1]), count=0, static=False, t=0.0)   # t: the last step's end
     state["element"] = model.element(float(state["grid"].s[0]))[0]
 
     def record(t, s):
@@ -90,7 +90,8 @@ def run(spec, progress=False, every=1):
         k = None if state["static"] else grid.step(t)
         if not k:
             return True
-        record(float(grid.t[k - 1]), float(grid.s[k - 1]))
+        state["t"] = float(grid.t[k - 1])
+        record(state["t"], float(grid.s[k - 1]))
         model.clamp(grid.offset[k])
         state["element"] = model.place(state["element"], float(grid.s[k]), weight)
         bar.update()
@@ -101,14 +102,14 @@ def run(spec, progress=False, every=1):
         model.clamp(state["grid"].offset[0])      # the t = 0 pose
         if case.start == "static":               # equilibrium there, at rest
             state["static"] = True                 # (its load steps are not the run's steps)
-            _solve(exu.SolveStatic, model.mbs, ss, 0.0)
+            _solve(exu.SolveStatic, model.mbs, ss, state)
             state["static"] = False
         for h, t in segments:
-            state["grid"] = Grid(motion, t)
+            state["grid"], state["t"] = Grid(motion, t), float(t[0])
             ti = ss.timeIntegration
             ti.startTime, ti.endTime, ti.numberOfSteps = float(t[0]), float(t[-1]), len(t) - 1
             _solve(lambda *a, **k: exu.SolveDynamic(*a, solverType=exu.DynamicSolverType.GeneralizedAlpha, **k),
-                   model.mbs, ss, times[-1] if times else 0.0)
+                   model.mbs, ss, state)
         state["count"] = 0                      # the end is always kept
         record(float(case.t_end), float(state["grid"].s[-1]))
     t = np.array(times)
@@ -121,8 +122,9 @@ def run(spec, progress=False, every=1):
     return response
 
 
-def _solve(solver, mbs, ss, t):
-    """Run an Exudyn solver; its failure raised as a NonFiniteError at about time t (s)."""
+def _solve(solver, mbs, ss, state):
+    """Run an Exudyn solver; its failure raised as a NonFiniteError after the last step that
+    ended, at ``state['t']`` (s)."""
     exu = exudyn()
     try:
         ok = solver(mbs, ss, updateInitialValues=True)
@@ -131,6 +133,7 @@ def _solve(solver, mbs, ss, t):
     else:
         why = "its Newton iteration did not converge"
     if not ok:
+        t = state["t"]
         raise NonFiniteError(t, f"Exudyn's solver failed after t = {t:.6g} s ({why}): a smaller dt, or a motion "
                                 "within the model's range")
 

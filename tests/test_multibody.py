@@ -190,3 +190,15 @@ def test_a_run_too_long_for_memory_is_refused_before_its_grid_is_built(monkeypat
     monkeypatch.setattr(solver, "grid", grid)
     with pytest.raises(ParameterError, match="dt.*fits in memory"):
         multibody.solve("case5", dt=1e-9)
+
+
+@pytest.mark.parametrize("every", [1, 60])
+def test_a_failed_newton_iteration_says_when_whatever_is_kept(every):
+    """A rate of 300 rad/s stepped in at t = 0.1 s: Exudyn's Newton iteration fails there, and the
+    error says so, not the time of the last kept sample (0.06 s with every=60) nor of the last
+    sample before the failing segment began."""
+    from flexarm.arm import NonFiniteError
+    case = Case("huge", PAPER_ARM, segments([(0.1, {}), (0.3, {"alpha": ("rate", 300.0)})]), 0.3)
+    with pytest.raises(NonFiniteError) as failed:
+        multibody.solve(case, n_elements=4, dt=1e-3, every=every)
+    assert 0.1 <= failed.value.t < 0.3 and f"after t = {failed.value.t:.6g} s" in str(failed.value)
