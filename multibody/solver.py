@@ -1,6 +1,8 @@
 """multibody.run and multibody.solve: a case run in the geometrically exact model (Exudyn)."""
 
 import contextlib
+import signal
+import threading
 from types import SimpleNamespace
 
 import numpy as np
@@ -61,6 +63,25 @@ def _quiet(exu):
         exu.config.printToConsole = before
 
 
+@contextlib.contextmanager
+def _interruptible(state):
+    """Ctrl-C during the run only noted (``state['interrupted']``), for the pre-step function to
+    stop Exudyn's loop and :func:`_solve` to raise the KeyboardInterrupt: raised inside the
+    pre-step function, Exudyn would turn it into its own ModelError. Python's default handler only,
+    in the main thread (elsewhere no signal arrives)."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: state.__setitem__("interrupted", True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if state.get("interrupted"):
+        raise KeyboardInterrupt
+
+
 def run(spec, progress=False, every=1):
     """Run an exudyn :class:`~flexarm.arm.RunSpec` (see :func:`solve`)."""
     if spec.solver != "exudyn":
@@ -86,6 +107,8 @@ def run(spec, progress=False, every=1):
         state["count"] += 1
 
     def prestep(mbs, t):                        # t: the coming step's end; the state: the last one's
+        if state.get("interrupted"):            # Ctrl-C: stop Exudyn's loop
+            return False
         grid = state["grid"]
         k = None if state["static"] else grid.step(t)
         if not k:
@@ -98,7 +121,7 @@ def run(spec, progress=False, every=1):
         return True
 
     model.mbs.SetPreStepUserFunction(prestep)
-    with _quiet(exu), tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
+    with _interruptible(state), _quiet(exu), tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
         model.clamp(state["grid"].offset[0])      # the t = 0 pose
         if case.start == "static":               # equilibrium there, at rest
             state["static"] = True                 # (its load steps are not the run's steps)
@@ -132,6 +155,8 @@ def _solve(solver, mbs, ss, state):
         ok, why = False, str(error)
     else:
         why = "its Newton iteration did not converge"
+    if state.get("interrupted"):               # Ctrl-C (:func:`_interruptible`)
+        raise KeyboardInterrupt
     if not ok:
         t = state["t"]
         raise NonFiniteError(t, f"Exudyn's solver failed after t = {t:.6g} s ({why}): a smaller dt, or a motion "

@@ -202,3 +202,20 @@ def test_a_failed_newton_iteration_says_when_whatever_is_kept(every):
     with pytest.raises(NonFiniteError) as failed:
         multibody.solve(case, n_elements=4, dt=1e-3, every=every)
     assert 0.1 <= failed.value.t < 0.3 and f"after t = {failed.value.t:.6g} s" in str(failed.value)
+
+
+def test_ctrl_c_during_a_run_is_a_keyboard_interrupt():
+    """Ctrl-C (a real SIGINT, mostly landing while Exudyn's C++ loop runs) stops the run as a
+    KeyboardInterrupt, which the command line reports in one line with exit 130; Python raising
+    it inside the pre-step function made it Exudyn's ModelError, a traceback and exit 1."""
+    import os
+    import signal
+    import threading
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            multibody.solve(replace(cases.get("case5"), t_end=12.0), n_elements=16, dt=2.5e-4)
+    finally:
+        timer.cancel()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
