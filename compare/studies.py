@@ -65,7 +65,8 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
         ``modes``, fem for ``mesh``, either for ``dt``).
     study : {'modes', 'mesh', 'dt'}
     values : sequence, optional
-        The values of n_modes, n_elements or dt, coarse to fine (:data:`STUDIES` has the defaults;
+        The values of n_modes, n_elements or dt, coarse to fine (:data:`STUDIES` has the defaults,
+        those up to half the solver's limit for modes and mesh: exudyn's mesh goes to 64;
         with central difference, the default time steps past its limit, :func:`stable_dt`, are
         left out, and a given one is refused).
     reference : int or float, optional
@@ -94,7 +95,9 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
     given = values is not None
     if solvers is not None and base.solver not in solvers:
         raise ParameterError("base.solver", base.solver, f"{' or '.join(solvers)} for the {study} study")
-    values = list(defaults if values is None else values)
+    high = SOLVERS[base.solver][2]
+    # the default counts within the solver's range, with room for the reference at twice the finest
+    values = list([v for v in defaults if study == "dt" or 2 * v <= high] if values is None else values)
     if study == "dt" and base.scheme().explicit:
         limit = stable_dt(base)
         if any(v > limit for v in values):
@@ -104,7 +107,7 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
             values = [v for v in values if v <= limit]
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
-    reference = default_reference(values, SOLVERS[base.solver][2]) if reference is None else reference
+    reference = default_reference(values, high) if reference is None else reference
     specs = [replace(base, **{name: v}) for v in values]
     ref = replace(base, **{name: reference})
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []

@@ -219,3 +219,19 @@ def test_ctrl_c_during_a_run_is_a_keyboard_interrupt():
     finally:
         timer.cancel()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_the_default_mesh_study_of_the_exact_model_stays_in_its_range(monkeypatch):
+    """flexarm converge case5 --study mesh --solver exudyn (docs/multibody.md) refused its own
+    default values ("--elements = 256 is invalid"): they are the fem's. The exact model's go to
+    64 elements, its reference 128, its limit."""
+    from flexarm.compare import studies
+    asked = []
+
+    def sweep(specs, **options):
+        asked.extend(specs)
+        raise RuntimeError("stop")
+    monkeypatch.setattr(studies, "sweep", sweep)
+    with pytest.raises(RuntimeError, match="stop"):
+        studies.convergence(RunSpec("case5", "exudyn", dt=1e-3), "mesh")
+    assert [s.n_elements for s in asked[:8]] == [2, 4, 8, 16, 32, 64, 128, 128]
