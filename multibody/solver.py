@@ -121,7 +121,8 @@ def run(spec, progress=False, every=1):
         return True
 
     model.mbs.SetPreStepUserFunction(prestep)
-    with _interruptible(state), _quiet(exu), tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
+    bar = tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False)
+    with _interruptible(state), _quiet(exu), bar:
         model.clamp(state["grid"].offset[0])      # the t = 0 pose
         if case.start == "static":               # equilibrium there, at rest
             state["static"] = True                 # (its load steps are not the run's steps)

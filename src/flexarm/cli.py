@@ -405,8 +405,8 @@ def parser():
     s = sub.add_parser("converge", help="mode-count, mesh or time-step convergence of a case's tip deflection")
     s.add_argument("case", help="a registered case or a .toml case file")
     s.add_argument("--study", choices=("modes", "mesh", "dt"), required=True)
-    s.add_argument("--values", help="comma-separated, coarse to fine (default: modes 1..16, mesh 2..256 (exudyn 2..64), "
-                   "dt 4e-3..1.25e-4)")
+    s.add_argument("--values", help="comma-separated, coarse to fine (default: modes 1..16, mesh 2..256 "
+                   "(exudyn 2..64), dt 4e-3..1.25e-4)")
     s.add_argument("--reference", help="the reference's value (default: twice the finest count, or half the finest dt)")
     s.add_argument("--solver", choices=("modal", "fem", "exudyn"),
                    help="for --study dt (default modal) and mesh (fem, the default, or exudyn)")
