@@ -130,6 +130,10 @@ class RunSpec:
         if self.solver == "exudyn" and self.formulation != Formulation():
             raise ParameterError("formulation", str(self.formulation), "consistent with solver exudyn (a geometrically "
                                  "exact model of the physics; it has no paper variant)")
+        arm = self.case.arm
+        if self.solver == "exudyn" and arm.EI_y != arm.EI_z:
+            raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", "I_y = I_z with solver exudyn "
+                                 "(its ANCF cable has one bending stiffness)")
         if self.integrator == "generalized-alpha":        # checked by the scheme itself
             set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:

@@ -235,3 +235,12 @@ def test_the_default_mesh_study_of_the_exact_model_stays_in_its_range(monkeypatc
     with pytest.raises(RuntimeError, match="stop"):
         studies.convergence(RunSpec("case5", "exudyn", dt=1e-3), "mesh")
     assert [s.n_elements for s in asked[:8]] == [2, 4, 8, 16, 32, 64, 128, 128]
+
+
+def test_the_spec_refuses_an_arm_with_two_bending_stiffnesses():
+    """I_y != I_z is refused when the RunSpec is built, like every other input the exact model
+    does not model, not when the run starts (in a sweep, in a worker, after other runs)."""
+    case = Case("x", replace(PAPER_ARM, I_y=2e-8), segments([(1.0, {})]), 1.0)
+    with pytest.raises(ParameterError, match="I_y = I_z with solver exudyn"):
+        RunSpec(case, "exudyn", dt=0.1)
+    RunSpec(case, "fem", dt=0.1)
