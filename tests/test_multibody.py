@@ -244,3 +244,14 @@ def test_the_spec_refuses_an_arm_with_two_bending_stiffnesses():
     with pytest.raises(ParameterError, match="I_y = I_z with solver exudyn"):
         RunSpec(case, "exudyn", dt=0.1)
     RunSpec(case, "fem", dt=0.1)
+
+
+def test_a_large_deflection_is_no_warning_in_the_exact_model():
+    """The small-deflection warning is the linear models': the exact model describes a tip sag
+    of 59 % of L (200 kg at the tip) and says nothing of it; the dt warning stays."""
+    import warnings
+    case = resting(replace(PAPER_ARM, m=200.0), PAPER_ARM.L, t_end=0.01, start="static")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = multibody.solve(case, n_elements=8, dt=1e-3)
+    assert -r.tip_w[0] > 0.5 * PAPER_ARM.L
