@@ -35,7 +35,8 @@ SOLVERS = {"modal": ("n_modes", 8, MAX_MODES, "the modes are verified to round-o
                       "nothing measurable")}
 #: Per solver: its own options, their defaults and ranges.
 SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": (1.0, 1e-3, 1e3, "the last/first element length; 1 is uniform")},
-                  "exudyn": {"tolerance": (1e-10, 1e-14, 1e-4, "Newton's tolerance on the increment, relative")}}
+                  "exudyn": {"tolerance": (1e-10, 1e-14, 1e-8, "Newton's tolerance on the increment, relative; "
+                                           "a looser one moves case 5's tip by more than 1e-5 of its peak")}}
 #: Per solver: its default integrator and the others it runs. Exudyn's is its own
 #: generalized-alpha (index-3 constraints); it models the consistent physics only.
 SOLVER_INTEGRATORS = {"modal": ("newmark",) + INTEGRATORS, "fem": ("newmark",) + INTEGRATORS,
@@ -130,6 +131,10 @@ class RunSpec:
         if self.solver == "exudyn" and self.formulation != Formulation():
             raise ParameterError("formulation", str(self.formulation), "consistent with solver exudyn (a geometrically "
                                  "exact model of the physics; it has no paper variant)")
+        arm = self.case.arm
+        if self.solver == "exudyn" and arm.EI_y != arm.EI_z:
+            raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", "I_y = I_z with solver exudyn "
+                                 "(its ANCF cable has one bending stiffness)")
         if self.integrator == "generalized-alpha":        # checked by the scheme itself
             set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:

@@ -1,6 +1,8 @@
 """multibody.run and multibody.solve: a case run in the geometrically exact model (Exudyn)."""
 
 import contextlib
+import signal
+import threading
 from types import SimpleNamespace
 
 import numpy as np
@@ -61,6 +63,25 @@ def _quiet(exu):
         exu.config.printToConsole = before
 
 
+@contextlib.contextmanager
+def _interruptible(state):
+    """Ctrl-C during the run only noted (``state['interrupted']``), for the pre-step function to
+    stop Exudyn's loop and :func:`_solve` to raise the KeyboardInterrupt: raised inside the
+    pre-step function, Exudyn would turn it into its own ModelError. Python's default handler only,
+    in the main thread (elsewhere no signal arrives)."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: state.__setitem__("interrupted", True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if state.get("interrupted"):
+        raise KeyboardInterrupt
+
+
 def run(spec, progress=False, every=1):
     """Run an exudyn :class:`~flexarm.arm.RunSpec` (see :func:`solve`)."""
     if spec.solver != "exudyn":
@@ -69,13 +90,13 @@ def run(spec, progress=False, every=1):
     exu, case = exudyn(), spec.case
     motion = case.motion
     min_steps = [(a, b, RAMP_STEPS) for a, b in motion.ramp_intervals]       # the linear solvers' grid
-    steps = check_cost(spec, SimpleNamespace(breaks=motion.breaks, min_steps=min_steps), every)
+    steps = check_cost(spec, SimpleNamespace(breaks=motion.breaks, min_steps=min_steps), every)   # before the grid
     segments = grid(case.t_end, spec.dt, motion.breaks, min_steps)
     model = build(case, spec.n_elements, spec.moving)
     ss = settings(exu, spec.rho_inf, spec.tolerance)
     weight = case.arm.m * case.arm.g
     times, tips, masses = [], [], []
-    state = dict(grid=Grid(motion, segments[0][1]), count=0, static=False)
+    state = dict(grid=Grid(motion, segments[0][1]), count=0, static=False, t=0.0)   # t: the last step's end
     state["element"] = model.element(float(state["grid"].s[0]))[0]
 
     def record(t, s):
@@ -86,29 +107,33 @@ def run(spec, progress=False, every=1):
         state["count"] += 1
 
     def prestep(mbs, t):                        # t: the coming step's end; the state: the last one's
+        if state.get("interrupted"):            # Ctrl-C: stop Exudyn's loop
+            return False
         grid = state["grid"]
         k = None if state["static"] else grid.step(t)
         if not k:
             return True
-        record(float(grid.t[k - 1]), float(grid.s[k - 1]))
+        state["t"] = float(grid.t[k - 1])
+        record(state["t"], float(grid.s[k - 1]))
         model.clamp(grid.offset[k])
         state["element"] = model.place(state["element"], float(grid.s[k]), weight)
         bar.update()
         return True
 
     model.mbs.SetPreStepUserFunction(prestep)
-    with _quiet(exu), tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
+    bar = tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False)
+    with _interruptible(state), _quiet(exu), bar:
         model.clamp(state["grid"].offset[0])      # the t = 0 pose
         if case.start == "static":               # equilibrium there, at rest
             state["static"] = True                 # (its load steps are not the run's steps)
-            _solve(exu.SolveStatic, model.mbs, ss, 0.0)
+            _solve(exu.SolveStatic, model.mbs, ss, state)
             state["static"] = False
         for h, t in segments:
-            state["grid"] = Grid(motion, t)
+            state["grid"], state["t"] = Grid(motion, t), float(t[0])
             ti = ss.timeIntegration
             ti.startTime, ti.endTime, ti.numberOfSteps = float(t[0]), float(t[-1]), len(t) - 1
             _solve(lambda *a, **k: exu.SolveDynamic(*a, solverType=exu.DynamicSolverType.GeneralizedAlpha, **k),
-                   model.mbs, ss, times[-1] if times else 0.0)
+                   model.mbs, ss, state)
         state["count"] = 0                      # the end is always kept
         record(float(case.t_end), float(state["grid"].s[-1]))
     t = np.array(times)
@@ -121,8 +146,9 @@ def run(spec, progress=False, every=1):
     return response
 
 
-def _solve(solver, mbs, ss, t):
-    """Run an Exudyn solver; its failure raised as a NonFiniteError at about time t (s)."""
+def _solve(solver, mbs, ss, state):
+    """Run an Exudyn solver; its failure raised as a NonFiniteError after the last step that
+    ended, at ``state['t']`` (s)."""
     exu = exudyn()
     try:
         ok = solver(mbs, ss, updateInitialValues=True)
@@ -130,7 +156,10 @@ def _solve(solver, mbs, ss, t):
         ok, why = False, str(error)
     else:
         why = "its Newton iteration did not converge"
+    if state.get("interrupted"):               # Ctrl-C (:func:`_interruptible`)
+        raise KeyboardInterrupt
     if not ok:
+        t = state["t"]
         raise NonFiniteError(t, f"Exudyn's solver failed after t = {t:.6g} s ({why}): a smaller dt, or a motion "
                                 "within the model's range")
 

@@ -166,3 +166,92 @@ def test_the_gap_and_origin_tables_are_the_measures_of_their_runs():
                  multibody.solve(exact.scaled(case, gravity=2.0), dt=5e-3, n_elements=4))
     assert o.v_abs.iloc[1] == g2["v_abs"]
     assert o.attrs["exponents"][("gravity", "v")] == pytest.approx(math.log2(o.v_abs.iloc[1] / o.v_abs.iloc[0]))
+
+
+@pytest.mark.parametrize("name", ["case4b", "case4c"])
+def test_a_straight_start_in_an_inclined_pose_starts_there(name):
+    """Cases 4b and 4c start straight at theta = pi/8 and pi/4: the arm is built in that pose, at
+    rest, and agrees with the FEM (the arm built along X, its slope clamped to the pose, was a
+    constraint violation at t = 0 that Exudyn's first step could not solve)."""
+    case = replace(cases.get(name, ramp=0.5), t_end=0.3)
+    exact = multibody.solve(case, n_elements=4, dt=1e-3)
+    linear = fem.solve(case, n_elements=8, dt=1e-3)
+    assert np.array_equal(exact.t, linear.t) and abs(exact.tip_w[0]) < 1e-12 and abs(exact.tip_v[0]) < 1e-12
+    assert errors(linear, exact)["tip"] < 1e-2
+
+
+def test_a_run_too_long_for_memory_is_refused_before_its_grid_is_built(monkeypatch):
+    """dt = 1e-9 on case 5 is 1.2e10 steps: refused as the linear solvers refuse it (naming dt),
+    not a MemoryError from building the grid of times first."""
+    from flexarm.multibody import solver
+
+    def grid(*args):
+        raise AssertionError("the grid was built before the cost was checked")
+    monkeypatch.setattr(solver, "grid", grid)
+    with pytest.raises(ParameterError, match="dt.*fits in memory"):
+        multibody.solve("case5", dt=1e-9)
+
+
+@pytest.mark.parametrize("every", [1, 60])
+def test_a_failed_newton_iteration_says_when_whatever_is_kept(every):
+    """A rate of 300 rad/s stepped in at t = 0.1 s: Exudyn's Newton iteration fails there, and the
+    error says so, not the time of the last kept sample (0.06 s with every=60) nor of the last
+    sample before the failing segment began."""
+    from flexarm.arm import NonFiniteError
+    case = Case("huge", PAPER_ARM, segments([(0.1, {}), (0.3, {"alpha": ("rate", 300.0)})]), 0.3)
+    with pytest.raises(NonFiniteError) as failed:
+        multibody.solve(case, n_elements=4, dt=1e-3, every=every)
+    assert 0.1 <= failed.value.t < 0.3 and f"after t = {failed.value.t:.6g} s" in str(failed.value)
+
+
+def test_ctrl_c_during_a_run_is_a_keyboard_interrupt():
+    """Ctrl-C (a real SIGINT, mostly landing while Exudyn's C++ loop runs) stops the run as a
+    KeyboardInterrupt, which the command line reports in one line with exit 130; Python raising
+    it inside the pre-step function made it Exudyn's ModelError, a traceback and exit 1."""
+    import os
+    import signal
+    import threading
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            multibody.solve(replace(cases.get("case5"), t_end=12.0), n_elements=16, dt=2.5e-4)
+    finally:
+        timer.cancel()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_the_default_mesh_study_of_the_exact_model_stays_in_its_range(monkeypatch):
+    """flexarm converge case5 --study mesh --solver exudyn (docs/multibody.md) refused its own
+    default values ("--elements = 256 is invalid"): they are the fem's. The exact model's go to
+    64 elements, its reference 128, its limit."""
+    from flexarm.compare import studies
+    asked = []
+
+    def sweep(specs, **options):
+        asked.extend(specs)
+        raise RuntimeError("stop")
+    monkeypatch.setattr(studies, "sweep", sweep)
+    with pytest.raises(RuntimeError, match="stop"):
+        studies.convergence(RunSpec("case5", "exudyn", dt=1e-3), "mesh")
+    assert [s.n_elements for s in asked[:8]] == [2, 4, 8, 16, 32, 64, 128, 128]
+
+
+def test_the_spec_refuses_an_arm_with_two_bending_stiffnesses():
+    """I_y != I_z is refused when the RunSpec is built, like every other input the exact model
+    does not model, not when the run starts (in a sweep, in a worker, after other runs)."""
+    case = Case("x", replace(PAPER_ARM, I_y=2e-8), segments([(1.0, {})]), 1.0)
+    with pytest.raises(ParameterError, match="I_y = I_z with solver exudyn"):
+        RunSpec(case, "exudyn", dt=0.1)
+    RunSpec(case, "fem", dt=0.1)
+
+
+def test_a_large_deflection_is_no_warning_in_the_exact_model():
+    """The small-deflection warning is the linear models': the exact model describes a tip sag
+    of 59 % of L (200 kg at the tip) and says nothing of it; the dt warning stays."""
+    import warnings
+    case = resting(replace(PAPER_ARM, m=200.0), PAPER_ARM.L, t_end=0.01, start="static")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = multibody.solve(case, n_elements=8, dt=1e-3)
+    assert -r.tip_w[0] > 0.5 * PAPER_ARM.L
