@@ -75,8 +75,7 @@ class Model:
 
     def element(self, s):
         """The element holding arc length ``s`` (m) and the local coordinate there: (e, x)."""
-        e = min(int(s // self.h), len(self.cables) - 1)
-        return e, s - e * self.h
+        return _element(s, self.h, len(self.cables))
 
     def place(self, e_old, s, weight):
         """Move the mass (or load) to arc length ``s`` (m) from element ``e_old``; return its element."""
@@ -98,6 +97,11 @@ class Model:
         e, x = self.element(s)
         return np.asarray(self.mbs.GetObjectOutputBody(self.cables[e], exu.OutputVariableType.Position,
                                                        localPosition=[x, 0.0, 0.0]))
+
+
+def _element(s, h, n):
+    e = min(int(s // h), n - 1)
+    return e, s - e * h
 
 
 def build(case, n_elements, moving):
@@ -144,7 +148,7 @@ def build(case, n_elements, moving):
             mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=c)),
                                              loadVector=[0.0, 0.0, -arm.g]))
     s0 = float(case.motion.evaluate(0.0).s[0])
-    e0, x0 = min(int(s0 // h), n_elements - 1), s0 - min(int(s0 // h), n_elements - 1) * h
+    e0, x0 = _element(s0, h, n_elements)
     points = [mbs.AddMarker(MarkerBodyPosition(bodyNumber=c, localPosition=[x0 if e == e0 else 0.0, 0, 0]))
               for e, c in enumerate(cables)]
     weight = arm.m * arm.g

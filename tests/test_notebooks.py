@@ -31,11 +31,11 @@ warnings.filterwarnings("ignore", message=r".*use of fork\(\) may lead to deadlo
 
 def _roots():
     import site, sysconfig, tempfile, matplotlib, flexarm
-    from flexarm import arm, compare, fem, modal, timestep
+    from flexarm import arm, compare, fem, modal, multibody, timestep
     paths = [os.getcwd(), os.environ["XDG_CACHE_HOME"], sys.prefix, sys.base_prefix, sys.exec_prefix,
              *sysconfig.get_paths().values(), *site.getsitepackages(), site.getusersitepackages(),
              matplotlib.get_cachedir(), matplotlib.get_configdir(), get_ipython().profile_dir.location,
-             *(os.path.dirname(m.__file__) for m in (flexarm, arm, compare, fem, modal, timestep))]
+             *(os.path.dirname(m.__file__) for m in (flexarm, arm, compare, fem, modal, multibody, timestep))]
     system = ["/dev", "/proc", "/sys", "/etc", "/usr/share", "/usr/lib", "/lib", "/run"]
     return tuple(os.path.realpath(p) + os.sep for p in paths + system)
 
