@@ -211,14 +211,16 @@ def test_ctrl_c_during_a_run_is_a_keyboard_interrupt():
     import os
     import signal
     import threading
-    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)   # as in a command line (a test
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))  # before may have left another)
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             multibody.solve(replace(cases.get("case5"), t_end=12.0), n_elements=16, dt=2.5e-4)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         timer.cancel()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, before)
 
 
 def test_the_default_mesh_study_of_the_exact_model_stays_in_its_range(monkeypatch):
