@@ -123,6 +123,35 @@ def convergence(df, fit=None):
     return fig
 
 
+def convergence_set(studies, title_=None):
+    """One study on several cases: the primary measure of each
+    :func:`flexarm.compare.studies.convergence` table against its parameter, log-log, one line
+    per case. ``studies`` is a list of (label, table); a label ending in ``ramped`` is drawn
+    dashed, in the colour of its case without the ramp."""
+    fig = Figure(figsize=(7, 4.8), layout="constrained")
+    ax = fig.subplots()
+    colours, xs = {}, set()
+    for label, df in studies:
+        name = df.columns[0]
+        case = label.removesuffix(" ramped")
+        colour = colours.setdefault(case, f"C{len(colours) % 10}")
+        x = df[name].to_numpy(float)
+        xs.update(x)
+        ax.loglog(x, df["tip"], color=colour, marker="o" if case == label else "s", ms=3.5, lw=1.2,
+                  ls="-" if case == label else "--", label=label)
+    study = studies[0][1].attrs.get("study", "dt")
+    xs = sorted(xs)
+    ax.set_xticks(xs, [f"{v:g}" for v in xs])
+    ax.set_xticks([], minor=True)
+    ax.set_xlabel({"modes": "modes per direction n", "mesh": "elements N", "dt": "dt (s)"}.get(study, name))
+    ax.set_ylabel("tip (v, w) error against the reference")
+    ax.grid(which="both", **GRID)
+    ax.legend(fontsize=7, framealpha=1.0, ncols=2)
+    if title_:
+        ax.set_title(title_, fontsize=9)
+    return fig
+
+
 def overlay(modal, fem):
     """Modal and FEM responses of one case overlaid (tip v and w), their difference below."""
     fig = Figure(figsize=(8, 6), layout="constrained")

@@ -44,6 +44,12 @@ FIGURES = {
     5: ([("case4a", "mass"), ("case4b", "mass"), ("case4c", "mass")], "case 4: constant azimuth rate, theta = 0, pi/8, pi/4"),
     6: ([("case5", "mass"), ("case5", "load")], "case 5: moving mass vs moving load"),
 }
+#: The paper's cases (1 to 5: every registered case but the Yau-Fung validation), each with its
+#: rate steps; and case 3, which combines the rotations of cases 1 and 2, also with 0.5 s ramps
+#: in place of its rate steps. Measured on all six cases with rate steps, their ramped variants
+#: behave alike (observed orders within 0.5 of case 3's, errors within a factor of 4), and the
+#: five others would take the report past five minutes.
+CONVERGENCE = tuple((name, None) for name in cases.names() if name != "yau-fung") + (("case3", 0.5),)
 LIBRARIES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "pandas", "tqdm", "numba")
 
 
@@ -62,13 +68,19 @@ class Plan:
     agreement : dict
         Keywords of :func:`~flexarm.compare.agreement.variants`.
     convergence : tuple of (case, ramp)
-        The cases of the mode, mesh and time-step studies.
+        The cases of the mode, mesh and time-step studies (:data:`CONVERGENCE`: every case of
+        the paper, 1 to 5, with its rate steps, and case 3 also with 0.5 s ramps).
     modes, mesh, dts : tuple
         The studies' values (mode and mesh studies at ``study_dt``; the time-step study with
         the default modes and with 2, whose highest frequency the steps resolve, so that
-        Newmark's asymptotic order shows).
+        Newmark's asymptotic order shows). The mesh study stops at 64 elements, against 128:
+        run to 128 against 256, on every case the step from 128 to 256 elements either no
+        longer fell (the round-off of 256 elements, docs/fem.md) or was dominated by the time
+        error left at matched dt (halving dt changed it by 40 % or more).
     settings_modes, settings_dts : tuple
-        The (n_modes, dt) tried for the cheapest settings of each accuracy.
+        The (n_modes, dt) tried for the cheapest settings of each accuracy, on every case of
+        ``convergence``. No 12 modes: tried on every case 1-5, they were never the cheapest for
+        1 % (4 or 6 modes were), and 0.1 % they reached only where 8 modes did too.
     defaults : tuple of str or None
         Cases whose default runs are checked against a converged reference (None: every one).
     reference_modes, reference_dt : int, float
@@ -84,14 +96,14 @@ class Plan:
     figures: tuple = tuple(FIGURES)
     figure_dt: float = DEFAULT_DT
     agreement: dict = field(default_factory=dict)
-    convergence: tuple = (("case3", None), ("case3", 0.5), ("case5", None))
+    convergence: tuple = CONVERGENCE
     study_dt: float = 1e-3
     modes: tuple = (1, 2, 3, 4, 6, 8, 12, 16)
     mode_reference: int = 24
-    mesh: tuple = (2, 4, 8, 16, 32, 64, 128)
-    mesh_reference: int = 256
+    mesh: tuple = (2, 4, 8, 16, 32, 64)
+    mesh_reference: int = 128
     dts: tuple = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4)
-    settings_modes: tuple = (4, 6, 8, 12)
+    settings_modes: tuple = (4, 6, 8)
     settings_dts: tuple = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
     defaults: tuple | None = None
     reference_modes: int = 16
@@ -223,8 +235,29 @@ def _figure_text(table):
 
 def _name(row):
     """A study's case as text, with ' ramped' if it has a ramp."""
-    ramp = row.ramp
-    return f"{row.case}{'' if ramp is None or ramp != ramp else ' ramped'}"
+    return _label(row.case, row.ramp)
+
+
+def _label(case, ramp):
+    return f"{case}{'' if ramp is None or ramp != ramp else ' ramped'}"
+
+
+def _studied(convergence):
+    """The convergence studies' cases in words: 'case1 and case3, with their rate steps; case5 (no
+    rate step); case3 also with 0.5 s ramps'."""
+    words = lambda v: v[0] if len(v) == 1 else ", ".join(v[:-1]) + " and " + v[-1]
+    sharp = [n for n, r in convergence if r is None]
+    steps = [n for n in sharp if cases.get(n).motion.rate_steps]
+    smooth = [n for n in sharp if n not in steps]
+    ramped = {}
+    for n, r in convergence:
+        if r is not None:
+            ramped.setdefault(r, []).append(n)
+    parts = [words(steps) + f", with {'their' if len(steps) > 1 else 'its'} rate steps"] if steps else []
+    parts += [words(smooth) + f" (no rate step{'s' if len(smooth) > 1 else ''})"] if smooth else []
+    parts += [f"{words(names)} {'also ' if set(names) <= set(sharp) else ''}with {r:g} s ramps"
+              for r, names in ramped.items()]
+    return "; ".join(parts)
 
 
 def _variants(df, keys=("case", "formulation", "moving", "start", "ramp")):
@@ -293,18 +326,32 @@ def _section_convergence(doc, plan, results, defaults):
              "at the same dt, so the time error, which both share, cancels; each study also reruns its finest "
              "value and its reference at dt/2 and reports how much that changes the finest error (`dt_sensitivity`). "
              "The time-step study runs the default 8 modes. `order` is observed from successive differences; the "
-             "reference's own error is estimated by Richardson's extrapolation from the last observed order.")
+             "reference's own error is estimated by Richardson's extrapolation from the last observed order. "
+             f"Each study runs on {_studied(plan.convergence)}; one figure per study draws the primary "
+             "measure of every case, and each case's table follows it.")
     rows = []
-    for (name, ramp, study, _), df in results:
-        label = f"{name}{'' if ramp is None else f' ramp {ramp:g} s'}"
-        file = f"converge_{name}{'' if ramp is None else '_ramped'}_{study}"
-        doc.heading(f"{label}: {study}", 3)
-        doc.figure(file, plots.convergence(df), f"{label}: {study} convergence of the tip deflection")
-        doc.table(file, df, [df.columns[0], "tip", "free", "v_rel", "w_rel", "difference", "order", "seconds"])
-        order, floor = _asymptotic(df)
-        rows.append(dict(case=name, ramp=ramp, study=study, finest=df[df.columns[0]].iloc[-1],
-                         finest_error=df["tip"].iloc[-1], order=order, floor_at=floor,
-                         reference_error=df.attrs["reference_error"], dt_sensitivity=df.attrs["dt_sensitivity"]))
+    for study, what in STUDY_NAMES.items():
+        done = [(name, ramp, df) for (name, ramp, kind, _), df in results if kind == study]
+        if not done:
+            continue
+        values = done[0][2].columns[0]
+        reference = (f"{plan.mesh_reference}" if study == "mesh" else f"{plan.mode_reference}" if study == "modes"
+                     else f"{min(plan.dts) / 2:g} s")
+        where = "every case studied" if len(done) > 1 else done[0][0]
+        dashed = "; dashed: with ramps" if any(r is not None for _, r, _ in done) else ""
+        doc.heading(what[0].upper() + what[1:], 3)
+        doc.figure(f"converge_{study}", plots.convergence_set([(_label(n, r), df) for n, r, df in done]),
+                   f"{what[0].upper() + what[1:]}: the tip deflection's error against the reference ({values} = "
+                   f"{reference}) on {where}{dashed}")
+        for name, ramp, df in done:
+            label = f"{name}{'' if ramp is None else f' ramp {ramp:g} s'}"
+            file = f"converge_{name}{'' if ramp is None else '_ramped'}_{study}"
+            doc.heading(f"{label}: {study}", 4)
+            doc.table(file, df, [values, "tip", "free", "v_rel", "w_rel", "difference", "order", "seconds"])
+            order, floor = _asymptotic(df)
+            rows.append(dict(case=name, ramp=ramp, study=study, finest=df[values].iloc[-1],
+                             finest_error=df["tip"].iloc[-1], order=order, floor_at=floor,
+                             reference_error=df.attrs["reference_error"], dt_sensitivity=df.attrs["dt_sensitivity"]))
     summary = pd.DataFrame(rows)
     doc.heading("Summary of the studies", 3)
     doc.table("convergence_summary", summary)
@@ -356,6 +403,12 @@ def _asymptotic(df):
     return float(np.median(window)) if window.size else math.nan, df.iloc[end, 0] if end < len(d) else math.nan
 
 
+def _span(values, form=".3g"):
+    """'1.2 to 2.3', or '1.2' if every value reads the same."""
+    low, high = format(min(values), form), format(max(values), form)
+    return low if low == high else f"{low} to {high}"
+
+
 def _convergence_text(summary):
     parts = []
     for study, what in STUDY_NAMES.items():
@@ -366,6 +419,13 @@ def _convergence_text(summary):
         parts.append(f"{what}: {orders}{expected}")
     text = ("Observed order (the median over the last three refinements before the differences stop "
             "falling), and the finest row's error: " + "; ".join(parts) + ".")
+    mesh = summary[summary.study == "mesh"]
+    if len(mesh) and mesh.order.max() < 0.9 * EXPECTED["mesh"]:
+        text += (f" No mesh study shows the order {EXPECTED['mesh']:g} of cubic Hermite elements under smooth loads "
+                 f"(observed {_span(mesh.order, '.2g')}): the moving mass is a point load, "
+                 "not a smooth one" + (", and where halving dt changes the finest error much (below), the time "
+                                       "error left at matched dt is mixed in" if
+                                       (mesh.dt_sensitivity > studies.DT_SENSITIVITY).any() else "") + ".")
     floors = summary[summary.floor_at.notna()]
     if len(floors):
         text += (" The differences stop falling at " + ", ".join(f"{_name(r)} "
@@ -381,7 +441,7 @@ def _convergence_text(summary):
                  "matched dt as much as the refinement.")
     two, eight = summary[summary.study == "dt-2-modes"], summary[summary.study == "dt"]
     if len(two) and len(eight):
-        span = lambda s: f"{s.order.min():.3g}" + ("" if s.order.min() == s.order.max() else f" to {s.order.max():.3g}")
+        span = lambda s: _span(s.order)
         if two.order.min() > 0.9 * EXPECTED["dt"] > eight.order.max():
             text += (f" With 2 modes the time step shows Newmark's order 2 (observed {span(two)}); with 8 modes it "
                      f"is {span(eight)} down to the finest dt: the higher modes, excited by the motion's breaks, are "

@@ -124,3 +124,26 @@ def test_the_text_describes_only_what_was_run(reports):
     summary = pd.read_csv(folder / "convergence_summary.csv")
     two, eight = (summary[summary.study == s].order for s in ("dt-2-modes", "dt"))
     assert ("shows Newmark's order 2" in index) == bool(two.min() > 1.8 > eight.max())   # claimed where measured
+
+
+def test_the_full_plan_studies_every_case_of_the_paper():
+    """The full report's convergence section is the whole set: every study on every case 1-5."""
+    from flexarm.arm import cases
+    plan = report.PLANS["full"]
+    paper = set(cases.names()) - {"yau-fung"}
+    assert {n for n, ramp in plan.convergence if ramp is None} == paper
+    assert ("case3", 0.5) in plan.convergence
+    run = {(n, ramp, study) for n, ramp, study, _ in report._convergence_studies(plan)}
+    assert run == {(n, ramp, s) for n, ramp in plan.convergence for s in ("modes", "mesh", "dt", "dt-2-modes")}
+    # each study's reference is finer than its values (the stated errors are against it)
+    assert plan.mode_reference > max(plan.modes) and plan.mesh_reference > max(plan.mesh)
+    text = report._studied(plan.convergence)
+    assert all(n in text for n in paper) and "case3 also with 0.5 s ramps" in text and "case5 (no rate step)" in text
+
+
+def test_the_convergence_section_draws_one_figure_per_study(reports):
+    folder, first, *_ = reports
+    index = (folder / "index.md").read_text()
+    for study in ("modes", "mesh", "dt", "dt-2-modes"):
+        assert f"](converge_{study}.png)" in index and (folder / f"converge_case5_{study}.csv").stat().st_size
+    assert "Each study runs on case5 (no rate step)" in index
