@@ -8,7 +8,7 @@ from . import cases
 from .cases import Case
 from .errors import ParameterError, checked, integer_in, one_of
 from .formulation import Formulation
-from .system import MOVING
+from .system import MOVING, check_order
 
 #: Mode shapes and their integrals are verified to round-off up to this many modes.
 MAX_MODES = 40
@@ -87,6 +87,17 @@ class RunSpec:
         Generalized-alpha's spectral radius at infinite frequency, in [0, 1] (default 0.9);
         only with that integrator.
     moving : {'mass', 'load'}
+    order : {1, 2, 3}, optional
+        The order in the deflections (modal and fem; default 1, the linear equations): 2 adds the
+        axial force of the first-order accelerations and the rotating frame's effects of the
+        foreshortening, 3 the stiffening of the sagged arm (docs/theory.md section 8). Orders 2
+        and 3 need the consistent formulation and newmark or generalized-alpha; 3 also I_y = I_z.
+    axial_inertia : bool, optional
+        The moving mass's axial inertia compresses [0, s] (term A; modal and fem). Default: on
+        at order >= 2, off at 1.
+    fixed_point : bool, optional
+        At order >= 2, iterate each step on the terms beyond first order instead of evaluating
+        them once at the predictor (modal and fem; default False).
 
     Examples
     --------
@@ -108,6 +119,9 @@ class RunSpec:
     integrator: str | None = None
     rho_inf: float | None = None
     moving: str = "mass"
+    order: int | None = None
+    axial_inertia: bool | None = None
+    fixed_point: bool | None = None
 
     def __post_init__(self):
         set_ = lambda name, value: object.__setattr__(self, name, value)
@@ -140,6 +154,28 @@ class RunSpec:
         elif self.rho_inf is not None:
             raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
         one_of("moving", self.moving, MOVING)
+        self._order()
+
+    def _order(self):
+        """The order and its options: checked and resolved (linear solvers), or unset (exudyn)."""
+        set_ = lambda name, value: object.__setattr__(self, name, value)
+        if self.solver == "exudyn":
+            for name in ("order", "axial_inertia", "fixed_point"):
+                if getattr(self, name) is not None:
+                    raise ParameterError(name, getattr(self, name), "unset with solver exudyn (a geometrically "
+                                         "exact model: every order is in it)")
+            return
+        set_("order", check_order(1 if self.order is None else self.order, self.formulation, self.case.arm))
+        for name, default in (("axial_inertia", self.order >= 2), ("fixed_point", False)):
+            value = default if getattr(self, name) is None else getattr(self, name)
+            if not isinstance(value, bool):
+                raise ParameterError(name, value, "True or False")
+            set_(name, value)
+        if self.order >= 2 and self.integrator == "central-difference":
+            raise ParameterError("integrator", self.integrator, f"newmark or generalized-alpha at order {self.order} "
+                                 "(the terms beyond first order are lagged on an implicit step's predictor)")
+        if self.fixed_point and self.order == 1:
+            raise ParameterError("fixed_point", True, "False at order 1 (it iterates the terms beyond first order)")
 
     def _own(self, name, default, check):
         """Field ``name``, an option of this solver: checked, or its default."""

@@ -11,15 +11,42 @@ import numpy as np
 
 from ..timestep import frozen
 from ..timestep.driver import System, grid
-from .errors import checked, one_of
+from .errors import NonFiniteError, ParameterError, checked, integer_in, one_of
 from .formulation import Formulation
 
 MOVING = ("mass", "load")
+#: The order in the deflections kept in the equations (docs/theory.md section 8): 1, the
+#: linear equations of section 3; 2, plus the axial force of the first-order accelerations
+#: (P) and the rotating frame's effects of the foreshortening (Y); 3, plus the stiffening of
+#: the sagged arm (C1 curvature, C2 the axial force on the foreshortening, C3 the axial force
+#: of the foreshortening's own accelerations).
+ORDERS = (1, 2, 3)
+#: The terms beyond first order, by name; an order keeps those of :func:`terms_of`.
+TERMS = ("P", "Y", "C1", "C2", "C3")
+#: The third-order static start iterates z <- -K^-1 (F + C(z)) to this relative change.
+STATIC_TOL, STATIC_PASSES = 1e-13, 100
+
+
+def terms_of(order):
+    """The names of :data:`TERMS` that ``order`` keeps: () for 1, (P, Y) for 2, all for 3."""
+    return TERMS[:{1: 0, 2: 2, 3: 5}[order]]
 #: Steps across each cosine ramp at least, whatever dt: its acceleration is a half sine, which
 #: one step across the ramp does not see at all. Measured on case3, 5 modes, Newmark, dt = 1e-3,
 #: ramps of 1 and 10 ms, against 256 steps: 16 steps 2.8e-3, 32 steps 7e-4 of the peak tip
 #: deflection (second order), so 32 keeps a ramp's own error under 0.1 %.
 RAMP_STEPS = 32
+
+
+def check_order(order, formulation, arm):
+    """``order`` checked against :data:`ORDERS`, the formulation and the arm: the int, or ParameterError."""
+    order = integer_in("order", order, 1, 3, "the order in the deflections kept in the equations")
+    if order >= 2 and formulation != Formulation():
+        raise ParameterError("order", order, f"1 with formulation {formulation} (the terms beyond first order "
+                             "extend the consistent physics; the paper's model is first order)")
+    if order == 3 and arm.EI_y != arm.EI_z:
+        raise ParameterError("order", order, f"at most 2 with I_y = {arm.I_y:g} != I_z = {arm.I_z:g} (the third "
+                             "order's curvature term assumes one bending stiffness; otherwise torsion enters)")
+    return order
 
 
 class ArmSystem(System):
@@ -32,6 +59,12 @@ class ArmSystem(System):
         See :meth:`Formulation.parse`.
     moving : {'mass', 'load'}
         The moving mass, or its weight alone (a moving load).
+    order : {1, 2, 3}
+        The order in the deflections (:data:`ORDERS`); 2 and 3 need the consistent formulation,
+        3 also EI_y = EI_z.
+    axial_inertia : bool, optional
+        Term A: the moving mass's axial inertia ``m s''`` compresses [0, s] (the mass tied to the
+        material point) instead of reacting at the root. Default: on at order >= 2, off at 1.
 
     Attributes
     ----------
@@ -44,10 +77,14 @@ class ArmSystem(System):
     resolution = ""
     limit_scaling = ""
 
-    def __init__(self, case, formulation="consistent", moving="mass"):
+    def __init__(self, case, formulation="consistent", moving="mass", order=1, axial_inertia=None, fixed_point=False):
         self.case = case
         self.formulation = Formulation.parse(formulation)
         self.moving = one_of("moving", moving, MOVING)
+        self.order = check_order(order, self.formulation, case.arm)
+        self.axial_inertia = self.order >= 2 if axial_inertia is None else bool(axial_inertia)
+        self.terms = terms_of(self.order)
+        self.lagged, self.fixed_point = self.order >= 2, bool(fixed_point)
         self.breaks = case.motion.breaks
         self.jump_times = tuple(case.motion.rate_steps) if self.formulation.E6 else ()
         self.min_steps = tuple((a, b, RAMP_STEPS) for a, b in case.motion.ramp_intervals)
@@ -61,6 +98,23 @@ class ArmSystem(System):
         (:meth:`velocity_jump` relies on it).
         """
         raise NotImplementedError
+
+    def nonlinear(self, kin):
+        """The terms beyond first order (docs/theory.md 8.3-8.4) for the kinematics ``kin`` of
+        nt times, or None at order 1.
+
+        Returns
+        -------
+        force : callable or None
+            ``force(i, x, v, a) -> Q (n_dof,)``: the generalized force of :attr:`terms` at time
+            i of ``kin`` for the state x, v, a (n_dof,) each, on the side of F (the equations
+            are ``M a + C v + K x + F + Q = 0``); ``a`` enters only through C3.
+        """
+        return None
+
+    def extra(self, t, left):
+        """:meth:`nonlinear` at times t (the driver's view)."""
+        return self.nonlinear(self.case.motion.evaluate(t, left))
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass (m) for displacements X (nt, n_dof) at times t
@@ -82,15 +136,34 @@ class ArmSystem(System):
         kin = self.case.motion.evaluate([t]).at_rest()
         with_step = self.coefficients(kin.replace(dds=np.array([d_s]), ddalpha=np.array([d_alpha]),
                                                   ddtheta=np.array([d_theta])))
+        step_kin = kin.replace(dds=np.array([d_s]), ddalpha=np.array([d_alpha]), ddtheta=np.array([d_theta]))
+        with_step = self.coefficients(step_kin)
         at_rest = self.coefficients(kin)
-        x = np.asarray(x, float)[None, :, None]
-        impulse = with_step.residual(x) - at_rest.residual(x)
-        return -with_step.factorize(1.0, 0.0, 0.0)(impulse)[0, :, 0]
+        x = np.asarray(x, float)
+        impulse = (with_step.residual(x[None, :, None]) - at_rest.residual(x[None, :, None]))[0, :, 0]
+        if self.order >= 2:     # Q is linear in the accelerations too, its factors depend on x alone (8.5 step 4)
+            zero = np.zeros_like(x)
+            impulse = impulse + self.nonlinear(step_kin)(0, x, zero, zero) - self.nonlinear(kin)(0, x, zero, zero)
+        return -with_step.factorize(1.0, 0.0, 0.0)(impulse[None, :, None])[0, :, 0]
 
     def static_state(self, t=0.0):
-        """Static equilibrium under gravity at the pose of time t, all rates zero: K x = -F."""
-        ops = self.coefficients(self.case.motion.evaluate([t]).at_rest())
-        return ops.factorize(0.0, 0.0, 1.0)(-ops.force(1.0))[0, :, 0]
+        """Static equilibrium under gravity at the pose of time t, all rates zero: K x = -F; at
+        order 3, K x + F + C(x) = 0 by the fixed point x <- -K^-1 (F + C(x)) from the linear sag
+        (docs/theory.md 8.5 step 1; at rest the second-order terms vanish)."""
+        kin = self.case.motion.evaluate([t]).at_rest()
+        ops = self.coefficients(kin)
+        solve, F = ops.factorize(0.0, 0.0, 1.0), ops.force(1.0)[0, :, 0]
+        x = solve(-F[None, :, None])[0, :, 0]
+        if self.order < 3:
+            return x
+        force, zero = self.nonlinear(kin), np.zeros_like(x)
+        for _ in range(STATIC_PASSES):
+            x_new = solve(-(F + force(0, x, zero, zero))[None, :, None])[0, :, 0]
+            change, x = np.max(np.abs(x_new - x)), x_new
+            if change <= STATIC_TOL * np.max(np.abs(x)):
+                return x
+        raise NonFiniteError(t, f"the third-order static start did not converge in {STATIC_PASSES} passes "
+                             f"(last change {change:.3g} m): the sag is too large for the model")
 
     def initial_state(self):
         """(x0, v0) for the case's ``start``: straight (the paper's) or static, at rest."""

@@ -14,7 +14,8 @@ from .system import FemSystem
 
 def system(spec):
     """The :class:`FemSystem` of a fem RunSpec."""
-    return FemSystem(spec.case, spec.n_elements, spec.formulation, spec.moving, spec.grading)
+    return FemSystem(spec.case, spec.n_elements, spec.formulation, spec.moving, spec.grading, order=spec.order,
+                     axial_inertia=spec.axial_inertia, fixed_point=spec.fixed_point)
 
 
 class FieldRecorder:

@@ -17,14 +17,15 @@ class FemSystem(ArmSystem):
     """A case on a Hermite mesh of ``n_elements`` (graded by ``grading``, see :class:`Mesh`).
 
     The unknowns x (n_dof,) are (v, w, v', w') node by node, the clamped root's removed
-    (:mod:`flexarm.fem.layout`).
+    (:mod:`flexarm.fem.layout`). ``order``, ``axial_inertia``, ``fixed_point``: as
+    :class:`~flexarm.arm.system.ArmSystem`.
     """
 
     kernel = "direct"       # of the numpy kernels, banded solves step by step (flexarm.timestep.driver)
     limit_scaling = "like the element size squared, h^2"
 
-    def __init__(self, case, n_elements=32, formulation="consistent", moving="mass", grading=1.0):
-        super().__init__(case, formulation, moving)
+    def __init__(self, case, n_elements=32, formulation="consistent", moving="mass", grading=1.0, **order):
+        super().__init__(case, formulation, moving, **order)
         self.mesh = Mesh(case.arm.L, n_elements, grading)
         self.n_dof = self.mesh.n
         self.resolution = f"{self.mesh.n_elements} elements"
@@ -37,7 +38,7 @@ class FemSystem(ArmSystem):
 
     def weak_form(self, kin):
         """The :class:`~flexarm.fem.terms.WeakForm` of the case for kinematics ``kin``."""
-        return weak_form(kin, self.case.arm, self.formulation, self.moving, self.case.beam_weight)
+        return weak_form(kin, self.case.arm, self.formulation, self.moving, self.case.beam_weight, self.axial_inertia)
 
     @cached_property
     def _loads(self):

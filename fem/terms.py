@@ -82,7 +82,7 @@ class WeakForm:
     point_loads: list
 
 
-def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
+def weak_form(kin, arm, formulation, moving="mass", beam_weight=True, axial_inertia=False):
     """The weak form's terms at the kinematics of nt times.
 
     Parameters
@@ -95,6 +95,8 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
         The moving mass, or its weight without its inertia.
     beam_weight : bool
         False drops every rho A g term.
+    axial_inertia : bool
+        Term A (docs/theory.md 8.2): the mass's axial inertia m s'' compresses [0, s].
 
     Returns
     -------
@@ -149,5 +151,5 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True):
                    PointLoad(N, 1, m_i * (rigid_w * s - 2 * wy * ds) + m_g * g * C)]
     if not formulation.E1:
         point_loads += [PointLoad(N1, 0, m_i * s * ds * dalpha * C), PointLoad(N1, 1, -m_i * s * ds * dtheta)]
-    axial_to_s = m_i * Wa2 * s - m_g * g * S
+    axial_to_s = m_i * Wa2 * s - m_g * g * S - (m_i * dds if axial_inertia else 0.0)
     return WeakForm(distributed, axial_to_s, point, loads, point_loads)

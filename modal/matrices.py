@@ -37,13 +37,13 @@ def outer(a, b):
     return a[:, :, None] * b[:, None, :]
 
 
-def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=True):
+def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=True, axial_inertia=False):
     """The :class:`Blocks` for kinematics ``kin`` (arrays (nt,)).
 
     basis, integrals: a basis and its :func:`~flexarm.modal.basis.integrals`; arm: the Arm;
     formulation: a :class:`flexarm.arm.Formulation`; moving: "mass", or "load" (the mass's
     weight without its inertia, docs/theory.md 3.4); beam_weight: False drops every rho A g
-    term (3.5).
+    term (3.5); axial_inertia: term A (8.2), the mass's axial inertia m s'' compresses [0, s].
     """
     col = lambda a: np.asarray(a, float)[:, None, None]          # (nt,) -> (nt, 1, 1)
     vec = lambda a: np.asarray(a, float)[:, None]                 # (nt,) -> (nt, 1)
@@ -64,7 +64,7 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
     # Axial force, tension positive (Eq. 9; E4 picks its centripetal factor)
     Wa2 = dth**2 + da**2 * (Cs**2 if formulation.E4 else 1.0)
     G_Fx = (col(rA * Wa2) * integrals.G2 - col(rA * g_b * S) * integrals.G1
-            + col(m_i * Wa2 * s - m_g * g * S) * partial_gram(basis, s))
+            + col(m_i * Wa2 * s - m_g * g * S - (m_i * dds if axial_inertia else 0.0)) * partial_gram(basis, s))
 
     if formulation.E1:       # d/dt phi(s(t)) = s' phi'(s): Coriolis and centripetal terms of a moving mass
         Cv = col(2.0 * m_i * ds) * ff1

@@ -8,7 +8,8 @@ from .system import ModalSystem
 
 def system(spec):
     """The :class:`ModalSystem` of a modal RunSpec."""
-    return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving)
+    return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving, order=spec.order,
+                       axial_inertia=spec.axial_inertia, fixed_point=spec.fixed_point)
 
 
 def run(spec, kernel="auto", progress=False, every=1):

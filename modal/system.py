@@ -11,13 +11,14 @@ from .matrices import blocks, paired_ops
 class ModalSystem(ArmSystem):
     """The assumed-mode system of paper Eqs. 23-24 for a case (v = phi p, w = phi q).
 
-    basis: any basis (:mod:`flexarm.modal.basis`) in place of ``n_modes`` cantilever modes.
+    basis: any basis (:mod:`flexarm.modal.basis`) in place of ``n_modes`` cantilever modes;
+    ``order``, ``axial_inertia``, ``fixed_point``: as :class:`~flexarm.arm.system.ArmSystem`.
     """
 
     limit_scaling = "as modes are added, like 1/n^2"
 
-    def __init__(self, case, n_modes=5, formulation="consistent", moving="mass", basis=None):
-        super().__init__(case, formulation, moving)
+    def __init__(self, case, n_modes=5, formulation="consistent", moving="mass", basis=None, **order):
+        super().__init__(case, formulation, moving, **order)
         if basis is None:
             basis = CantileverModes(resolution("modal", n_modes), case.arm.L)
         self.basis = basis
@@ -29,7 +30,7 @@ class ModalSystem(ArmSystem):
     def blocks(self, kin):
         """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``."""
         return blocks(self.basis, self.integrals, self.case.arm, kin, self.formulation,
-                      self.moving, self.case.beam_weight)
+                      self.moving, self.case.beam_weight, self.axial_inertia)
 
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns)."""

@@ -25,7 +25,12 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from .errors import NonFiniteError, ParameterError
+from .operators import Operators
+from .schemes import alpha_predict, newmark_correct, newmark_predict
 
+#: The lagged step's fixed point (:attr:`System.fixed_point`) stops when the correction is at most
+#: this fraction of the largest displacement, or fails after FIXED_POINT_PASSES passes.
+FIXED_POINT_TOL, FIXED_POINT_PASSES = 1e-10, 50
 CHUNK_BYTES = 32e6      # the direct and compiled kernels evaluate about this much of coefficients at a time
 TRANSITION_UP_TO = 24   # unknowns: kernel "numpy" takes the transition kernel up to here, else direct
 KERNELS = ("compiled", "transition", "direct")
@@ -54,6 +59,13 @@ class System:
     kernel : {'transition', 'direct'} or None
         The numpy kernel that kernel "auto" takes when :data:`KERNEL_VARIABLE` is "numpy"; None chooses
         by size (transition up to :data:`TRANSITION_UP_TO` unknowns).
+    lagged : bool
+        True if the equations carry a force of the state, ``M x'' + C x' + K x + F + Q(x, x', x'') = 0``
+        (:meth:`extra`): each step then adds Q at the step's predictor to F (:func:`lagged_step`),
+        in the direct kernel.
+    fixed_point : bool
+        With ``lagged``: re-evaluate Q at the corrected state and re-solve until the step's
+        correction is at most :data:`FIXED_POINT_TOL` of the largest displacement.
     """
 
     n_dof: int
@@ -61,6 +73,8 @@ class System:
     jump_times = ()
     min_steps = ()
     kernel = None
+    lagged = False
+    fixed_point = False
 
     @property
     def step_bytes(self):
@@ -77,6 +91,11 @@ class System:
 
     def velocity_jump(self, t, x):
         """The jump of the velocity (n_dof,) at a time of ``jump_times``, displacement x (n_dof,)."""
+        raise NotImplementedError
+
+    def extra(self, t, left):
+        """With :attr:`lagged`, for times t (nt,) (``left`` as in :meth:`operators`): a callable
+        ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each."""
         raise NotImplementedError
 
 
@@ -195,6 +214,11 @@ def _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, eve
 
 def resolve(kernel, system):
     """The kernel that ``kernel`` ('auto' or one of :data:`KERNELS`) names for a system."""
+    if system.lagged:                       # a force of the state, evaluated each step in Python
+        if kernel not in ("auto", "direct"):
+            raise ParameterError("kernel", kernel, "auto or direct for equations with terms beyond first order "
+                                 "(their force of the state is evaluated step by step)")
+        return "direct"
     if kernel == "auto":
         kernel = os.environ.get(KERNEL_VARIABLE) or "compiled"
         if kernel == "numpy":
@@ -230,6 +254,10 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled":
                 state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1])
+            elif system.lagged:
+                force = system.extra(t[k], left[k])
+                state, X = _run_direct(scheme, ops, h, state, step=lambda o, h, state, i: lagged_step(
+                    scheme, o, h, state, lambda x, v, a: force(i, x, v, a), system.fixed_point, t[k[i]]))
             else:
                 state, X = _run_direct(scheme, ops, h, state)
         if not np.isfinite(X).all():
@@ -285,17 +313,64 @@ def _run_transition(scheme, ops, h, state, n, d, sub=1024, check=256):
     return tuple(_col(last[j * n:(j + 1) * n]) for j in range(scheme.n_state)), Z[1:, :n]
 
 
-def _run_direct(scheme, ops, h, state, check=64):
+def _run_direct(scheme, ops, h, state, check=64, step=None):
     """The direct kernel on a chunk of nt steps: the scheme on each time's operators
-    (:meth:`Operators.at`). Returns the final state and the displacements (nt, n), NaN after
-    a non-finite one (checked every ``check`` steps)."""
+    (:meth:`Operators.at`), or ``step(ops_i, h, state, i)``. Returns the final state and the
+    displacements (nt, n), NaN after a non-finite one (checked every ``check`` steps)."""
     X = np.full((len(ops), state[0].shape[1]), np.nan)
     for i in range(len(ops)):
-        state = scheme.step(ops.at(i), h, state, 1.0)
+        state = scheme.step(ops.at(i), h, state, 1.0) if step is None else step(ops.at(i), h, state, i)
         X[i] = state[0][0, :, 0]
         if i % check == check - 1 and not np.isfinite(X[i]).all():
             break                                    # stop: the caller reports the first bad step
     return state, X
+
+
+class Forced:
+    """Operators with a force Q (n,) added to F: what a step sees of ``M a + C v + K x + F + Q = 0``."""
+
+    def __init__(self, ops, Q):
+        self.ops, self.Q = ops, np.asarray(Q, float)[None, :, None]
+
+    def __getattr__(self, name):
+        return getattr(self.ops, name)
+
+    def force(self, w):
+        return self.ops.force(w) + self.Q * w
+
+    residual = Operators.residual
+
+
+def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None):
+    """One step of a Newmark-family scheme with the state-dependent force Q = ``force(x, v, a)``
+    (docs/theory.md 8.5).
+
+    Q is evaluated once, at the step's predictor with a_{n+1} := a_n (the state the scheme's
+    update gives for an unchanged acceleration, so within O(h^3) of the step's end), and the
+    step is solved with Q added to F: one solve with the linear step's matrix. ``fixed_point``:
+    then re-evaluate Q at the corrected state and re-solve until the correction is at most
+    :data:`FIXED_POINT_TOL` of the largest displacement (``t``, the step's end, names a failure).
+    """
+    if scheme.family != "newmark":
+        raise ParameterError("integrator", scheme.name, "newmark or generalized-alpha for equations with terms "
+                             "beyond first order (their force is lagged on the implicit step's predictor)")
+    x, v, a = state[:3]
+    b, g, c = scheme.beta, scheme.gamma, scheme.c
+    if scheme.n_state == 3:
+        x_pred, v_pred = newmark_predict(x, v, a, h, b, g)
+    else:
+        x_pred, v_pred, _ = alpha_predict(x, v, a, state[3], h, b, g, scheme.alpha_m, scheme.alpha_f)
+    guess = newmark_correct(x_pred, v_pred, a, h, b, g, c) + (a,)
+    new = scheme.step(Forced(ops, force(*(y[0, :, 0] for y in guess))), h, state, 1.0)
+    if not fixed_point:
+        return new
+    for _ in range(FIXED_POINT_PASSES):
+        again = scheme.step(Forced(ops, force(*(y[0, :, 0] for y in new[:3]))), h, state, 1.0)
+        change, new = np.max(np.abs(again[0] - new[0])), again
+        if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
+            return new
+    raise NonFiniteError(t, f"the fixed point of the step did not converge in {FIXED_POINT_PASSES} passes "
+                         f"(last correction {change:.3g})")
 
 
 def _run_compiled(scheme, ops, h, state, t):
