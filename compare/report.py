@@ -47,7 +47,7 @@ FIGURES = {
 #: The paper's cases (1 to 5: every registered case but the Yau-Fung validation), each with its
 #: rate steps; and case 3, which combines the rotations of cases 1 and 2, also with 0.5 s ramps
 #: in place of its rate steps. Measured on all six cases with rate steps, their ramped variants
-#: behave alike (observed orders within 0.5 of case 3's, errors within a factor of 4), and the
+#: behave alike (observed orders within 0.5 of case 3's, errors within a factor of 2), and the
 #: five others would take the report past five minutes.
 CONVERGENCE = tuple((name, None) for name in cases.names() if name != "yau-fung") + (("case3", 0.5),)
 LIBRARIES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "pandas", "tqdm", "numba")
