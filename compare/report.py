@@ -93,7 +93,9 @@ class Plan:
         as it runs them, ``origin`` (case, ramp) for :func:`~flexarm.compare.exact.origin`,
         ``settings`` (the exact model's n_elements and dt), and its own convergence on case 5:
         ``mesh`` (elements, coarse to the reference) at ``mesh_dt`` and ``dts`` (to the
-        reference).
+        reference); ``orders``, the orders study of section 7 (:func:`~flexarm.compare.exact.orders`):
+        its (case, ramp) ``cases`` with the arm ``weights``, ``gravities``, ``orders`` and the exact
+        model's ``settings``, or None.
     findings : dict
         The discretization of the paper's findings' runs (keywords of RunSpec; default
         :data:`~flexarm.compare.errata.RUN`).
@@ -119,7 +121,10 @@ class Plan:
     findings: dict = field(default_factory=lambda: dict(errata.RUN))
     exact: dict = field(default_factory=lambda: dict(smooth=exact.SMOOTH, rough=exact.ROUGH, origin=("case5", None),
                                                      settings=exact.EXACT, linear=exact.LINEAR, mesh=(4, 8, 16),
-                                                     mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4)))
+                                                     mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4),
+                                                     orders=dict(cases=exact.ORDER_CASES, weights=(False, True),
+                                                                 gravities=(1.0, 2.0), orders=(1, 2, 3),
+                                                                 settings=exact.ORDER_EXACT)))
 
 
 PLANS = {
@@ -131,7 +136,9 @@ PLANS = {
                   errata=dict(names=["case5"], starts=("straight",)), findings=dict(errata.RUN, n_modes=5, dt=2e-3),
                   exact=dict(smooth=(("case5", None),), rough=(), origin=None, settings=dict(n_elements=8, dt=1e-3),
                              linear={"modal": dict(n_modes=8, dt=1e-3), "fem": dict(n_elements=16, dt=1e-3)},
-                             mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3))),
+                             mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3),
+                             orders=dict(cases=(("case5", None),), weights=(True,), gravities=(1.0,), orders=(1, 2, 3),
+                                         settings=dict(n_elements=8, dt=1e-3)))),
 }
 
 
@@ -552,7 +559,7 @@ def _section_findings(doc, df):
     doc.table("findings", df, ["finding", "formulation", "start", "holds", "values"])
 
 
-def _section_limits(doc, impact, warned):
+def _section_limits(doc, impact, warned, plan=None, exact_results=None):
     doc.heading("7. Limits of the model")
     presets = impact[impact.switch == "all"]
     rows = []
@@ -592,10 +599,57 @@ def _section_limits(doc, impact, warned):
                         + ("less: the impulses of the idealized motion, not the motion itself, set the peak."
                            if a > 2 * b else "less."))
     doc.text(" ".join(text))
+    _section_orders(doc, plan, exact_results)
     if warned:
         doc.text(f"The runs of this report raised {len(warned)} distinct warnings of the model's range "
                  "(each names its run):")
         doc.table("model_warnings", pd.DataFrame({"warning": warned}))
+
+
+def _section_orders(doc, plan, exact_results):
+    """Section 7's orders study: the linear model at orders 1-3 against the exact one."""
+    if plan is None or not plan.exact.get("orders"):
+        return
+    o = plan.exact["orders"]
+    doc.heading("Beyond first order", 3)
+    if exact_results is None:
+        doc.text("Not run: Exudyn is not installed (`pip install \"flexarm[exudyn]\"` adds it).")
+        return
+    df = exact_results[1 + bool(plan.exact["rough"]) + bool(plan.exact["origin"])]
+    n, dt = o["settings"]["n_elements"], o["settings"]["dt"]
+    doc.text("The gap of section 6 with the arm's weight grows like g and like the turning: it is the product of the "
+             "static sag and the motion, which the first-order equations leave out. `order = 2` adds those terms "
+             "(the axial force of the first-order accelerations, the rotating frame's effects of the foreshortening, "
+             "and the mass's axial inertia on the arm up to it), `order = 3` the sagged arm's own stiffening "
+             f"(docs/theory.md section 8). Each against the exact model ({n} elements, dt = {dt:g} s), static start, "
+             "the linear solvers at section 6's settings; `gravity` scales g in both models; `v_rel`, `w_rel` are "
+             "max |linear - exact| over the run relative to the exact run's peak.")
+    table = df.pivot_table(index=["case", "beam_weight", "gravity", "solver"], columns="order",
+                           values=["v_rel", "w_rel"]).sort_index()
+    table.columns = [f"{c} order {k}" for c, k in table.columns]
+    doc.table("orders", table.reset_index())
+    doc.text(_orders_text(df))
+
+
+def _orders_text(df):
+    """What the orders study shows, from its numbers."""
+    out = []
+    for (weight, g), rows in df.groupby(["beam_weight", "gravity"]):
+        worst = rows.groupby("order")[["v_rel", "w_rel"]].max().max(axis=1)
+        label = f"{'with' if weight else 'without'} the arm's weight" + (f", g x{g:g}" if g != 1.0 else "")
+        out.append(f"{label.capitalize()}, the largest gap is " + ", ".join(
+            f"{_pct(e)} at order {k}" for k, e in worst.items()) + ".")
+    both = df.pivot_table(index=["case", "beam_weight", "gravity", "order"], columns="solver", values="tip")
+    if {"modal", "fem"} <= set(both.columns):
+        out.append(f"Modal and FEM give the same gaps to {_pct(float((both.modal - both.fem).abs().max()))} of the "
+                   "peak (primary measure), at every order: the terms are the same in both discretizations.")
+    cost = df.groupby(["solver", "order"]).linear_ms.median()
+    for solver in cost.index.get_level_values(0).unique():
+        c = cost[solver]
+        if 1 in c and len(c) > 1:
+            out.append(f"A {solver} step costs " + ", ".join(f"{c[k] / c[1]:.2g}x at order {k}" for k in c.index
+                                                               if k != 1) + " that of order 1.")
+    return " ".join(out)
 
 
 def _has_exudyn():
@@ -616,6 +670,10 @@ def _exact_studies(plan):
         out.append(partial(exact.origin, cases.get(x["origin"][0], ramp=x["origin"][1], start="static"),
                            exact=settings, linear=linear["modal"]))
     case5 = cases.get("case5", start="static")
+    if x["orders"]:
+        o = x["orders"]
+        out.append(partial(exact.orders, exact.variants(o["cases"], o["weights"]), o["orders"], o["gravities"],
+                           exact=o["settings"], linear=linear))
     out += [partial(studies.convergence, RunSpec(case5, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
                     x["mesh"][-1], time_check=False),
             partial(studies.convergence, RunSpec(case5, "exudyn", n_elements=settings["n_elements"]), "dt",
@@ -632,6 +690,8 @@ def _section_exact(doc, plan, results):
     smooth, *rest = results
     rough = rest.pop(0) if x["rough"] else None
     origin = rest.pop(0) if x["origin"] else None
+    if x["orders"]:                                 # section 7's
+        rest.pop(0)
     mesh, dts = rest
     n, dt = x["settings"]["n_elements"], x["settings"]["dt"]
     doc.text("The modal and FEM solvers share one linear, small-deflection model; their agreement (section 2) "
@@ -795,7 +855,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         _section_errata(doc, impact)
         _section_findings(doc, found)
         _section_exact(doc, plan, exact_results)
-        _section_limits(doc, impact, warned)
+        _section_limits(doc, impact, warned, plan, exact_results)
         folder = doc.write(out)
     return dict(folder=folder, plan=plan, computed=computed, seconds=time.perf_counter() - start, stages=stage.times)
 

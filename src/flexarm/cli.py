@@ -84,7 +84,7 @@ def cmd_run(args):
     from .arm import RunSpec
     resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
     spec = RunSpec(case, args.solver, dt=args.dt, formulation=args.formulation, integrator=integrator,
-                   moving=args.moving, rho_inf=args.rho_inf, **resolution)
+                   moving=args.moving, rho_inf=args.rho_inf, **resolution, **_order(args))
     options = dict(progress=True, every=args.out_every)
     if args.solver == "fem" and (args.snapshots is not None or xdmf):
         options["snapshots"] = args.snapshots if args.snapshots is not None else 0.05
@@ -257,7 +257,7 @@ def cmd_converge(args):
         raise ParameterError("--modes" if args.modes is not None else "--elements", args.modes or args.elements,
                              f"unset with the {solver} solver")
     base = RunSpec(cases.get(args.case, args.ramp, args.start), solver, dt=args.dt, formulation=args.formulation,
-                   integrator=args.integrator, moving=args.moving, **resolution)
+                   integrator=args.integrator, moving=args.moving, **resolution, **_order(args))
     for value in (values or []) + ([] if reference is None else [reference]):   # checked before any run
         try:
             replace(base, **{name: value})
@@ -315,6 +315,23 @@ def cmd_reproduce(args):
           f"computed; {done['seconds']:.0f} s: {stages})")
 
 
+def _order(args):
+    """The RunSpec's order fields from --order, --axial-inertia and --fixed-point (unset: the
+    spec's defaults, and none at all for the exact model)."""
+    return {name: value for name, value in (("order", args.order), ("axial_inertia", args.axial_inertia),
+                                            ("fixed_point", args.fixed_point or None)) if value is not None}
+
+
+def _add_order_flags(s):
+    s.add_argument("--order", type=int, help="the order in the deflections: 1 (the linear equations, default), "
+                   "2 (the axial force of the accelerations and the foreshortening's inertia) or 3 (and the "
+                   "sagged arm's stiffening); 2 and 3 need the consistent formulation (modal, fem)")
+    s.add_argument("--axial-inertia", action=argparse.BooleanOptionalAction, default=None,
+                   help="the moving mass's axial inertia compresses the arm up to it (default: on at order >= 2)")
+    s.add_argument("--fixed-point", action="store_true",
+                   help="at order >= 2, iterate each step on the terms beyond first order instead of lagging them")
+
+
 def _add_sweep_flags(s, out="write the whole table as CSV"):
     s.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     s.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (e.g. tcp://host:8786; flexarm[dask])")
@@ -358,6 +375,7 @@ def parser():
                    help="straight (the paper's) or static (the sag under gravity); default: the case's")
     s.add_argument("--beam-weight", action=argparse.BooleanOptionalAction, default=None,
                    help="the arm's own weight (--no-beam-weight: a weightless arm, the mass keeps its weight)")
+    _add_order_flags(s)
     s.add_argument("--out", help="write the response as CSV")
     s.add_argument("--out-every", type=int, default=1, metavar="K",
                    help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
@@ -418,6 +436,7 @@ def parser():
     s.add_argument("--moving", choices=("mass", "load"), default="mass")
     s.add_argument("--ramp", type=float, metavar="TAU", help="the case's rate steps as cosine ramps of TAU s")
     s.add_argument("--start", choices=cases.STARTS, help="default: the case's")
+    _add_order_flags(s)
     s.add_argument("--plot", help="draw the errors against the parameter, log-log")
     _add_sweep_flags(s)
     s.set_defaults(func=cmd_converge)
