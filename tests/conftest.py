@@ -33,6 +33,18 @@ def resting(arm, s0, t_end=1.0, **options):
     return Case("resting", arm, segments([(t_end, {"s": ("rate", 0.0)})], (s0, 0.0, 0.0)), t_end, **options)
 
 
+def elastica_tip(P, q, EI, L):
+    """The tip of an inextensible cantilever (elastica) under a tip load P and a uniform load q
+    (N/m), both along -Z: its drop and its reach (m), from the BVP EI phi'' = -(P + q (L - s)) cos phi."""
+    from scipy.integrate import quad, solve_bvp
+    rhs = lambda s, y: np.vstack([y[1], -(P + q * (L - s)) * np.cos(y[0]) / EI])
+    s = np.linspace(0.0, L, 201)
+    sol = solve_bvp(rhs, lambda a, b: np.array([a[0], b[1]]), s, np.zeros((2, s.size)), tol=1e-12, max_nodes=10**5)
+    assert sol.success
+    along = lambda f: quad(lambda x: f(sol.sol(x)[0]), 0.0, L, epsabs=1e-15, epsrel=1e-13)[0]
+    return along(np.sin), along(np.cos)
+
+
 def random_kinematics(rng, s):
     """Kinematics at len(s) times with the mass at s and random rates and accelerations."""
     from flexarm.arm.motion import Kinematics

@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.integrate import quad, solve_bvp
 
 import flexarm
 from flexarm import fem, multibody
@@ -17,20 +16,9 @@ from flexarm.arm.motion import segments
 from flexarm.compare.measures import errors
 from flexarm.timestep import driver
 
-from conftest import resting
+from conftest import elastica_tip, resting
 
 exudyn = pytest.importorskip("exudyn")
-
-
-def elastica_tip(P, q, EI, L):
-    """The tip of an inextensible cantilever (elastica) under a tip load P and a uniform load q
-    (N/m), both along -Z: its drop and its reach (m), from the BVP EI phi'' = -(P + q (L - s)) cos phi."""
-    rhs = lambda s, y: np.vstack([y[1], -(P + q * (L - s)) * np.cos(y[0]) / EI])
-    s = np.linspace(0.0, L, 201)
-    sol = solve_bvp(rhs, lambda a, b: np.array([a[0], b[1]]), s, np.zeros((2, s.size)), tol=1e-12, max_nodes=10**5)
-    assert sol.success
-    along = lambda f: quad(lambda x: f(sol.sol(x)[0]), 0.0, L, epsabs=1e-15, epsrel=1e-13)[0]
-    return along(np.sin), along(np.cos)
 
 
 @pytest.mark.parametrize("beam_weight", [True, False])

@@ -7,9 +7,16 @@ import numpy as np
 import pytest
 
 import flexarm
-from flexarm.arm import ParameterError, RunSpec, cases
+from flexarm.arm import PAPER_ARM, ParameterError, RunSpec, cases
 from flexarm.arm.system import TERMS, terms_of
 from flexarm.timestep import driver
+
+from conftest import elastica_tip, resting
+
+
+#: Measured: ...
+STATIC_SAG = None
+ORDER_AGREEMENT = None
 
 
 @pytest.mark.parametrize("fields, named", [
@@ -69,3 +76,33 @@ def test_axial_inertia_changes_only_where_the_mass_accelerates(solver):
     short = replace(cases.get("case1"), t_end=2.0)
     a, b = (flexarm.run(RunSpec(short, solver, dt=2e-3, **res, axial_inertia=f)) for f in (False, True))
     assert np.max(np.abs(a.tip_w - b.tip_w)) <= 1e-12 * np.max(np.abs(a.tip_w))
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_modal_and_fem_agree_beyond_first_order(order):
+    """The two discretizations of the terms beyond first order are independent transcriptions of
+    docs/theory.md 8.3: on case 5 (static start, cut to 4 s) their difference at order 2 and 3
+    stays at the first-order solvers' own, far below what the terms change."""
+    case = replace(cases.get("case5", start="static"), t_end=4.0)
+    run = lambda solver, o, **res: flexarm.run(RunSpec(case, solver, dt=5e-4, order=o, **res))
+    (m1, f1), (m, f) = [(run("modal", o, n_modes=10), run("fem", o, n_elements=32)) for o in (1, order)]
+    tip = lambda r: np.column_stack([r.tip_v, r.tip_w])
+    change = np.max(np.abs(tip(m) - tip(m1)))
+    assert change > 1e-5 * np.max(np.abs(tip(m1)))                       # the terms do something
+    linear_gap = np.max(np.abs(tip(m1) - tip(f1)))
+    assert np.max(np.abs(tip(m) - tip(f))) < ORDER_AGREEMENT * linear_gap + 1e-3 * change
+
+
+@pytest.mark.parametrize("solver, res", [("modal", dict(n_modes=10)), ("fem", dict(n_elements=32))])
+@pytest.mark.parametrize("s0", [0.0, PAPER_ARM.L])
+def test_the_third_order_static_sag_is_the_elastica(solver, res, s0):
+    """The static start at order 3 solves K z + F + C(z) = 0 (docs/theory.md 8.5): the sag of the
+    inextensible arm to third order. Against the elastica (scipy's BVP, independent of both), the
+    arm's weight and the mass at the root (case 5's pose) or at the tip: the linear sag is
+    too deep by a term of the slope squared, the third-order one is not."""
+    a = PAPER_ARM
+    case = resting(a, s0, t_end=2e-3, start="static")
+    drop, _ = elastica_tip(a.m * a.g if s0 == a.L else 0.0, a.rho_A * a.g, a.EI_y, a.L)
+    linear, third = (-flexarm.run(RunSpec(case, solver, dt=1e-3, order=o, **res)).tip_w[0] for o in (1, 3))
+    assert linear / drop - 1 > 1e-4                                       # the slope squared
+    assert abs(third / drop - 1) < STATIC_SAG
