@@ -1,8 +1,8 @@
 """The paper's assumed-mode method: cantilever modes, the matrices of Eqs. 23-24, the
 central-difference scheme and its stability analysis."""
 
-from . import basis, matrices, stability
+from . import basis, higher_order, matrices, stability
 from .solver import frequencies, run, solve
 from .system import ModalSystem
 
-__all__ = ["solve", "run", "frequencies", "ModalSystem", "basis", "matrices", "stability"]
+__all__ = ["solve", "run", "frequencies", "ModalSystem", "basis", "higher_order", "matrices", "stability"]

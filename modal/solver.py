@@ -21,7 +21,7 @@ def run(spec, kernel="auto", progress=False, every=1):
 
 
 def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, kernel="auto", progress=False, every=1):
+          rho_inf=None, kernel="auto", progress=False, every=1, order=1, axial_inertia=None, fixed_point=False):
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -45,6 +45,21 @@ def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consist
         Show a progress bar (stderr) once the run has taken 2 s.
     every : int
         Keep every ``every``-th step in the Response (memory shrinks by that factor).
+    order : {1, 2, 3}
+        The order in the deflections kept in the equations (docs/theory.md section 8): 1, the
+        linear equations of section 3; 2 adds the axial force of the first-order accelerations
+        (P) and the rotating frame's effects of the foreshortening (Y); 3 also the stiffening of
+        the sagged arm (C1-C3) and starts from the static sag of those equations. Orders 2 and
+        3 need the consistent formulation and newmark or generalized-alpha (the new terms are
+        evaluated each step at the predictor, :mod:`flexarm.modal.higher_order`, so the run
+        takes the direct kernel); 3 needs I_y = I_z.
+    axial_inertia : bool, optional
+        Term A: the moving mass's axial inertia m s'' compresses [0, s]. Default: on at
+        order >= 2, off at 1.
+    fixed_point : bool
+        At order >= 2, iterate each step on the new terms to convergence instead of evaluating
+        them once at the predictor (about twice the cost; the lag's error is far below the
+        model's, docs/theory.md 8.5).
 
     Returns
     -------
@@ -59,9 +74,13 @@ def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consist
     ((1201,), 'modal', 3)
     >>> bool(abs(r.tip_w).max() < 0.1)          # metres, on a 2 m arm
     True
+    >>> r2 = modal.solve("case5", n_modes=3, dt=1e-2, order=2)
+    >>> r2.params.order, r2.params.axial_inertia
+    (2, True)
     """
     spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
-                   rho_inf=rho_inf, moving=moving)
+                   rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
+                   fixed_point=fixed_point)
     return run(spec, kernel, progress, every)
 
 

@@ -1,9 +1,12 @@
 """A case discretized by n cantilever modes per direction: x = [p; q], 2n unknowns."""
 
+from functools import cached_property
+
 import numpy as np
 
 from ..arm.spec import resolution
 from ..arm.system import ArmSystem
+from . import higher_order
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
 
@@ -35,6 +38,16 @@ class ModalSystem(ArmSystem):
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns)."""
         return paired_ops(self.blocks(kin))
+
+    @cached_property
+    def tables(self):
+        """The basis integrals of the terms beyond first order (:func:`~flexarm.modal.higher_order.tables`)."""
+        return higher_order.tables(self.basis)
+
+    def nonlinear(self, kin):
+        """The terms beyond first order (docs/theory.md 8.3-8.4) at the nt times of ``kin``: None
+        at order 1, else ``force(i, x, v, a) -> Q (n_dof,)`` (:func:`~flexarm.modal.higher_order.stepper`)."""
+        return higher_order.stepper(self, kin) if self.terms else None
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass for displacements X (nt, 2n): (nt, 4)."""
