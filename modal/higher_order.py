@@ -99,7 +99,8 @@ def kinematics(system, kin, terms=None, parts=PARTS):
     arm, basis = system.case.arm, system.basis
     S, Cs = np.sin(kin.theta), np.cos(kin.theta)
     da, dda, dth, ddth = kin.dalpha, kin.ddalpha, kin.dtheta, kin.ddtheta
-    k = dict(wx=-da * S, wy=-dth, wz=-da * Cs,                  # docs/theory.md 8: omega and omega' (wx' enters no term)
+    # docs/theory.md 8: omega and omega' (wx' enters no term)
+    k = dict(wx=-da * S, wy=-dth, wz=-da * Cs,
              dwy=-ddth, dwz=-dda * Cs + da * dth * S, Wa2=dth**2 + da**2 * Cs**2, S=S, s=kin.s, ds=kin.ds, dds=kin.dds)
     k = {name: np.asarray(value, float)[:, None] for name, value in k.items()}     # (nt, 1): broadcast on n
     inertia = "mass" in parts and system.moving == "mass"
@@ -187,7 +188,7 @@ def _forces(system, k, X, V, A, terms, parts):
             Q[:, :, 1] += m_i * (-2.0 * wy * Du + (wx * wz - dwy) * us) * f
 
     if beam and ("C1" in terms or "C2" in terms):
-        S1 = tab.d1 @ z                                                   # slopes v', w' at the rule's points (nt, nq, 2)
+        S1 = tab.d1 @ z                                                   # v', w' at the rule's points (nt, nq, 2)
     if "C1" in terms and beam:   # docs/theory.md 8.4: EI (v'v'' + w'w'')(v'' dv' + v' dv'' + w'' dw' + w' dw'')
         S2 = tab.d2 @ z
         c = arm.EI_z * tab.w[:, None] * np.sum(S1 * S2, axis=2, keepdims=True)
@@ -212,7 +213,8 @@ def _forces(system, k, X, V, A, terms, parts):
         if beam:
             # N2_beam(x) = rho A int_x^L E dxi with E(xi) = int_0^xi (v' v_tt' + w' w_tt' + v_t'^2 + w_t'^2
             # - Wa^2 a / 2) = sum_kl W_kl G_kl(xi): Q = rho A (int_0^L E G dxi) z
-            W = Z[:, :, :4] @ np.swapaxes(Z[:, :, [4, 5, 2, 3]], 1, 2) - 0.5 * Wa2[..., None] * (z @ np.swapaxes(z, 1, 2))
+            W = (Z[:, :, :4] @ np.swapaxes(Z[:, :, [4, 5, 2, 3]], 1, 2)
+                 - 0.5 * Wa2[..., None] * (z @ np.swapaxes(z, 1, 2)))
             G2 = tab.G.reshape(len(tab.G), -1)
             E = W.reshape(len(W), -1) @ G2.T                              # (nt, nq)
             Q += rA * ((E * tab.w) @ G2).reshape(-1, n, n) @ z

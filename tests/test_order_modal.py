@@ -97,7 +97,8 @@ def continuum(system, kin, x, v, a, order=12):
     m = arm.m if system.moving == "mass" else 0.0
     k = {f.name: float(getattr(kin, f.name)[0]) for f in dataclasses.fields(kin)}
     s, ds, dds, L = k["s"], k["ds"], k["dds"], arm.L
-    S, Cs, da, dda, dth, ddth = np.sin(k["theta"]), np.cos(k["theta"]), k["dalpha"], k["ddalpha"], k["dtheta"], k["ddtheta"]
+    S, Cs = np.sin(k["theta"]), np.cos(k["theta"])
+    da, dda, dth, ddth = k["dalpha"], k["ddalpha"], k["dtheta"], k["ddtheta"]
     wx, wy, wz = -da * S, -dth, -da * Cs
     dwy, dwz = -ddth, -dda * Cs + da * dth * S
     Wa2 = wy**2 + wz**2
@@ -140,7 +141,8 @@ def continuum(system, kin, x, v, a, order=12):
         ("C1", "beam"): gl(lambda X: pair(lambda Y: kk(Y) * V2(Y), lambda Y: kk(Y) * W2(Y), 1)(X)
                            + pair(lambda Y: kk(Y) * V1(Y), lambda Y: kk(Y) * W1(Y), 2)(X), 0.0, L),
         ("C1", "mass"): np.zeros(2 * n),
-        ("C2", "beam"): gl(pair(lambda X: 0.5 * N0(X) * aa(X) * V1(X), lambda X: 0.5 * N0(X) * aa(X) * W1(X), 1), 0.0, L),
+        ("C2", "beam"): gl(pair(lambda X: 0.5 * N0(X) * aa(X) * V1(X), lambda X: 0.5 * N0(X) * aa(X) * W1(X), 1),
+                           0.0, L),
         ("C2", "mass"): 0.5 * N0m * gl(pair(lambda X: aa(X) * V1(X), lambda X: aa(X) * W1(X), 1), 0.0, s),
         ("C3", "beam"): gl(pair(lambda X: N2(X) * V1(X), lambda X: N2(X) * W1(X), 1), 0.0, L),
         ("C3", "mass"): -m * a_m2 * on_s,
@@ -256,9 +258,10 @@ def test_forces_are_the_continuum_terms(which, variant, rng):
 # ---------------------------------------------------------------------------------------------
 #: (case, moving) -> tip v, tip w at t = 0.5 and t = 1: static start, t_end = 1, 6 modes, dt = 1e-3,
 #: computed by the code before the order option existed (commit 29ea295), default kernel.
-BEFORE = {("case5", "mass"): (9.60151128804556e-05, -0.022055846563215006, 0.0003527592736103982, -0.022153013383857948),
-          ("case5", "load"): (9.601402117106431e-05, -0.02205584620832331, 0.0003526790827359927, -0.022152987194971867),
-          ("case3", "mass"): (0.05611970462473271, -0.02684155694043884, 0.09613024506380598, -0.02465095166537878)}
+BEFORE = {
+    ("case5", "mass"): (9.60151128804556e-05, -0.022055846563215006, 0.0003527592736103982, -0.022153013383857948),
+    ("case5", "load"): (9.601402117106431e-05, -0.02205584620832331, 0.0003526790827359927, -0.022152987194971867),
+    ("case3", "mass"): (0.05611970462473271, -0.02684155694043884, 0.09613024506380598, -0.02465095166537878)}
 
 
 @pytest.mark.parametrize("name, moving", list(BEFORE))
