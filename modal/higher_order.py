@@ -96,7 +96,7 @@ def kinematics(system, kin, terms=None, parts=PARTS):
     with a leading axis nt (rates 1/s, 1/s^2; point rows of the basis at s; Gs (nt, n, n);
     the rule on [0, s] and the basis's slopes there for C2's mass part)."""
     terms, parts = _terms(system, terms, parts)
-    arm, basis = system.case.arm, system.basis
+    basis = system.basis
     S, Cs = np.sin(kin.theta), np.cos(kin.theta)
     da, dda, dth, ddth = kin.dalpha, kin.ddalpha, kin.dtheta, kin.ddtheta
     # docs/theory.md 8: omega and omega' (wx' enters no term)

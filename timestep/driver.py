@@ -215,10 +215,10 @@ def _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, eve
 def resolve(kernel, system):
     """The kernel that ``kernel`` ('auto' or one of :data:`KERNELS`) names for a system."""
     if system.lagged:                       # a force of the state, evaluated each step in Python
-        if kernel not in ("auto", "direct"):
-            raise ParameterError("kernel", kernel, "auto or direct for equations with terms beyond first order "
-                                 "(their force of the state is evaluated step by step)")
-        return "direct"
+        if kernel not in ("auto", "compiled", "direct"):
+            raise ParameterError("kernel", kernel, "auto, compiled or direct for equations with terms beyond first "
+                                 "order (their force of the state is evaluated step by step)")
+        return "direct" if kernel == "direct" or os.environ.get(KERNEL_VARIABLE) == "numpy" else "compiled"
     if kernel == "auto":
         kernel = os.environ.get(KERNEL_VARIABLE) or "compiled"
         if kernel == "numpy":
@@ -239,7 +239,11 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
     observations at t[1:] (where ``kept``, bool (len(t) - 1,), if given) to ``out`` chunk by
     chunk and return (x, v) at t[-1]."""
     n_steps, n = len(t) - 1, system.n_dof
-    state = scheme.start(system.operators(t[:1], left[:1]), h, _col(x), _col(v))
+    first = system.operators(t[:1], left[:1])
+    state = scheme.start(first, h, _col(x), _col(v))
+    if system.lagged:                       # the start's acceleration with Q (its C3 part at the linear one)
+        state = scheme.start(Forced(first, system.extra(t[:1], left[:1])(0, x, v, state[2][0, :, 0])), h,
+                             _col(x), _col(v))
     d = scheme.n_state * n
     if kernel == "transition":
         chunk = int(np.clip(4_000_000 // (d + 1) ** 2, 64, 8192))
@@ -252,6 +256,9 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
+            elif kernel == "compiled" and system.lagged:
+                state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], system.extra(t[k], left[k]),
+                                                system.fixed_point)
             elif kernel == "compiled":
                 state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1])
             elif system.lagged:
@@ -341,6 +348,64 @@ class Forced:
     residual = Operators.residual
 
 
+def _lagged_guess(scheme, h, x, v, a, A=None):
+    """The state (x, v, a) (n,) each at the end of a step whose acceleration does not change
+    (a_{n+1} := a_n), from the state at its start: where the lagged step evaluates Q."""
+    b, g = scheme.beta, scheme.gamma
+    if scheme.n_state == 3:
+        x_pred, v_pred = newmark_predict(x, v, a, h, b, g)
+    else:
+        x_pred, v_pred, _ = alpha_predict(x, v, a, A, h, b, g, scheme.alpha_m, scheme.alpha_f)
+    return newmark_correct(x_pred, v_pred, a, h, b, g, scheme.c) + (a,)
+
+
+def _check_family(scheme):
+    if scheme.family != "newmark":
+        raise ParameterError("integrator", scheme.name, "newmark or generalized-alpha for equations with terms "
+                             "beyond first order (their force is lagged on the implicit step's predictor)")
+
+
+def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, check=64):
+    """:func:`lagged_step` in the compiled Newmark kernel, one step a call: each step's Q is
+    evaluated in Python at :func:`_lagged_guess` and added to its F. Returns the final state and
+    the displacements (nt, n), NaN after a non-finite one (checked every ``check`` steps)."""
+    from .kernels import KERNELS as COMPILED            # imported (numba, its cache) on first use
+
+    _check_family(scheme)
+    kernel, k, nt = COMPILED["newmark"], scheme.constants(h), len(ops)
+    X = np.full((nt, ops.n), np.nan)
+    flat = [np.array(s[0, :, 0]) for s in state]
+    A = flat[3] if scheme.n_state == 4 else np.empty(0)
+    block = ops.block or nt
+    for a0 in range(0, nt, block):
+        M, C, K, F = ops.stacks(a0, min(a0 + block, nt))
+        for j in range(len(F)):
+            i = a0 + j
+            band = (M[j:j + 1], C[j:j + 1], K[j:j + 1])
+            step = lambda y, Q: kernel(*band, F[j:j + 1] + Q, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1])
+            Q = force(i, *_lagged_guess(scheme, h, *flat))
+            if not fixed_point:
+                done = step(flat, Q)                    # in place
+            else:
+                new = [y.copy() for y in flat]
+                done = step(new, Q)
+                for _ in range(FIXED_POINT_PASSES):
+                    again = [y.copy() for y in flat]
+                    done = min(done, step(again, force(i, *new[:3])))
+                    change, new = np.max(np.abs(again[0] - new[0])), again
+                    if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
+                        break
+                else:
+                    raise NonFiniteError(t[i], f"the fixed point of the step did not converge in "
+                                         f"{FIXED_POINT_PASSES} passes (last correction {change:.3g})")
+                flat[:] = new
+            if done < 0:
+                raise np.linalg.LinAlgError(f"singular matrix at t = {t[i]:.6g} s")
+            if i % check == check - 1 and not np.isfinite(X[i]).all():
+                return tuple(_col(s) for s in flat), X
+    return tuple(_col(s) for s in flat), X
+
+
 def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None):
     """One step of a Newmark-family scheme with the state-dependent force Q = ``force(x, v, a)``
     (docs/theory.md 8.5).
@@ -351,17 +416,9 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None):
     then re-evaluate Q at the corrected state and re-solve until the correction is at most
     :data:`FIXED_POINT_TOL` of the largest displacement (``t``, the step's end, names a failure).
     """
-    if scheme.family != "newmark":
-        raise ParameterError("integrator", scheme.name, "newmark or generalized-alpha for equations with terms "
-                             "beyond first order (their force is lagged on the implicit step's predictor)")
-    x, v, a = state[:3]
-    b, g, c = scheme.beta, scheme.gamma, scheme.c
-    if scheme.n_state == 3:
-        x_pred, v_pred = newmark_predict(x, v, a, h, b, g)
-    else:
-        x_pred, v_pred, _ = alpha_predict(x, v, a, state[3], h, b, g, scheme.alpha_m, scheme.alpha_f)
-    guess = newmark_correct(x_pred, v_pred, a, h, b, g, c) + (a,)
-    new = scheme.step(Forced(ops, force(*(y[0, :, 0] for y in guess))), h, state, 1.0)
+    _check_family(scheme)
+    guess = _lagged_guess(scheme, h, *(y[0, :, 0] for y in state))
+    new = scheme.step(Forced(ops, force(*guess)), h, state, 1.0)
     if not fixed_point:
         return new
     for _ in range(FIXED_POINT_PASSES):
