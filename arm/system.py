@@ -134,8 +134,6 @@ class ArmSystem(System):
         """
         d_s, d_alpha, d_theta = self.case.motion.rate_steps[t]
         kin = self.case.motion.evaluate([t]).at_rest()
-        with_step = self.coefficients(kin.replace(dds=np.array([d_s]), ddalpha=np.array([d_alpha]),
-                                                  ddtheta=np.array([d_theta])))
         step_kin = kin.replace(dds=np.array([d_s]), ddalpha=np.array([d_alpha]), ddtheta=np.array([d_theta]))
         with_step = self.coefficients(step_kin)
         at_rest = self.coefficients(kin)
