@@ -593,6 +593,101 @@ def test_the_derivation_reproduces_the_table_of_check_3():
 
 
 # ---------------------------------------------------------------------------------------------
+# THEORY 8.3-8.4 as printed (typed from the text, numpy polynomials, exact): a check of the spec
+# itself, independent of the implementation
+# ---------------------------------------------------------------------------------------------
+def theory_terms(arm, kin, X, V, Acc, wrong=None):
+    """{(term, part): (nt, 2N)} of THEORY 8.3 (P, Y: Galerkin form) and 8.4 (C1, C2, C3:
+    continuum form). ``wrong``: a deliberate error, to show the comparison can fail
+    ("Du without s'", "C3 with D^2 u_s = u_tt(s)")."""
+    from numpy.polynomial import Polynomial as Poly
+    L, rA, m, EI, g = arm.L, arm.rho_A, arm.m, arm.EI_y, arm.g
+    phi = [Poly(np.array(r, float) / L ** np.arange(len(r))) for r in COEFFS]      # of x
+    d = lambda P, k=1: P.deriv(k)
+    over = lambda P, a, b: P.integ()(b) - P.integ()(a)
+    Psi = [ph.integ()(L) - ph.integ() for ph in phi]                             # int_x^L phi_j
+    H = np.array([[[over(Psi[j] * d(a) * d(b), 0, L) for b in phi] for a in phi] for j in range(N)])
+    out = {}
+    for i in range(len(kin.s)):
+        S, Cs = np.sin(kin.theta[i]), np.cos(kin.theta[i])
+        da, dda, dth, ddth = kin.dalpha[i], kin.ddalpha[i], kin.dtheta[i], kin.ddtheta[i]
+        s, ds, dds = kin.s[i], kin.ds[i], kin.dds[i]
+        wx, wy, wz = -da * S, -dth, -da * Cs
+        wxd, wyd, wzd = -dda * S - da * dth * Cs, -ddth, -dda * Cs + da * dth * S
+        Wa2 = dth**2 + da**2 * Cs**2
+        p, q, pd, qd = X[i, :N], X[i, N:], V[i, :N], V[i, N:]
+        # 8.3
+        b = 2 * (wy * qd - wz * pd) + wyd * q - wzd * p + wx * (wy * p + wz * q)
+        Hb = np.einsum("j,jab->ab", b, H)
+        f = np.array([ph(s) for ph in phi])
+        f1 = np.array([d(ph)(s) for ph in phi])
+        Gs = np.array([[over(d(a) * d(b_), 0, s) for b_ in phi] for a in phi])
+        U = -0.5 * (np.einsum("a,jab,b->j", p, H, p) + np.einsum("a,jab,b->j", q, H, q))
+        Ut = -(np.einsum("a,jab,b->j", p, H, pd) + np.einsum("a,jab,b->j", q, H, qd))
+        vs, ws = f @ p, f @ q
+        Dv, Dw = f @ pd + ds * (f1 @ p), f @ qd + ds * (f1 @ q)
+        us = -0.5 * (p @ Gs @ p + q @ Gs @ q)
+        Du = -(p @ Gs @ pd + q @ Gs @ qd) - (0 if wrong == "Du without s'" else ds / 2 * ((f1 @ p) ** 2 + (f1 @ q) ** 2))
+        am1 = 2 * (wy * Dw - wz * Dv) + (wyd * ws - wzd * vs) + wx * (wy * vs + wz * ws)
+        row = {("P", "beam"): np.concatenate([-rA * Hb @ p, -rA * Hb @ q]),
+               ("P", "mass"): np.concatenate([-m * am1 * Gs @ p, -m * am1 * Gs @ q]),
+               ("Y", "beam"): np.concatenate([rA * (2 * wz * Ut + (wzd + wx * wy) * U),
+                                              rA * (-2 * wy * Ut + (wx * wz - wyd) * U)]),
+               ("Y", "mass"): np.concatenate([m * (2 * wz * Du + (wzd + wx * wy) * us) * f,
+                                              m * (-2 * wy * Du + (wx * wz - wyd) * us) * f])}
+        # 8.4
+        field = lambda c: sum((ci * ph for ci, ph in zip(c, phi)), Poly([0.0]))
+        v, w, vt, wt = field(p), field(q), field(pd), field(qd)
+        vtt, wtt = field(Acc[i, :N]), field(Acc[i, N:])
+        a = d(v) ** 2 + d(w) ** 2
+        u = -0.5 * a.integ()
+        utt = -(d(v) * d(vtt) + d(w) * d(wtt) + d(vt) ** 2 + d(wt) ** 2).integ()
+        slopes = lambda weight, hi: np.array([over(weight * d(v) * d(ph), 0, hi) for ph in phi]
+                                             + [over(weight * d(w) * d(ph), 0, hi) for ph in phi])
+        k = d(v) * d(v, 2) + d(w) * d(w, 2)
+        row[("C1", "beam")] = np.array([over(EI * k * (d(v, 2) * d(ph) + d(v) * d(ph, 2)), 0, L) for ph in phi]
+                                       + [over(EI * k * (d(w, 2) * d(ph) + d(w) * d(ph, 2)), 0, L) for ph in phi])
+        Fx_beam = rA * (Wa2 * Poly([L**2, 0, -1]) / 2 - g * S * Poly([L, -1]))
+        N0_mass = m * (Wa2 * s - g * S) - m * dds                                # chi_A = 1
+        row[("C2", "beam")], row[("C2", "mass")] = slopes(0.5 * Fx_beam * a, L), slopes(0.5 * N0_mass * a, s)
+        ax2 = utt - Wa2 * u
+        ux, uxt, uxx = -a / 2, -(d(v) * d(vt) + d(w) * d(wt)), -k
+        D2us = utt(s) + (0 if wrong == "C3 with D^2 u_s = u_tt(s)" else
+                         2 * ds * uxt(s) + dds * ux(s) + ds**2 * uxx(s))
+        row[("C3", "beam")] = slopes(-rA * (ax2.integ()(L) - ax2.integ()), L)
+        row[("C3", "mass")] = slopes(Poly([-m * (D2us - Wa2 * u(s))]), s)
+        for key, val in row.items():
+            out.setdefault(key, []).append(val)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize("seed", ARMS, ids=ids_arm)
+def test_theory_8_3_and_8_4_as_printed_are_the_exact_lagrangian(seed):
+    """THEORY's formulas for P, Y (8.3) and C1, C2, C3 (8.4), typed from the text, equal the
+    derived terms, each for the beam and for the mass, to TOL_ORDER2 / TOL_ORDER3 (measured:
+    <= 2.3e-15 of max|Q| and <= 2.6e-15 of max|C|); a deliberate error in Du or in D^2 u_s is caught
+    (misses >= 0.04 and >= 2e-3 on the random arms)."""
+    arm = equal_stiffness(random_arm(seed))
+    kin = random_kinematics(seed, arm.L)
+    X, V, Acc = random_state(seed)
+    derived = derived_forces(pieces_for())(arm, kin, X, V, Acc)
+    theory = theory_terms(arm, kin, X, V, Acc)
+    Q, C = _total(theory, ("P", "Y")), _total(theory, ("C1", "C2", "C3"))
+    errors = {k: mismatch(theory[k], derived[k], Q if k[0] in "PY" else C) for k in theory}
+    bad = {k: e for k, e in errors.items() if not e <= (TOL_ORDER2 if k[0] in "PY" else TOL_ORDER3)}
+    assert not bad, bad
+    if seed is not None:
+        wrong = theory_terms(arm, kin, X, V, Acc, wrong="Du without s'")
+        assert mismatch(_total(wrong, ("P", "Y")), _total(derived, ("P", "Y")), Q) > DETECT
+        wrong = theory_terms(arm, kin, X, V, Acc, wrong="C3 with D^2 u_s = u_tt(s)")
+        assert mismatch(_total(wrong, ("C3",)), _total(derived, ("C3",)), C) > DETECT
+
+
+def _total(values, terms):
+    return sum(values[(t, part)] for t in terms for part in ("beam", "mass") if (t, part) in values)
+
+
+# ---------------------------------------------------------------------------------------------
 # Tests: the implementation (flexarm.modal.higher_order) against the derivation
 # ---------------------------------------------------------------------------------------------
 def _compare(seed, order, moving="mass", beam_weight=True, nt=4):
@@ -608,10 +703,6 @@ def _compare(seed, order, moving="mass", beam_weight=True, nt=4):
     implemented = {(t, part): np.asarray(ho.forces(system, kin, X, V, Acc, terms=(t,), parts=(part,)), float)
                    for t in terms for part in ("beam", "mass")}
     return derived, implemented, (arm, kin, X, V, Acc), system, ho
-
-
-def _total(values, terms):
-    return sum(values[(t, part)] for t in terms for part in ("beam", "mass"))
 
 
 @pytest.mark.parametrize("seed", ARMS, ids=ids_arm)
