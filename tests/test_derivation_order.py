@@ -1,7 +1,8 @@
 """The terms beyond first order are Lagrange's equations of the exact kinematics: an independent
 sympy derivation (docs/theory.md 8.6, check 2).
 
-Nothing here transcribes a formula of section 8.2-8.4. The Lagrangian is that of the exact
+The derivation transcribes no formula of sections 8.2-8.4 (a separate section types THEORY's
+formulas from the text, to check the spec itself). The Lagrangian is that of the exact
 kinematics of 8.1 and the rotation of section 1, expanded in the deflections:
 
 * arm point at arc length x: ``r = (x + u, v, w)`` in the turning frame, with the foreshortening
@@ -57,20 +58,33 @@ from sympy.polys.rings import ring
 
 from flexarm.arm import Arm, Formulation
 from flexarm.arm.motion import Kinematics
+from flexarm.modal import higher_order
 from flexarm.modal.basis import integrals
 from flexarm.modal.matrices import blocks
 
 from test_derivation import block_errors, random_arm, random_kinematics
 
 # ---------------------------------------------------------------------------------------------
-# Tolerances, in one place. Measured (see the report in each test's docstring) and given a
-# margin of at least 100x; every mismatch is relative to the largest entry of what is compared.
+# Tolerances, in one place. Each mismatch is relative to the largest entry of what is compared
+# (max|Q| of the order's terms for Q and for the residuals). Measured on the states below; margins
+# as stated. Every comparison is also shown to fail (by more than DETECT) when a term is dropped.
 # ---------------------------------------------------------------------------------------------
-TOL_ORDER1 = 1e-11    # derived blocks of order 0 + 1 vs blocks(axial_inertia=True); measured <= 4e-15
-TOL_ORDER2 = 1e-10    # Q (P, Y; beam, mass) and the order-2 residual, rel. to max|Q|; THEORY 8.6: 1e-10
-TOL_ORDER3 = 2e-10    # C1, C2, C3 and the order-3 residual, rel. to max|C|; THEORY 8.6: 2e-10
-TOL_TABLE = 1e-6      # THEORY 8.6 check 3's table, printed to 7 digits (rounding <= 5e-7); measured 3.9e-7
-DETECT = 1e-3         # a dropped or wrong term must miss by more than this (relative)
+#: order 0 + 1 blocks (derived vs blocks(axial_inertia=True)); measured <= 6.7e-15: margin 150x
+TOL_ORDER1 = 1e-12
+#: each term (P, Y / C1, C2, C3) and part (beam, mass), derived vs forces(...), rel. to max|Q| of
+#: the order; measured <= 1.5e-14 (order 2), <= 8.2e-15 (order 3), and THEORY 8.3-8.4 as
+#: printed <= 2.6e-15: margin 65x
+TOL_TERMS = 1e-12
+#: the whole residual M z'' + C z' + K z + F + Q against the exact equations, rel. to max|Q|:
+#: THEORY 8.6's figures. Round-off of the first-order part bounds it: measured <= 2.5e-11 on the
+#: steel arm (order 2, where |Q| ~ 1e-4 |F + K z|; margin 4x), <= 1.5e-12 on the O(1) arms, and
+#: <= 1.0e-12 at order 3 (margin 200x)
+TOL_RESIDUAL2, TOL_RESIDUAL3 = 1e-10, 2e-10
+#: THEORY 8.6 check 3's table, printed to 7 digits (rounding <= 5e-7); measured 3.9e-7
+TOL_TABLE = 1e-6
+#: a dropped or wrong term must miss by more than this; measured misses >= 0.13 of max|Q|
+#: (order 2: the mass part), >= 0.25 (order 3: C3's z'' part), >= 0.11 (A in Kp, Kq)
+DETECT = 1e-3
 
 # ---------------------------------------------------------------------------------------------
 # The basis: phi = (xi^2, xi^3), xi = x/L (THEORY 8.6, checks 2 and 3)
@@ -413,11 +427,6 @@ def random_state(seed, nt=4):
             r.uniform(-1.0, 1.0, (nt, 2 * N)))
 
 
-def higher_order():
-    return pytest.importorskip("flexarm.modal.higher_order",
-                               reason="modal.higher_order (branch order-modal) is not merged here")
-
-
 def modal_system(arm, order, moving="mass", beam_weight=True):
     from flexarm.arm.cases import Case
     from flexarm.arm.motion import segments
@@ -507,7 +516,7 @@ def test_order_one_of_the_exact_lagrangian_is_3_1_plus_A(seed, moving, beam_weig
     """The first-order part of the exact Euler-Lagrange equations is exactly 3.1 + A: no
     prescribed axial force, yet the x u terms of T and the gravity of u give G[Fx], and the
     mass's m s' Du gives -m s'' Gs (A). Every block of blocks(axial_inertia=True) equals the
-    derived one (measured: <= 7e-15 relative)."""
+    derived one (measured: <= 6.7e-15 relative)."""
     arm = random_arm(seed)
     kin = random_kinematics(seed, arm.L)
     evaluate, remainders = derived_blocks(pieces_for(moving, beam_weight))
@@ -627,7 +636,9 @@ def theory_terms(arm, kin, X, V, Acc, wrong=None):
         vs, ws = f @ p, f @ q
         Dv, Dw = f @ pd + ds * (f1 @ p), f @ qd + ds * (f1 @ q)
         us = -0.5 * (p @ Gs @ p + q @ Gs @ q)
-        Du = -(p @ Gs @ pd + q @ Gs @ qd) - (0 if wrong == "Du without s'" else ds / 2 * ((f1 @ p) ** 2 + (f1 @ q) ** 2))
+        Du = -(p @ Gs @ pd + q @ Gs @ qd)
+        if wrong != "Du without s'":
+            Du -= ds / 2 * ((f1 @ p) ** 2 + (f1 @ q) ** 2)
         am1 = 2 * (wy * Dw - wz * Dv) + (wyd * ws - wzd * vs) + wx * (wy * vs + wz * ws)
         row = {("P", "beam"): np.concatenate([-rA * Hb @ p, -rA * Hb @ q]),
                ("P", "mass"): np.concatenate([-m * am1 * Gs @ p, -m * am1 * Gs @ q]),
@@ -664,7 +675,7 @@ def theory_terms(arm, kin, X, V, Acc, wrong=None):
 @pytest.mark.parametrize("seed", ARMS, ids=ids_arm)
 def test_theory_8_3_and_8_4_as_printed_are_the_exact_lagrangian(seed):
     """THEORY's formulas for P, Y (8.3) and C1, C2, C3 (8.4), typed from the text, equal the
-    derived terms, each for the beam and for the mass, to TOL_ORDER2 / TOL_ORDER3 (measured:
+    derived terms, each for the beam and for the mass, to TOL_TERMS (measured:
     <= 2.3e-15 of max|Q| and <= 2.6e-15 of max|C|); a deliberate error in Du or in D^2 u_s is caught
     (misses >= 0.04 and >= 2e-3 on the random arms)."""
     arm = equal_stiffness(random_arm(seed))
@@ -674,7 +685,7 @@ def test_theory_8_3_and_8_4_as_printed_are_the_exact_lagrangian(seed):
     theory = theory_terms(arm, kin, X, V, Acc)
     Q, C = _total(theory, ("P", "Y")), _total(theory, ("C1", "C2", "C3"))
     errors = {k: mismatch(theory[k], derived[k], Q if k[0] in "PY" else C) for k in theory}
-    bad = {k: e for k, e in errors.items() if not e <= (TOL_ORDER2 if k[0] in "PY" else TOL_ORDER3)}
+    bad = {k: e for k, e in errors.items() if not e <= TOL_TERMS}
     assert not bad, bad
     if seed is not None:
         wrong = theory_terms(arm, kin, X, V, Acc, wrong="Du without s'")
@@ -693,7 +704,7 @@ def _total(values, terms):
 def _compare(seed, order, moving="mass", beam_weight=True, nt=4):
     """Both sides at random states: (derived {(term, part)}, implemented {(term, part)}, arm,
     kin, X, V, Acc)."""
-    ho = higher_order()
+    ho = higher_order
     arm = random_arm(seed) if order == 2 else equal_stiffness(random_arm(seed))
     kin = random_kinematics(seed, arm.L, nt)
     X, V, Acc = random_state(seed, nt)
@@ -709,18 +720,18 @@ def _compare(seed, order, moving="mass", beam_weight=True, nt=4):
 @pytest.mark.parametrize("moving,beam_weight", VARIANTS, ids=str)
 def test_order_two_is_the_exact_lagrangian(seed, moving, beam_weight):
     """3.1 + A + P + Y is the exact Lagrangian's equations to second order: each of P and Y, for
-    the beam and for the mass, matches the derived one to TOL_ORDER2 of max|Q|, and so does the
-    whole residual M z'' + C z' + K z + F + Q (blocks(axial_inertia=True) + forces) against the
-    derived equations of order 0-2."""
+    the beam and for the mass, matches the derived one to TOL_TERMS of max|Q|; the whole residual
+    M z'' + C z' + K z + F + Q (blocks(axial_inertia=True) + forces) matches the derived
+    equations of order 0-2 to TOL_RESIDUAL2 of max|Q|."""
     derived, impl, (arm, kin, X, V, Acc), system, ho = _compare(seed, 2, moving, beam_weight)
     Q = _total(impl, ("P", "Y"))
     errors = {k: mismatch(impl[k], derived[k], Q) for k in impl}
-    assert max(errors.values()) <= TOL_ORDER2, errors
+    assert max(errors.values()) <= TOL_TERMS, errors
     whole = np.asarray(ho.forces(system, kin, X, V, Acc), float)      # the system's terms: P, Y
-    assert mismatch(whole, Q, Q) <= TOL_ORDER2
+    assert mismatch(whole, Q, Q) <= TOL_TERMS
     exact = _total(derived, ("F", "lin", "P", "Y"))
     model = linear_residual(arm, kin, X, V, Acc, moving, beam_weight) + whole
-    assert mismatch(model, exact, Q) <= TOL_ORDER2
+    assert mismatch(model, exact, Q) <= TOL_RESIDUAL2
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3], ids=ids_arm)
@@ -742,17 +753,18 @@ def test_order_two_comparison_detects_a_missing_term(seed):
 @pytest.mark.parametrize("moving,beam_weight", VARIANTS, ids=str)
 def test_order_three_is_the_exact_lagrangian(seed, moving, beam_weight):
     """+ C1 + C2 + C3 is the exact Lagrangian's equations to third order (EI_y = EI_z): each of
-    C1 (beam), C2 and C3 (beam, mass) matches the derived one to TOL_ORDER3 of max|C|, with the
-    same z'' on both sides (C3's small mass matrix); so does the whole residual of order 0-3."""
+    C1 (beam), C2 and C3 (beam, mass) matches the derived one to TOL_TERMS of max|C|, with the
+    same z'' on both sides (C3's small mass matrix); the whole residual of order 0-3 to
+    TOL_RESIDUAL3 of max|Q| (P, Y and C)."""
     derived, impl, (arm, kin, X, V, Acc), system, ho = _compare(seed, 3, moving, beam_weight)
     C = _total(impl, ("C1", "C2", "C3"))
     errors = {k: mismatch(impl[k], derived[k], C) for k in impl if k[0] in ("C1", "C2", "C3")}
-    assert max(errors.values()) <= TOL_ORDER3, errors
+    assert max(errors.values()) <= TOL_TERMS, errors
     whole = np.asarray(ho.forces(system, kin, X, V, Acc), float)      # P, Y, C1, C2, C3
     Q = whole
     exact = _total(derived, ("F", "lin") + TERMS_HIGH)
     model = linear_residual(arm, kin, X, V, Acc, moving, beam_weight) + whole
-    assert mismatch(model, exact, Q) <= TOL_ORDER3
+    assert mismatch(model, exact, Q) <= TOL_RESIDUAL3
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3], ids=ids_arm)
