@@ -622,7 +622,7 @@ def theory_terms(arm, kin, X, V, Acc, wrong=None):
         da, dda, dth, ddth = kin.dalpha[i], kin.ddalpha[i], kin.dtheta[i], kin.ddtheta[i]
         s, ds, dds = kin.s[i], kin.ds[i], kin.dds[i]
         wx, wy, wz = -da * S, -dth, -da * Cs
-        wxd, wyd, wzd = -dda * S - da * dth * Cs, -ddth, -dda * Cs + da * dth * S
+        wyd, wzd = -ddth, -dda * Cs + da * dth * S          # wx' enters no term
         Wa2 = dth**2 + da**2 * Cs**2
         p, q, pd, qd = X[i, :N], X[i, N:], V[i, :N], V[i, N:]
         # 8.3
