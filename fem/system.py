@@ -6,7 +6,7 @@ import numpy as np
 
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
-from . import layout, points
+from . import higher_order, layout, points
 from .assembly import Distributed, ElementTerms, FormedOps, Prefix
 from .layout import CLAMPED, HALF_BAND
 from .mesh import Mesh
@@ -99,6 +99,17 @@ class FemSystem(ArmSystem):
             keep = r >= 0
             F[np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]] += (load.coef[:, None] * shapes[load.test])[keep]
         return FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool)
+
+    def nonlinear(self, kin):
+        """The terms beyond first order (docs/theory.md 8.3-8.4) at the kinematics ``kin`` of nt
+        times: None at order 1, else ``force(i, x, v, a) -> Q (n_dof,)`` at time i (see
+        :meth:`~flexarm.arm.system.ArmSystem.nonlinear`), O(n_dof) a call: the kinematics' share
+        (:func:`~flexarm.fem.higher_order.pieces`) is computed here, once for the nt times."""
+        if not self.terms:
+            return None
+        terms, parts = higher_order.check(self, self.terms, higher_order.PARTS)
+        pc = higher_order.pieces(self, kin)
+        return lambda i, x, v, a: higher_order.evaluate(self, pc.at(i), x[None], v[None], a[None], terms, parts)[0]
 
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""
