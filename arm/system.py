@@ -23,8 +23,10 @@ MOVING = ("mass", "load")
 ORDERS = (1, 2, 3)
 #: The terms beyond first order, by name; an order keeps those of :func:`terms_of`.
 TERMS = ("P", "Y", "C1", "C2", "C3")
-#: The third-order static start iterates z <- -K^-1 (F + C(z)) to this relative change.
-STATIC_TOL, STATIC_PASSES = 1e-13, 100
+#: The third-order static start iterates z <- -K^-1 (F + C(z)) to this relative change. Each pass
+#: shrinks the change about 3e-4 times (case5), down to the round-off of C: on the FEM mesh its
+#: curvatures' cancellation leaves changes of up to 5e-11 (128 elements) and 5e-10 (512) of the sag.
+STATIC_TOL, STATIC_PASSES = 1e-8, 100
 
 
 def terms_of(order):

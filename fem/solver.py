@@ -69,7 +69,8 @@ def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
 
 
 def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1):
+          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1, order=1,
+          axial_inertia=None, fixed_point=False):
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -85,6 +86,19 @@ def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consis
     dt, formulation, integrator, moving, rho_inf, kernel, progress, every
         As :func:`flexarm.modal.solve` (``every`` > 1 not with snapshots). Central difference is allowed, with a stability
         limit that shrinks like the element size squared.
+    order : {1, 2, 3}
+        The order in the deflections (docs/theory.md section 8): 1, the linear equations; 2 adds
+        the axial force of the first-order accelerations (P) and the rotating frame's effects of
+        the foreshortening (Y); 3 also the stiffening of the sagged arm (C1-C3; I_y = I_z only).
+        Orders 2 and 3 need the consistent formulation and newmark or generalized-alpha, and run
+        the direct kernel (their force is evaluated step by step, :mod:`flexarm.fem.higher_order`).
+    axial_inertia : bool, optional
+        Term A: the mass's axial inertia m s'' compresses [0, s]. Default: on at order >= 2.
+    fixed_point : bool
+        At order >= 2, iterate each step on the terms beyond first order instead of evaluating
+        them once at the step's predictor. The lagged third order has a stability limit that
+        the fixed point has not: about dt < sqrt(2/e) / omega_max, e the largest slope squared
+        (docs/fem.md); e.g. dt < 2e-4 s at 32 elements and 5e-5 s at 64 on case 5.
 
     Returns
     -------
@@ -92,7 +106,8 @@ def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consis
         Tip and under-the-mass deflections (m) against t (s); ``params`` is the RunSpec.
     """
     spec = RunSpec(case, "fem", n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
-                   integrator=integrator, rho_inf=rho_inf, moving=moving)
+                   integrator=integrator, rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
+                   fixed_point=fixed_point)
     return run(spec, snapshots, kernel, progress, every)
 
 

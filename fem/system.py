@@ -109,7 +109,7 @@ class FemSystem(ArmSystem):
             return None
         terms, parts = higher_order.check(self, self.terms, higher_order.PARTS)
         pc = higher_order.pieces(self, kin)
-        return lambda i, x, v, a: higher_order.evaluate(self, pc.at(i), x[None], v[None], a[None], terms, parts)[0]
+        return lambda i, x, v, a: higher_order.evaluate(self, pc.at_time(i), x[None], v[None], a[None], terms, parts)[0]
 
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""
