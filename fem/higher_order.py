@@ -43,6 +43,9 @@ class Quadrature(NamedTuple):
         The element's four Hermite functions at the points: values, slopes, curvatures stacked.
     BT : (n_e, 4, 3 q)
         B transposed and times the weights (m): int (.) N_k dx, int (.) N_k' dx, int (.) N_k'' dx.
+    axial : (2, n_e, q)
+        (L^2 - x^2)/2 and -(L - x) at the points (m^2, m): the beam's axial force per unit
+        rho A Wa^2 and rho A g sin(theta) (docs/theory.md 3.1, Fx).
     to_point, from_point : (n_e, q + 1, q)
         ``int_{x_e}^{x_i} l_k dx`` and ``int_{x_i}^{x_e+1} l_k dx`` at the points x_i for the
         Lagrange polynomials l_k through them, exact to degree q - 1, then the weights
@@ -55,6 +58,7 @@ class Quadrature(NamedTuple):
     x: np.ndarray
     B: np.ndarray
     BT: np.ndarray
+    axial: np.ndarray
     to_point: np.ndarray
     from_point: np.ndarray
     rule: np.ndarray
@@ -76,7 +80,8 @@ def quadrature(mesh):
     B = np.concatenate([f.reshape(mesh.n_elements, GAUSS, 4) for f in shapes], 1)
     BT = np.swapaxes(B, 1, 2) * np.tile(h[:, :, 0] * weights, 3)[:, None, :]
     whole = np.broadcast_to(weights, (1, GAUSS))
-    return Quadrature(x, B, BT, h * np.concatenate([to_point, whole]), h * np.concatenate([whole - to_point, whole]),
+    axial = np.stack([(mesh.L**2 - x**2) / 2, -(mesh.L - x)])
+    return Quadrature(x, B, BT, axial, h * np.concatenate([to_point, whole]), h * np.concatenate([whole - to_point, whole]),
                       rule, weights)
 
 
@@ -89,8 +94,9 @@ class Pieces(NamedTuple):
         (a_y2, a_z2) = (u, u_t) @ transverse (8.2): rows (wz' + wx wy, wx wz - wy') and (2 wz, -2 wy).
     Wa2, ds, dds : (nt,)
         omega_y^2 + omega_z^2 (1/s^2), s' (m/s), s'' (m/s^2).
-    N0 : (nt, n_e, GAUSS)
-        The beam's share of N0 = Fx - chi_A [x < s] m s'' (8.4) at the Gauss points (N, tension positive).
+    N0 : (nt, 2)
+        The beam's share of N0 = Fx - chi_A [x < s] m s'' (8.4): rho A Wa^2 and rho A g sin(theta)
+        (N/m^2, N/m), the factors of :attr:`Quadrature.axial`.
     N0_mass : (nt,)
         The mass's share on [0, s] (N): m (Wa^2 s - chi_A s'') - m g sin(theta), its inertia
         dropped for a moving load.
@@ -101,8 +107,6 @@ class Pieces(NamedTuple):
         Gauss points of its part [x_c, s].
     dy : (nt, GAUSS)
         Those points' weights (m).
-    left : (nt, n_e)
-        1.0 for the elements left of the mass's, 0.0 else.
     """
 
     axial: np.ndarray
@@ -115,7 +119,6 @@ class Pieces(NamedTuple):
     cells: np.ndarray
     at: np.ndarray
     dy: np.ndarray
-    left: np.ndarray
 
     def at_time(self, i):
         """The pieces of time i alone (first axes of length 1)."""
@@ -134,8 +137,7 @@ def pieces(system, kin):
     m_i = arm.m if system.moving == "mass" else 0.0          # the mass's inertia; its weight stays
     chi_A = 1.0 if system.axial_inertia else 0.0
     g_b = arm.g if system.case.beam_weight else 0.0
-    x = quad.x[None]
-    N0 = arm.rho_A * (Wa2[:, None, None] * (arm.L**2 - x**2) / 2 - (g_b * S)[:, None, None] * (arm.L - x))  # 3.1 Fx
+    N0 = arm.rho_A * np.stack([Wa2, g_b * S], 1)                                          # 3.1 Fx, beam
     N0_mass = m_i * (Wa2 * kin.s - chi_A * kin.dds) - arm.m * arm.g * S                                 # 8.4 C2
     cells, f, f1, f2 = points.at_mass(mesh, kin.s)
     start = mesh.nodes[cells]
@@ -143,8 +145,7 @@ def pieces(system, kin):
     part = points.shape(mesh, y.ravel(), np.repeat(cells, GAUSS))[1].reshape(len(cells), GAUSS, 4)
     at = np.concatenate([f[:, None], f1[:, None], f2[:, None], part], 1)
     dy = (kin.s - start)[:, None] * quad.weights
-    left = (np.arange(mesh.n_elements)[None, :] < cells[:, None]).astype(float)
-    return Pieces(axial, transverse, Wa2, kin.ds, kin.dds, N0, N0_mass, cells, at, dy, left)
+    return Pieces(axial, transverse, Wa2, kin.ds, kin.dds, N0, N0_mass, cells, at, dy)
 
 
 @lru_cache(maxsize=8)
@@ -170,9 +171,9 @@ def _from_tip(quad, f):
     return inside[:, :, :-1] + (np.sum(whole, 1, keepdims=True) - np.cumsum(whole, 1))
 
 
-def _gram(f):
-    """f^T f over the directions of f (..., 2, 3): (..., 3, 3), the products of (x, v, a)'s fields."""
-    return np.swapaxes(f, -1, -2) @ f
+def _dot(f, i, j):
+    """v_i v_j + w_i w_j of fields f (..., 2, 3), (v, w) by (x, v, a): (...,)."""
+    return f[..., 0, i] * f[..., 0, j] + f[..., 1, i] * f[..., 1, j]
 
 
 def evaluate(system, pc, X_, V_, A_, terms, parts=PARTS):
@@ -191,16 +192,14 @@ def evaluate(system, pc, X_, V_, A_, terms, parts=PARTS):
     at = (pc.at @ Z[t, pc.cells]).reshape(nt, 3 + GAUSS, 2, 3)             # at s, then on [x_c, s]
     slope, point, part = field[:, :, SLOPE], at[:, :3], at[:, 3:]
     sl, sl_p, sl_s = slope[..., X], part[..., X], point[:, SLOPE, :, X]
-    # the slopes' products v' v' + w' w' etc.: [.., i, j] for (x, v, a) i and j
-    G, G_p, G_s = _gram(slope), _gram(part), _gram(point[:, SLOPE])
-    a, a_p, a_s = G[..., X, X], G_p[..., X, X], G_s[:, X, X]              # 8.1: a = v'^2 + w'^2
+    a, a_p, a_s = _dot(slope, X, X), _dot(part, X, X), _dot(point[:, SLOPE], X, X)      # 8.1: a = v'^2 + w'^2
 
     # u, u_t (and u_tt) from the root (docs/theory.md 8.1, 8.4), at the Gauss points and at s
     k = 3 if "C3" in terms else 2
     if {"Y", "C3"} & set(terms):
-        rates = lambda G: np.stack([G[..., X, X], G[..., X, V], G[..., X, A] + G[..., V, V]][:k], -1)
-        run, before = _from_root(quad, rates(G))
-        to_s = before[t, pc.cells, 0] + (pc.dy[:, None] @ rates(G_p))[:, 0]
+        rates = lambda f, a: np.stack([a, _dot(f, X, V), _dot(f, X, A) + _dot(f, V, V)][:k], -1)
+        run, before = _from_root(quad, rates(slope, a))
+        to_s = before[t, pc.cells, 0] + (pc.dy[:, None] @ rates(part, a_p))[:, 0]
         u, u_t = -0.5 * run[..., 0], -run[..., 1]
         u_s, Du = -0.5 * to_s[:, 0], -to_s[:, 1] - 0.5 * pc.ds * a_s                        # 8.1: D u
     # the axial forces from the tip: N1 (P) and N2 (C3), beam shares (8.2, 8.4)
@@ -233,20 +232,21 @@ def evaluate(system, pc, X_, V_, A_, terms, parts=PARTS):
         dens[:, :, CURVATURE] += kappa * sl
     if "C2" in terms:                    # 8.4: N0 a/2 (v' dv' + w' dw')
         if beam:
-            g += 0.5 * pc.N0 * a
+            g += 0.5 * (pc.N0 @ quad.axial.reshape(2, -1)).reshape(nt, n_e, GAUSS) * a
         if mass:
             ca += 0.5 * pc.N0_mass
     if "C3" in terms:                    # 8.4: N2 (v' dv' + w' dw')
         if beam:
             g += N[..., -1]
         if mass and m_i:                 # D^2 u_s = u_tt(s) + 2 s' u_xt + s'' u_x + s'^2 u_xx
-            u_xt = -G_s[:, X, V]
+            u_xt = -_dot(point[:, SLOPE], X, V)
             u_xx = -np.sum(sl_s * point[:, CURVATURE, :, X], -1)
             D2u = -to_s[:, 2] + 2 * pc.ds * u_xt - 0.5 * pc.dds * a_s + pc.ds**2 * u_xx
             c -= m_i * (D2u - pc.Wa2 * u_s)
 
     if mass:
-        g = g + pc.left[..., None] * (c[:, None, None] + ca[:, None, None] * a)
+        left = np.arange(n_e) < pc.cells[:, None]                                           # [x < s], whole elements
+        g = g + left[..., None] * (c[:, None, None] + ca[:, None, None] * a)
     dens[:, :, SLOPE] += g[..., None] * sl
     E = quad.BT @ dens.reshape(nt, n_e, 3 * GAUSS, 2)                                       # (nt, n_e, 4, 2)
     if mass:

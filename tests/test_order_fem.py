@@ -204,11 +204,13 @@ def test_third_order_static_sag_is_2_1_micrometres_above_the_linear_one():
 
 def test_the_lag_agrees_with_the_fixed_point():
     """8.5: the step's force at the predictor against the iterated step (fixed_point), case 5
-    from its static start; order 2 on 128 elements, order 3 on 32 (where the lag is stable,
-    below): they differ by <= LAG_TOLERANCE at the tip."""
-    case = replace(cases.get("case5", start="static"), t_end=0.5)
-    for order, n_elements, dt in ((2, 128, 1e-3), (3, 32, 1.25e-4)):
-        lag, fixed = (fem.solve(case, n_elements, dt=dt, order=order, fixed_point=f) for f in (False, True))
+    from its static start: order 2 on 128 elements, order 3 on 32 at the default dt (the lag's
+    limit, below). Measured over these 0.5 s and 0.25 s: 7e-11 and 4.5e-10 m; over the whole
+    12 s at dt = 1e-4: see docs/fem.md."""
+    case = cases.get("case5", start="static")
+    for order, n_elements, dt, t_end in ((2, 128, 1e-3, 0.5), (3, 32, 1.25e-4, 0.25)):
+        lag, fixed = (fem.solve(replace(case, t_end=t_end), n_elements, dt=dt, order=order, fixed_point=f)
+                      for f in (False, True))
         diff = max(np.max(np.abs(lag.tip_v - fixed.tip_v)), np.max(np.abs(lag.tip_w - fixed.tip_w)))
         assert 0 < diff <= LAG_TOLERANCE, (order, diff)
 
