@@ -114,9 +114,21 @@ class ArmSystem(System):
         """
         return None
 
+    def stiffness(self, kin):
+        """The tangent of the stiff part of :meth:`nonlinear` (C1, the curvature's, at order 3),
+        for the kinematics ``kin``: None, or ``stiffness(i, x) -> (B, B x)`` with B the band
+        (n_dof, 2u + 1) of :meth:`~flexarm.timestep.operators.Operators.stacks`. Lagged, C1's
+        EI-scaled stiffness would be explicit on the highest modes (on the FEM mesh, unstable
+        past dt of about 1e-4 s at 32 elements); the step solves it implicitly, linearized."""
+        return None
+
     def extra(self, t, left):
         """:meth:`nonlinear` at times t (the driver's view)."""
         return self.nonlinear(self.case.motion.evaluate(t, left))
+
+    def extra_stiffness(self, t, left):
+        """:meth:`stiffness` at times t (the driver's view)."""
+        return self.stiffness(self.case.motion.evaluate(t, left)) if "C1" in self.terms else None
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass (m) for displacements X (nt, n_dof) at times t

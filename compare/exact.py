@@ -30,9 +30,10 @@ EXACT = dict(n_elements=16, dt=2.5e-4)
 #: The linear model at converged settings: modal 10 modes, FEM 32 elements, Newmark at flexarm's
 #: default dt (section 3 of the report: within 0.5 % of converged on every case; on case 5 within 0.01 %).
 LINEAR = {"modal": dict(n_modes=10, dt=DEFAULT_DT), "fem": dict(n_elements=32, dt=DEFAULT_DT)}
-#: The exact model's settings for the orders study, where the gaps fall to 1e-5 of the peak: the
-#: same 16 elements (their error 1.9e-6, fourth order) at dt = 6.25e-5 s, 3.5e-6 off on case 5.
-ORDER_EXACT = dict(n_elements=16, dt=6.25e-5)
+#: The exact model's settings for the orders study, where the gaps fall to about 1e-5 of the peak:
+#: the same 16 elements (their error 1.9e-6, fourth order) at dt = 1.25e-4 s, 1.0e-5 off on case 5
+#: (3.5e-6 at 6.25e-5 s, at twice the cost).
+ORDER_EXACT = dict(n_elements=16, dt=1.25e-4)
 #: The variants of THEORY-style check of the orders: case 5 and case 3 with 0.5 s ramps.
 ORDER_CASES = (("case5", None), ("case3", 0.5))
 #: The smooth variants, whose reference is physical: case 5 and cases 1-3 with 0.5 s ramps.
@@ -119,7 +120,8 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
     orders : sequence of {1, 2, 3}
         The RunSpec ``order`` of the linear runs (docs/theory.md section 8).
     gravities : sequence of float
-        Factors of g (:func:`scaled`): the sag's own terms grow like g, its stiffening like g^2.
+        Factors of g (:func:`scaled`) for the variants with the arm's weight (the sag's own terms
+        grow like g, its stiffening like g^2); the weightless ones run at g x1 only.
     exact, linear : dict
         The exact model's RunSpec fields and, per linear solver, its own.
     **sweep_options
@@ -130,10 +132,10 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
     pandas.DataFrame
         One row per variant, gravity, linear solver and order: ``case``, ``beam_weight``,
         ``gravity``, ``solver``, ``order``, the error measures of
-        :func:`~flexarm.compare.measures.errors` against the exact run, and ``linear_ms``, the
-        cost of a step (ms).
+        :func:`~flexarm.compare.measures.errors` against the exact run, the linear run's peak
+        tip deflection ``peak_tip`` (m) and ``linear_ms``, the cost of a step (ms).
     """
-    pairs = [(case, g) for case in variants for g in gravities]
+    pairs = [(case, g) for case in variants for g in (gravities if case.beam_weight else (1.0,))]
     per = 1 + len(linear) * len(orders)
     specs = [s for case, g in pairs for s in
              [RunSpec(scaled(case, g), "exudyn", **exact)]
@@ -144,7 +146,8 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
         ref, *others = done[k * per:(k + 1) * per]
         for r in others:
             rows.append(dict(case=_label(case), beam_weight=case.beam_weight, gravity=g, solver=r.params.solver,
-                             order=r.params.order, **measures.errors(r, ref), linear_ms=_ms(r)))
+                             order=r.params.order, **measures.errors(r, ref),
+                             peak_tip=measures.peaks(r)["peak_tip"], linear_ms=_ms(r)))
     return pd.DataFrame(rows)
 
 

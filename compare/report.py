@@ -615,7 +615,9 @@ def _section_orders(doc, plan, exact_results):
     if exact_results is None:
         doc.text("Not run: Exudyn is not installed (`pip install \"flexarm[exudyn]\"` adds it).")
         return
-    df = exact_results[1 + bool(plan.exact["rough"]) + bool(plan.exact["origin"])]
+    first = 1 + bool(plan.exact["rough"]) + bool(plan.exact["origin"])
+    df = exact_results[first]
+    rough = exact_results[first + 1] if plan.exact["rough"] else None
     n, dt = o["settings"]["n_elements"], o["settings"]["dt"]
     doc.text("The gap of section 6 with the arm's weight grows like g and like the turning: it is the product of the "
              "static sag and the motion, which the first-order equations leave out. `order = 2` adds those terms "
@@ -629,10 +631,29 @@ def _section_orders(doc, plan, exact_results):
     table.columns = [f"{c} order {k}" for c, k in table.columns]
     doc.table("orders", table.reset_index())
     doc.text(_orders_text(df))
+    if rough is not None:
+        doc.text("The paper's own runs (straight start, rate steps, Yau-Fung), against section 6's exact runs of them "
+                 "(whose own time error there is given in section 6): the gaps at each order, and the peak tip "
+                 "deflection |(v, w)| of the linear model at each order relative to order 1.")
+        first_order = rough[rough.order == 1].set_index(["case", "solver"]).peak_tip
+        rough = rough.assign(peak_change=rough.peak_tip / first_order.loc[list(zip(rough.case, rough.solver))].values - 1)
+        table = rough.pivot_table(index=["case", "solver"], columns="order", values=["tip", "peak_change"])
+        table.columns = [f"{c} order {k}" for c, k in table.columns]
+        table = table.drop(columns="peak_change order 1")
+        doc.table("orders_paper_runs", table.reset_index())
+        doc.text(_orders_text(rough, rough=True))
 
 
-def _orders_text(df):
-    """What the orders study shows, from its numbers."""
+def _orders_text(df, rough=False):
+    """What the orders study shows, from its numbers (``rough``: the paper's own runs)."""
+    if rough:
+        worst = df.groupby("order").tip.max()
+        change = df[df.order > 1].peak_change.abs()
+        big = df.loc[change.idxmax()] if len(change) else None
+        return ("On the paper's own runs the largest gap (primary measure) is " + ", ".join(
+            f"{_pct(e)} at order {k}" for k, e in worst.items()) + "."
+            + (f" The terms beyond first order change the peak tip deflection by at most {_pct(change.max())} "
+               f"({big.case}, {big.solver}, order {big.order})." if big is not None else ""))
     out = []
     for (weight, g), rows in df.groupby(["beam_weight", "gravity"]):
         worst = rows.groupby("order")[["v_rel", "w_rel"]].max().max(axis=1)
@@ -674,6 +695,9 @@ def _exact_studies(plan):
         o = x["orders"]
         out.append(partial(exact.orders, exact.variants(o["cases"], o["weights"]), o["orders"], o["gravities"],
                            exact=o["settings"], linear=linear))
+        if x["rough"]:          # the paper's own runs, against section 6's exact runs of them
+            out.append(partial(exact.orders, [cases.get(n) for n in x["rough"]], o["orders"], (1.0,),
+                               exact=settings, linear=linear))
     out += [partial(studies.convergence, RunSpec(case5, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
                     x["mesh"][-1], time_check=False),
             partial(studies.convergence, RunSpec(case5, "exudyn", n_elements=settings["n_elements"]), "dt",
@@ -691,7 +715,7 @@ def _section_exact(doc, plan, results):
     rough = rest.pop(0) if x["rough"] else None
     origin = rest.pop(0) if x["origin"] else None
     if x["orders"]:                                 # section 7's
-        rest.pop(0)
+        del rest[:1 + bool(x["rough"])]
     mesh, dts = rest
     n, dt = x["settings"]["n_elements"], x["settings"]["dt"]
     doc.text("The modal and FEM solvers share one linear, small-deflection model; their agreement (section 2) "

@@ -301,3 +301,49 @@ def forces(system, kin, X, V, A, terms=None, parts=PARTS):
     if not terms or not parts:
         return np.zeros(X.shape)
     return evaluate(system, pieces(system, kin), X, V, A, terms, parts)
+
+
+@lru_cache(maxsize=8)
+def _band_index(n_elements, u):
+    """Where each element's 8 x 8 coupled matrix (local DOF 2k + d, as :func:`_element_index`)
+    lands in the band (n_dof, 2u + 1) of the reduced unknowns, flattened, and which entries are
+    kept (the clamped root's are not): (flat index, keep), each (n_elements, 8, 8)."""
+    full = _element_index(n_elements).reshape(n_elements, 8) - CLAMPED          # reduced index, -4..-1 clamped
+    r, c = full[:, :, None], full[:, None, :]
+    keep = (r >= 0) & (c >= 0)
+    return np.where(keep, c * (2 * u + 1) + r - c + u, 0), keep
+
+
+def curvature_stiffness(system, x, u):
+    """The tangent dC1/dx of the curvature term C1 (docs/theory.md 8.4) at x (n_dof,), as a band
+    (n_dof, 2u + 1) of the operators' stacks (entry [j, k] is row j + k - u of column j), and its
+    product with x.
+
+    C1 = dE/dx with E = EI/2 int (v'v'' + w'w'')^2: per element, EI int (g g^T + kappa (N' N''^T +
+    N'' N'^T) per direction), kappa = v'v'' + w'w'', g = d kappa / dx = N'' v' + N' v'' (and w);
+    C1 is cubic in x, so the tangent times x is 3 C1(x).
+    """
+    mesh, quad, EI = system.mesh, quadrature(system.mesh), system.case.arm.EI_z
+    n_e, q = quad.x.shape
+    full = np.zeros(x.shape[0] + CLAMPED)
+    full[CLAMPED:] = x
+    z = full[_element_index(n_e)]                                            # (n_e, 4, 2): shape k, direction d
+    N1, N2 = quad.B[:, q:2 * q], quad.B[:, 2 * q:]                           # slopes, curvatures (n_e, q, 4)
+    S1, S2 = N1 @ z, N2 @ z                                                  # v', w' and v'', w'' (n_e, q, 2)
+    kappa = np.sum(S1 * S2, axis=2)
+    g = N2[..., None] * S1[:, :, None, :] + N1[..., None] * S2[:, :, None, :]   # (n_e, q, 4, 2): d kappa / dz_kd
+    W = EI * np.diff(mesh.nodes)[:, None] * quad.weights                    # the points' weights (m) times EI
+    g = g.reshape(n_e, q, 8)
+    T = np.einsum("eq,eqa,eqb->eab", W, g, g)
+    mixed = np.einsum("eq,eqk,eql->ekl", W * kappa, N1, N2)
+    mixed = mixed + np.swapaxes(mixed, 1, 2)
+    T = T.reshape(n_e, 4, 2, 4, 2)
+    for d in range(2):
+        T[:, :, d, :, d] += mixed
+    T = T.reshape(n_e, 8, 8)
+    index, keep = _band_index(n_e, u)
+    n = x.shape[0]
+    band = np.bincount(index[keep], T[keep], minlength=n * (2 * u + 1)).reshape(n, 2 * u + 1)
+    Tz = np.einsum("eab,eb->ea", T, z.reshape(n_e, 8)).ravel()
+    out = np.bincount(_element_index(n_e).ravel(), Tz, minlength=n + CLAMPED)[CLAMPED:]
+    return band, out

@@ -111,6 +111,11 @@ class FemSystem(ArmSystem):
         pc = higher_order.pieces(self, kin)
         return lambda i, x, v, a: higher_order.evaluate(self, pc.at_time(i), x[None], v[None], a[None], terms, parts)[0]
 
+    def stiffness(self, kin):
+        """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: a band of the
+        mesh's half-bandwidth (C1 is local to each element; it depends on x alone)."""
+        return lambda i, x: higher_order.curvature_stiffness(self, x, HALF_BAND)
+
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""
         nt = X.shape[0]

@@ -253,3 +253,20 @@ def stepper(system, kin, terms=None, parts=PARTS):
         return _forces(system, k, x[None], v[None], a[None], terms, parts)[0]
 
     return force
+
+
+def curvature_stiffness(system, x):
+    """The tangent dC1/dz (2n, 2n) of the curvature term C1 (docs/theory.md 8.4) at z = x (2n,):
+    C1 = dE/dz with E = EI/2 int (v'v'' + w'w'')^2, so the tangent is EI int (g g^T + kappa
+    (phi' phi''^T + phi'' phi'^T) per direction), kappa = v'v'' + w'w'', g_c = phi'' z_c' + phi' z_c''
+    the rows of d kappa / dz; C1 is cubic, so the tangent times z is 3 C1(z)."""
+    tab, n, EI = system.tables, system.basis.n, system.case.arm.EI_z
+    z = np.asarray(x, float).reshape(2, n).T                              # [p, q] (n, 2)
+    S1, S2 = tab.d1 @ z, tab.d2 @ z                                       # v', w' and v'', w'' (nq, 2)
+    kappa = np.sum(S1 * S2, axis=1)
+    g = np.concatenate([tab.d2 * S1[:, c:c + 1] + tab.d1 * S2[:, c:c + 1] for c in range(2)], axis=1)    # (nq, 2n)
+    mixed = (tab.d1.T * (tab.w * kappa)) @ tab.d2
+    B = (g.T * tab.w) @ g
+    B[:n, :n] += mixed + mixed.T
+    B[n:, n:] += mixed + mixed.T
+    return EI * B

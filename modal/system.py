@@ -6,6 +6,7 @@ import numpy as np
 
 from ..arm.spec import resolution
 from ..arm.system import ArmSystem
+from ..timestep.banded import band_from_dense
 from . import higher_order
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
@@ -48,6 +49,14 @@ class ModalSystem(ArmSystem):
         """The terms beyond first order (docs/theory.md 8.3-8.4) at the nt times of ``kin``: None
         at order 1, else ``force(i, x, v, a) -> Q (n_dof,)`` (:func:`~flexarm.modal.higher_order.stepper`)."""
         return higher_order.stepper(self, kin) if self.terms else None
+
+    def stiffness(self, kin):
+        """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: dense, as the
+        band of u = 2n - 1 that the paired operators' stacks use (it depends on z alone)."""
+        def stiffness(i, x):
+            B = higher_order.curvature_stiffness(self, x)
+            return band_from_dense(B[None])[0], B @ x
+        return stiffness
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass for displacements X (nt, 2n): (nt, 4)."""

@@ -14,9 +14,14 @@ from flexarm.timestep import driver
 from conftest import elastica_tip, resting
 
 
-#: Measured: ...
-STATIC_SAG = None
-ORDER_AGREEMENT = None
+#: The third-order static sag against the elastica, relative, per solver: measured 1.3e-5 (modal,
+#: 10 modes, mass at the tip: the modes' own error for a point load; 4.9e-7 with it at the root)
+#: and 7.0e-8 (FEM, 32 elements; 1.5e-8): twice those. The linear sag is 9.7e-5 and 2.1e-4 too deep.
+STATIC_SAG = {"modal": 2.6e-5, "fem": 1.4e-7}
+#: What orders 2 and 3 change in the tip deflection, modal (10 modes) against FEM (32 elements),
+#: relative to the change: measured 5.1e-5 (order 2) and 6.5e-5 (order 3) on case 5 cut to 4 s,
+#: where the change is 5e-4 of the peak and the solvers' own gap 2.6e-6 of it: twice 6.5e-5.
+ORDER_AGREEMENT = 1.3e-4
 
 
 @pytest.mark.parametrize("fields, named", [
@@ -56,13 +61,41 @@ def test_defaults_and_round_trip():
     assert terms_of(1) == () and terms_of(2) == ("P", "Y") and terms_of(3) == TERMS
 
 
-def test_a_lagged_system_runs_in_the_direct_kernel_only():
+def test_a_lagged_system_runs_in_a_stepwise_kernel(monkeypatch):
+    """Q is evaluated step by step: the compiled Newmark kernel one step a call (the default), or
+    the numpy step (direct, and FLEXARM_KERNEL=numpy); never the transition kernel."""
     class Lagged(driver.System):
         n_dof, lagged = 2, True
+    assert driver.resolve("auto", Lagged()) == driver.resolve("compiled", Lagged()) == "compiled"
+    assert driver.resolve("direct", Lagged()) == "direct"
+    with pytest.raises(ParameterError, match="kernel"):
+        driver.resolve("transition", Lagged())
+    monkeypatch.setenv(driver.KERNEL_VARIABLE, "numpy")
     assert driver.resolve("auto", Lagged()) == "direct"
-    for kernel in ("compiled", "transition"):
-        with pytest.raises(ParameterError, match="kernel"):
-            driver.resolve(kernel, Lagged())
+
+
+@pytest.mark.parametrize("solver, res", [("modal", dict(n_modes=10)), ("fem", dict(n_elements=32))])
+def test_the_kernels_and_the_implicit_curvature_agree(solver, res):
+    """The compiled and the numpy lagged steps are one algorithm (round-off apart), and solving
+    C1 implicitly (its tangent in the step matrix) is what keeps the FEM stable: lagged explicitly,
+    C1's EI-scaled stiffness on the mesh's highest modes goes unstable at dt = 5e-4 s (measured at
+    t = 0.37 s with 32 elements); the modal basis's highest mode is far lower."""
+    from flexarm.arm.run import run as run_system
+    from flexarm import fem, modal
+    case = replace(cases.get("case5", start="static"), t_end=0.6)
+    spec = RunSpec(case, solver, dt=5e-4, order=3, **res)
+    a, b = (flexarm.run(spec, kernel=k) for k in ("auto", "direct"))
+    # measured 1.1e-10 (fem, 32 elements: the numpy step's dense inverse with the tangent, of an
+    # ill-conditioned step matrix, against the banded LU) and 1e-15 (modal); about three times that
+    assert np.max(np.abs(a.tip_w - b.tip_w)) < 3e-10 * np.max(np.abs(a.tip_w))
+    system = (modal if solver == "modal" else fem).solver.system(spec)
+    system.stiffness = lambda kin: None                                  # C1 lagged like the rest
+    if solver == "fem":
+        with pytest.raises(flexarm.arm.NonFiniteError):
+            run_system(spec, system)
+    else:
+        c = run_system(spec, system)
+        assert np.max(np.abs(a.tip_w - c.tip_w)) < 1e-8 * np.max(np.abs(a.tip_w))
 
 
 @pytest.mark.parametrize("solver", ["modal", "fem"])
@@ -80,17 +113,17 @@ def test_axial_inertia_changes_only_where_the_mass_accelerates(solver):
 
 @pytest.mark.parametrize("order", [2, 3])
 def test_modal_and_fem_agree_beyond_first_order(order):
-    """The two discretizations of the terms beyond first order are independent transcriptions of
-    docs/theory.md 8.3: on case 5 (static start, cut to 4 s) their difference at order 2 and 3
-    stays at the first-order solvers' own, far below what the terms change."""
+    """The two discretizations of the terms beyond first order are independent transcriptions
+    (docs/theory.md 8.3: the Galerkin tensor H against running integrals along the mesh): on
+    case 5 (static start, cut to 4 s) what the order changes in the tip deflection is the same
+    in both to :data:`ORDER_AGREEMENT` of itself."""
     case = replace(cases.get("case5", start="static"), t_end=4.0)
     run = lambda solver, o, **res: flexarm.run(RunSpec(case, solver, dt=5e-4, order=o, **res))
-    (m1, f1), (m, f) = [(run("modal", o, n_modes=10), run("fem", o, n_elements=32)) for o in (1, order)]
     tip = lambda r: np.column_stack([r.tip_v, r.tip_w])
-    change = np.max(np.abs(tip(m) - tip(m1)))
-    assert change > 1e-5 * np.max(np.abs(tip(m1)))                       # the terms do something
-    linear_gap = np.max(np.abs(tip(m1) - tip(f1)))
-    assert np.max(np.abs(tip(m) - tip(f))) < ORDER_AGREEMENT * linear_gap + 1e-3 * change
+    (m1, f1), (m, f) = [(tip(run("modal", o, n_modes=10)), tip(run("fem", o, n_elements=32))) for o in (1, order)]
+    change = np.max(np.abs(m - m1))
+    assert change > 1e-4 * np.max(np.abs(m1))                            # the terms do something
+    assert np.max(np.abs((m - m1) - (f - f1))) < ORDER_AGREEMENT * change
 
 
 @pytest.mark.parametrize("solver, res", [("modal", dict(n_modes=10)), ("fem", dict(n_elements=32))])
@@ -104,5 +137,5 @@ def test_the_third_order_static_sag_is_the_elastica(solver, res, s0):
     case = resting(a, s0, t_end=2e-3, start="static")
     drop, _ = elastica_tip(a.m * a.g if s0 == a.L else 0.0, a.rho_A * a.g, a.EI_y, a.L)
     linear, third = (-flexarm.run(RunSpec(case, solver, dt=1e-3, order=o, **res)).tip_w[0] for o in (1, 3))
-    assert linear / drop - 1 > 1e-4                                       # the slope squared
-    assert abs(third / drop - 1) < STATIC_SAG
+    assert linear / drop - 1 > 5e-5                                       # the slope squared
+    assert abs(third / drop - 1) < STATIC_SAG[solver]

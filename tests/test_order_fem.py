@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexarm import fem
-from flexarm.arm import PAPER_ARM, NonFiniteError, cases
+from flexarm.arm import PAPER_ARM, NonFiniteError, RunSpec, cases
 from flexarm.arm.motion import Kinematics
 from flexarm.arm.system import TERMS
 from flexarm.fem import higher_order, points
@@ -215,12 +215,17 @@ def test_the_lag_agrees_with_the_fixed_point():
         assert 0 < diff <= LAG_TOLERANCE, (order, diff)
 
 
-def test_the_third_order_lag_has_a_step_limit_the_fixed_point_has_not():
-    """C1's tangent is about e K (e the slope squared, 2e-4 here): evaluated at the predictor,
+def test_the_implicit_curvature_removes_the_lags_step_limit():
+    """C1's tangent is about e K (e the slope squared, 2e-4 here): lagged at the predictor,
     Newmark goes unstable once e (dt omega_max / 2)^2 > 1/2, dt > 5e-5 s at 64 elements (omega_max
-    = 1.8e6 rad/s). The fixed point treats it implicitly and stays stable."""
+    = 1.8e6 rad/s). The step solves C1 linearized at the predictor (its tangent in the step
+    matrix, :meth:`FemSystem.stiffness`), which stays stable and agrees with the fixed point."""
+    from flexarm.arm.run import run as run_system
     case = replace(cases.get("case5", start="static"), t_end=0.1)
+    lagged = fem.solver.system(RunSpec(case, "fem", n_elements=64, dt=1e-4, order=3))
+    lagged.stiffness = lambda kin: None
     with pytest.raises(NonFiniteError):
-        fem.solve(case, 64, dt=1e-4, order=3)
+        run_system(RunSpec(case, "fem", n_elements=64, dt=1e-4, order=3), lagged)
+    implicit = fem.solve(case, 64, dt=1e-4, order=3)
     fixed = fem.solve(case, 64, dt=1e-4, order=3, fixed_point=True)
-    assert np.max(np.abs(fixed.tip_w + 0.022)) < 1e-3
+    assert np.max(np.abs(implicit.tip_w - fixed.tip_w)) < 1e-8 * np.max(np.abs(fixed.tip_w))

@@ -147,3 +147,17 @@ def test_the_convergence_section_draws_one_figure_per_study(reports):
     for study in ("modes", "mesh", "dt", "dt-2-modes"):
         assert f"](converge_{study}.png)" in index and (folder / f"converge_case5_{study}.csv").stat().st_size
     assert "Each study runs on case5 (no rate step)" in index
+
+
+def test_the_limits_section_measures_every_order_against_the_exact_model(reports):
+    """Section 7's orders study: each order, both solvers, against the exact model, and its text
+    quotes the gaps it measured."""
+    pytest.importorskip("exudyn")
+    folder, *_ = reports
+    index = (folder / "index.md").read_text()
+    df = pd.read_csv(folder / "orders.csv")
+    assert set(df.solver) == {"modal", "fem"}
+    assert {f"{c} order {k}" for c in ("v_rel", "w_rel") for k in (1, 2, 3)} <= set(df.columns)
+    assert "### Beyond first order" in index.split("## 7. Limits of the model")[1]
+    worst = max(df[f"{c} order 1"].max() for c in ("v_rel", "w_rel"))
+    assert f"{100 * worst:.2g} % at order 1" in index

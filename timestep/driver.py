@@ -25,6 +25,7 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from .errors import NonFiniteError, ParameterError
+from .banded import dense_from_band
 from .operators import Operators
 from .schemes import alpha_predict, newmark_correct, newmark_predict
 
@@ -97,6 +98,13 @@ class System:
         """With :attr:`lagged`, for times t (nt,) (``left`` as in :meth:`operators`): a callable
         ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each."""
         raise NotImplementedError
+
+    def extra_stiffness(self, t, left):
+        """With :attr:`lagged`, for times t: None, or a callable ``stiffness(i, x) -> (B, B x)``:
+        the tangent B = dQ/dx of the part of Q too stiff to lag (in the band layout of the
+        operators' :meth:`~flexarm.timestep.operators.Operators.stacks`, (n_dof, 2u + 1)) and its
+        product with x. The step then solves that part implicitly, linearized at its predictor."""
+        return None
 
 
 def _segments(t_end, dt, breaks, min_steps):
@@ -258,13 +266,14 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled" and system.lagged:
                 state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], system.extra(t[k], left[k]),
-                                                system.fixed_point)
+                                                system.fixed_point, system.extra_stiffness(t[k], left[k]))
             elif kernel == "compiled":
                 state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1])
             elif system.lagged:
-                force = system.extra(t[k], left[k])
+                force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
                 state, X = _run_direct(scheme, ops, h, state, step=lambda o, h, state, i: lagged_step(
-                    scheme, o, h, state, lambda x, v, a: force(i, x, v, a), system.fixed_point, t[k[i]]))
+                    scheme, o, h, state, lambda x, v, a: force(i, x, v, a), system.fixed_point, t[k[i]],
+                    None if stiffness is None else lambda x: stiffness(i, x)))
             else:
                 state, X = _run_direct(scheme, ops, h, state)
         if not np.isfinite(X).all():
@@ -334,16 +343,29 @@ def _run_direct(scheme, ops, h, state, check=64, step=None):
 
 
 class Forced:
-    """Operators with a force Q (n,) added to F: what a step sees of ``M a + C v + K x + F + Q = 0``."""
+    """Operators with a force Q (n,) added to F, and a stiffness B (a band (n, 2u + 1) as in
+    :meth:`Operators.stacks`, optional) added to K: what a step sees of
+    ``M a + C v + (K + B) x + F + Q = 0``. With B, its solves are dense."""
 
-    def __init__(self, ops, Q):
+    def __init__(self, ops, Q, B=None):
         self.ops, self.Q = ops, np.asarray(Q, float)[None, :, None]
+        self.B = None if B is None else dense_from_band(B[None], (B.shape[-1] - 1) // 2)
 
     def __getattr__(self, name):
         return getattr(self.ops, name)
 
     def force(self, w):
         return self.ops.force(w) + self.Q * w
+
+    def mv(self, which, x):
+        out = self.ops.mv(which, x)
+        return out + self.B @ x if which == "K" and self.B is not None else out
+
+    def factorize(self, a_m, a_c, a_k):
+        if self.B is None or not a_k:
+            return self.ops.factorize(a_m, a_c, a_k)
+        M, C, K = self.ops.dense()
+        return lambda rhs, S=np.linalg.inv(a_m * M + a_c * C + a_k * (K + self.B)): S @ rhs
 
     residual = Operators.residual
 
@@ -365,10 +387,11 @@ def _check_family(scheme):
                              "beyond first order (their force is lagged on the implicit step's predictor)")
 
 
-def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, check=64):
+def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness=None, check=64):
     """:func:`lagged_step` in the compiled Newmark kernel, one step a call: each step's Q is
-    evaluated in Python at :func:`_lagged_guess` and added to its F. Returns the final state and
-    the displacements (nt, n), NaN after a non-finite one (checked every ``check`` steps)."""
+    evaluated in Python at :func:`_lagged_guess` and added to its F (and with ``stiffness``, its
+    stiff part's tangent to K). Returns the final state and the displacements (nt, n), NaN after
+    a non-finite one (checked every ``check`` steps)."""
     from .kernels import KERNELS as COMPILED            # imported (numba, its cache) on first use
 
     _check_family(scheme)
@@ -381,9 +404,13 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, check=64)
         M, C, K, F = ops.stacks(a0, min(a0 + block, nt))
         for j in range(len(F)):
             i = a0 + j
-            band = (M[j:j + 1], C[j:j + 1], K[j:j + 1])
+            guess = _lagged_guess(scheme, h, *flat)
+            Q, Kj = force(i, *guess), K[j:j + 1]
+            if stiffness is not None:           # linearized at the guess: B (x - x*) + Q(x*)
+                B, Bx = stiffness(i, guess[0])
+                Q, Kj = Q - Bx, Kj + B
+            band = (M[j:j + 1], C[j:j + 1], Kj)
             step = lambda y, Q: kernel(*band, F[j:j + 1] + Q, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1])
-            Q = force(i, *_lagged_guess(scheme, h, *flat))
             if not fixed_point:
                 done = step(flat, Q)                    # in place
             else:
@@ -391,7 +418,12 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, check=64)
                 done = step(new, Q)
                 for _ in range(FIXED_POINT_PASSES):
                     again = [y.copy() for y in flat]
-                    done = min(done, step(again, force(i, *new[:3])))
+                    Q = force(i, *new[:3])
+                    if stiffness is not None:
+                        B, Bx = stiffness(i, new[0])
+                        Q = Q - Bx
+                        band = (band[0], band[1], K[j:j + 1] + B)
+                    done = min(done, step(again, Q))
                     change, new = np.max(np.abs(again[0] - new[0])), again
                     if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
                         break
@@ -406,7 +438,7 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, check=64)
     return tuple(_col(s) for s in flat), X
 
 
-def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None):
+def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffness=None):
     """One step of a Newmark-family scheme with the state-dependent force Q = ``force(x, v, a)``
     (docs/theory.md 8.5).
 
@@ -415,14 +447,22 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None):
     step is solved with Q added to F: one solve with the linear step's matrix. ``fixed_point``:
     then re-evaluate Q at the corrected state and re-solve until the correction is at most
     :data:`FIXED_POINT_TOL` of the largest displacement (``t``, the step's end, names a failure).
+    ``stiffness(x) -> (B, B x)``: the tangent of Q's part too stiff to lag, solved implicitly
+    linearized at the state where Q is evaluated (:meth:`System.extra_stiffness`).
     """
     _check_family(scheme)
+    def forced(x, v, a):
+        if stiffness is None:
+            return Forced(ops, force(x, v, a))
+        B, Bx = stiffness(x)
+        return Forced(ops, force(x, v, a) - Bx, B)
+
     guess = _lagged_guess(scheme, h, *(y[0, :, 0] for y in state))
-    new = scheme.step(Forced(ops, force(*guess)), h, state, 1.0)
+    new = scheme.step(forced(*guess), h, state, 1.0)
     if not fixed_point:
         return new
     for _ in range(FIXED_POINT_PASSES):
-        again = scheme.step(Forced(ops, force(*(y[0, :, 0] for y in new[:3]))), h, state, 1.0)
+        again = scheme.step(forced(*(y[0, :, 0] for y in new[:3])), h, state, 1.0)
         change, new = np.max(np.abs(again[0] - new[0])), again
         if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
             return new
