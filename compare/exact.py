@@ -110,7 +110,8 @@ def gaps(variants, exact=EXACT, linear=LINEAR, time_check=False, **sweep_options
     return pd.DataFrame(rows)
 
 
-def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, linear=LINEAR, **sweep_options):
+def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, linear=LINEAR, only=None,
+           **sweep_options):
     """The linear solvers at each order in the deflections against the exact model.
 
     Parameters
@@ -124,6 +125,8 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
         grow like g, its stiffening like g^2); the weightless ones run at g x1 only.
     exact, linear : dict
         The exact model's RunSpec fields and, per linear solver, its own.
+    only : dict, optional
+        Per linear solver, the variants (Cases) it runs on, at g x1 only (default: every one).
     **sweep_options
         For :func:`~flexarm.compare.sweep.sweep`.
 
@@ -135,16 +138,18 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
         :func:`~flexarm.compare.measures.errors` against the exact run, the linear run's peak
         tip deflection ``peak_tip`` (m) and ``linear_ms``, the cost of a step (ms).
     """
+    only = only or {}
     pairs = [(case, g) for case in variants for g in (gravities if case.beam_weight else (1.0,))]
-    per = 1 + len(linear) * len(orders)
-    specs = [s for case, g in pairs for s in
+    runs = [[solver for solver in linear if solver not in only or (g == 1.0 and case in only[solver])]
+            for case, g in pairs]
+    specs = [s for (case, g), solvers in zip(pairs, runs) for s in
              [RunSpec(scaled(case, g), "exudyn", **exact)]
-             + [RunSpec(scaled(case, g), solver, order=o, **r) for solver, r in linear.items() for o in orders]]
-    done = sweep(specs, **sweep_options)
+             + [RunSpec(scaled(case, g), solver, order=o, **linear[solver]) for solver in solvers for o in orders]]
+    done = iter(sweep(specs, **sweep_options))
     rows = []
-    for k, (case, g) in enumerate(pairs):
-        ref, *others = done[k * per:(k + 1) * per]
-        for r in others:
+    for (case, g), solvers in zip(pairs, runs):
+        ref = next(done)
+        for r in [next(done) for _ in range(len(solvers) * len(orders))]:
             rows.append(dict(case=_label(case), beam_weight=case.beam_weight, gravity=g, solver=r.params.solver,
                              order=r.params.order, **measures.errors(r, ref),
                              peak_tip=measures.peaks(r)["peak_tip"], linear_ms=_ms(r)))

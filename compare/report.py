@@ -124,7 +124,7 @@ class Plan:
                                                      mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4),
                                                      orders=dict(cases=exact.ORDER_CASES, weights=(False, True),
                                                                  gravities=(1.0, 2.0), orders=(1, 2, 3),
-                                                                 settings=exact.ORDER_EXACT)))
+                                                                 settings=exact.ORDER_EXACT, fem=(("case5", None),))))
 
 
 PLANS = {
@@ -138,7 +138,7 @@ PLANS = {
                              linear={"modal": dict(n_modes=8, dt=1e-3), "fem": dict(n_elements=16, dt=1e-3)},
                              mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3),
                              orders=dict(cases=(("case5", None),), weights=(True,), gravities=(1.0,), orders=(1, 2, 3),
-                                         settings=dict(n_elements=8, dt=1e-3)))),
+                                         settings=dict(n_elements=8, dt=1e-3), fem=(("case5", None),)))),
 }
 
 
@@ -660,10 +660,11 @@ def _orders_text(df, rough=False):
         label = f"{'with' if weight else 'without'} the arm's weight" + (f", g x{g:g}" if g != 1.0 else "")
         out.append(f"{label.capitalize()}, the largest gap is " + ", ".join(
             f"{_pct(e)} at order {k}" for k, e in worst.items()) + ".")
-    both = df.pivot_table(index=["case", "beam_weight", "gravity", "order"], columns="solver", values="tip")
-    if {"modal", "fem"} <= set(both.columns):
-        out.append(f"Modal and FEM give the same gaps to {_pct(float((both.modal - both.fem).abs().max()))} of the "
-                   "peak (primary measure), at every order: the terms are the same in both discretizations.")
+    both = df.pivot_table(index=["case", "beam_weight", "gravity", "order"], columns="solver", values="tip").dropna()
+    if {"modal", "fem"} <= set(both.columns) and len(both):
+        apart = (both.modal - both.fem).abs().groupby(level="order").max()
+        out.append("Where both ran, modal and FEM gaps differ by " + ", ".join(
+            f"{_pct(e)} at order {k}" for k, e in apart.items()) + " of the peak (primary measure).")
     cost = df.groupby(["solver", "order"]).linear_ms.median()
     for solver in cost.index.get_level_values(0).unique():
         c = cost[solver]
@@ -693,11 +694,12 @@ def _exact_studies(plan):
     case5 = cases.get("case5", start="static")
     if x["orders"]:
         o = x["orders"]
+        # modal on every variant; FEM, whose steps beyond first order cost the most, on o["fem"]
         out.append(partial(exact.orders, exact.variants(o["cases"], o["weights"]), o["orders"], o["gravities"],
-                           exact=o["settings"], linear=linear))
+                           exact=o["settings"], linear=linear, only={"fem": exact.variants(o["fem"], (True,))}))
         if x["rough"]:          # the paper's own runs, against section 6's exact runs of them
             out.append(partial(exact.orders, [cases.get(n) for n in x["rough"]], o["orders"], (1.0,),
-                               exact=settings, linear=linear))
+                               exact=settings, linear={"modal": linear["modal"]}))
     out += [partial(studies.convergence, RunSpec(case5, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
                     x["mesh"][-1], time_check=False),
             partial(studies.convergence, RunSpec(case5, "exudyn", n_elements=settings["n_elements"]), "dt",
