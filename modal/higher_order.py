@@ -16,6 +16,10 @@ function works for any basis of :mod:`flexarm.modal.basis`: the integrals are Ga
 exact to round-off, with the nested integrals of 8.3 reduced to single ones through the
 partial Gram matrix G(x) = int_0^x phi'^T phi' (``int_0^L Psi_j F dx = int_0^L phi_j(x)
 int_0^x F dxi dx`` for any F). Arrays carry a leading time axis of length nt.
+
+:func:`forces` is the vectorized form (the reference, and what the tests check against the
+continuum); the time loop's per-step :func:`stepper` runs the same formulas compiled for one
+time, :func:`flexarm.modal.kernels.step_force`.
 """
 
 from dataclasses import dataclass, replace
@@ -107,9 +111,11 @@ def kinematics(system, kin, terms=None, parts=PARTS):
     if inertia and set(terms) & {"P", "Y", "C3"}:
         k["F"] = np.stack(basis.evaluate(kin.s), axis=1)                     # (nt, 3, n): f, f1, f2
         k["Gs"] = partial_gram(basis, kin.s)
-    if "C2" in terms and "mass" in parts:
-        k["xs"], k["ws"] = _rule_to(system.tables, kin.s)
-        k["d1s"] = basis.evaluate(k["xs"].ravel())[1].reshape(*k["xs"].shape, -1)
+    if "C2" in terms and "mass" in parts:   # once per distinct s: the basis there costs (the mass is often parked)
+        s, where = np.unique(kin.s, return_inverse=True)
+        xs, ws = _rule_to(system.tables, s)
+        d1s = basis.evaluate(xs.ravel())[1].reshape(*xs.shape, -1)
+        k["xs"], k["ws"], k["d1s"] = xs[where], ws[where], d1s[where]
     return k
 
 
@@ -232,24 +238,62 @@ def _rows(kin, a, b):
     return replace(kin, **{name: getattr(kin, name)[a:b] for name in kin.__dataclass_fields__})
 
 
+def layout(k):
+    """The pieces k of :func:`kinematics` (nt times) as the contiguous float arrays that
+    :func:`~flexarm.modal.kernels.step_force` takes: the rates (nt, 10) in the order of
+    :data:`~flexarm.modal.kernels.RATES`, F (nt, 3, n), Gs (nt, n, n), the rule on [0, s]'s
+    weights (nt, nqs) and the basis's slopes there (nt, nqs, n); those of no term empty."""
+    from .kernels import RATES
+
+    nt = len(k["s"])
+    rates = np.ascontiguousarray(np.concatenate([k[name] for name in RATES], axis=1))
+    empty = lambda name, ndim: (np.ascontiguousarray(k[name], dtype=float) if name in k
+                                else np.zeros((nt,) + (0,) * (ndim - 1)))
+    return rates, empty("F", 3), empty("Gs", 3), empty("ws", 2), empty("d1s", 3)
+
+
+def switches(system, terms, parts, inertia):
+    """The constants (float64) and switches (int64) of :func:`~flexarm.modal.kernels.step_force`,
+    in the order of its :data:`~flexarm.modal.kernels.CONSTANTS` and
+    :data:`~flexarm.modal.kernels.SWITCHES`; ``inertia``: whether :func:`kinematics` gives the
+    mass's point rows (F, Gs)."""
+    from .kernels import CONSTANTS, SWITCHES
+
+    arm = system.case.arm
+    c = dict(rA=arm.rho_A, m_i=arm.m if system.moving == "mass" else 0.0, m=arm.m, g=arm.g,
+             g_b=arm.g if system.case.beam_weight else 0.0, L=arm.L, EI=arm.EI_z,
+             chi=1.0 if system.axial_inertia else 0.0)
+    on = {name: name in terms for name in TERMS}
+    on.update(beam="beam" in parts, mass="mass" in parts, inertia=inertia)
+    return np.array([c[name] for name in CONSTANTS], float), np.array([on[name] for name in SWITCHES], np.int64)
+
+
 def stepper(system, kin, terms=None, parts=PARTS):
     """The per-step force of :func:`forces` over the nt times of ``kin``: ``force(i, x, v, a)
     -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each.
 
     The kinematics-only pieces are computed a block of times at a time (at most
-    :data:`BLOCK_BYTES` of them), so each call does only the state's products.
+    :data:`BLOCK_BYTES` of them) and laid out by :func:`layout`; each call is one call of the
+    compiled :func:`~flexarm.modal.kernels.step_force` (numba: imported, and compiled or loaded
+    from its cache, on first use), which does only the state's products.
     """
+    from .kernels import step_force
+
     terms, parts = _terms(system, terms, parts)
+    tab, upper = system.tables, np.triu_indices(system.basis.n)
+    fixed = tuple(np.ascontiguousarray(t, dtype=float)
+                  for t in (tab.H, tab.G[:, upper[0], upper[1]], tab.d1, tab.d2, tab.w, tab.x))
     one = kinematics(system, _rows(kin, 0, 1), terms, parts)
+    fixed = fixed + switches(system, terms, parts, "Gs" in one)
     size = max(1, int(BLOCK_BYTES // max(1, sum(v.nbytes for v in one.values()))))
     block = {"start": None}
+    flat = lambda y: np.ascontiguousarray(y, dtype=float)
 
     def force(i, x, v, a):
         start = i - i % size
         if block["start"] != start:
-            block["start"], block["k"] = start, kinematics(system, _rows(kin, start, start + size), terms, parts)
-        j = i - start
-        k = {name: value[j:j + 1] for name, value in block["k"].items()}
-        return _forces(system, k, x[None], v[None], a[None], terms, parts)[0]
+            block["start"] = start
+            block["k"] = layout(kinematics(system, _rows(kin, start, start + size), terms, parts))
+        return step_force(i - start, *block["k"], *fixed, flat(x), flat(v), flat(a))
 
     return force

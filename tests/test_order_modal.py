@@ -17,6 +17,7 @@ from flexarm.modal.basis import CantileverModes, partial_gram
 from flexarm.modal.system import ModalSystem
 
 from conftest import random_kinematics
+from test_derivation import PolynomialBasis
 
 
 class Hermite:
@@ -352,6 +353,64 @@ def test_the_step_force_is_the_vectorized_force(rng, monkeypatch):
     for i in (0, 4, 2, 7, 3):                                # out of order: blocks recomputed
         assert np.allclose(force(i, x[i], v[i], a[i]), want[i], rtol=1e-14, atol=1e-14 * np.max(np.abs(want)))
     assert ModalSystem(case, 5, order=2).nonlinear(kin)(5, x[5], v[5], a[5]).shape == (10,)
+
+
+#: Bases of the compiled step's check: 10 cantilever modes (the runs'), the 2-function polynomial
+#: basis of test_derivation.py, and Hermite elements (breakpoints: the rule on [0, s] cut there).
+STEP_BASES = {"cantilever": lambda L: CantileverModes(10, L), "polynomial": PolynomialBasis,
+              "hermite": lambda L: Hermite(L, 2)}
+
+
+@pytest.mark.parametrize("variant", ["mass", "load", "weightless", "no A"])
+@pytest.mark.parametrize("order", [2, 3])
+@pytest.mark.parametrize("which", list(STEP_BASES))
+def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
+    """The per-step callable (:func:`higher_order.stepper`, the compiled
+    :func:`~flexarm.modal.kernels.step_force`) is the vectorized :func:`higher_order.forces`
+    at random kinematics and states, for the order's terms and every single term, the parts
+    beam, mass and both: to 1e-13 of the largest entry at each time. Measured: <= 2.4e-15
+    (round-off: the sums are taken in another order)."""
+    case = cases.get("case5")
+    if variant == "weightless":
+        case = case.with_options(beam_weight=False)
+    system = ModalSystem(case, moving="load" if variant == "load" else "mass", basis=STEP_BASES[which](case.arm.L),
+                         order=order, axial_inertia=variant != "no A")
+    nt, n_dof = 7, system.n_dof
+    kin = random_kinematics(rng, rng.uniform(0.0, case.arm.L, nt))
+    X, V, A = (rng.uniform(-0.02, 0.02, (nt, n_dof)) for _ in range(3))
+    one = sum(v.nbytes for v in higher_order.kinematics(system, higher_order._rows(kin, 0, 1)).values())
+    monkeypatch.setattr(higher_order, "BLOCK_BYTES", 3 * one)               # blocks of 3 times
+    for terms in [None] + [(term,) for term in TERMS]:
+        for parts in [("beam",), ("mass",), ("beam", "mass")]:
+            want = higher_order.forces(system, kin, X, V, A, terms, parts)
+            force = higher_order.stepper(system, kin, terms, parts)
+            for i in (0, 4, 2, 6, 3, 1, 5):
+                got = force(i, X[i], V[i], A[i])
+                scale = np.max(np.abs(want[i]))
+                assert got.shape == (n_dof,)
+                assert np.max(np.abs(got - want[i])) <= 1e-13 * scale, (terms, parts, i)
+                assert scale > 0 or np.all(got == 0.0)
+
+
+#: (case, start, moving) -> tip v, tip w at step 400 (t = 0.05) and at t = 0.1: order 3, 8 modes,
+#: dt = 1.25e-4 (the defaults), computed by the numpy per-step force before the compiled one
+#: (commit 1a69a3a).
+BEFORE_COMPILED = {
+    ("case3", "static", "mass"): (0.10226968219747841, -0.03223049326851739, 0.05588826082335335, -0.02755499937061602),
+    ("case3", "straight", "load"): (0.10227442026940266, -0.026422205281047547, 0.055868375317447365,
+                                    -0.046696340618147175),
+    ("case5", "static", "mass"): (0.0004793670021946495, -0.022179561999103033, 0.0012083000873522962,
+                                  -0.022422551542846534)}
+
+
+@pytest.mark.parametrize("name, start, moving", list(BEFORE_COMPILED))
+def test_order_3_runs_as_before_the_compiled_step(name, start, moving):
+    """A run of order 3 (the third order's static start, the velocity jump of case3's rate steps
+    at t = 0, the lagged steps) is that of the numpy per-step force. Measured: 2.3e-16 relative."""
+    case = dataclasses.replace(cases.get(name).with_options(start=start), t_end=0.1)
+    r = flexarm.run(RunSpec(case, "modal", order=3, moving=moving))
+    got = (r.tip_v[400], r.tip_w[400], r.tip_v[-1], r.tip_w[-1])
+    assert np.allclose(got, BEFORE_COMPILED[name, start, moving], rtol=1e-13, atol=0)
 
 
 #: The lagged step against the fixed point (docs/theory.md 8.5): THEORY's measured bounds (tip, m,

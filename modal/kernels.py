@@ -1,0 +1,184 @@
+"""The force of the terms beyond first order at one time, compiled (numba): the per-step call of
+:func:`~flexarm.modal.higher_order.stepper`.
+
+:func:`step_force` is :func:`~flexarm.modal.higher_order.forces` (the vectorized reference, on
+which the tests check it to round-off) for one time and one state, in plain loops: the same
+formulas of docs/theory.md 8.3-8.4 in the same order, without numpy's per-call overhead
+(about 100 small array operations a step there). Compiled once per machine and cached on disk
+as the time loops of :mod:`flexarm.timestep.kernels` (its ``_jit``); imported on first use.
+"""
+
+import numpy as np
+
+from ..timestep.kernels import _jit
+
+#: Columns of the per-time rates (:func:`~flexarm.modal.higher_order.layout`): omega, omega'
+#: (8.1), Wa^2, sin(theta), s, s', s''.
+RATES = ("wx", "wy", "wz", "dwy", "dwz", "Wa2", "S", "s", "ds", "dds")
+#: Entries of the constants: rho A, the mass's inertia (0 for a moving load), the mass's weight's
+#: m and g, the beam's g (0 for a weightless beam), L, EI, chi_A.
+CONSTANTS = ("rA", "m_i", "m", "g", "g_b", "L", "EI", "chi")
+#: Entries of the switches (1 on, 0 off): the terms, the parts, and whether the mass's point
+#: values (the rows F and Gs at s) are given.
+SWITCHES = ("P", "Y", "C1", "C2", "C3", "beam", "mass", "inertia")
+
+
+@_jit
+def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
+    """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.3-8.4).
+
+    Per time of the block (leading axis): R the :data:`RATES` (nt, 10); F the rows f, f1, f2 of
+    the basis at s (nt, 3, n) and Gs (nt, n, n), read where ``inertia``; rule_s, d1s the rule on
+    [0, s]'s weights and the basis's slopes there (nt, nqs), (nt, nqs, n), read with C2's mass part.
+    The basis tables (:class:`~flexarm.modal.higher_order.Tables`): H (n, n, n), G's upper
+    triangles Gu (nq, n (n + 1) / 2; row by row, ``G[i, k, l]`` for k <= l), d1, d2 (nq, n), the
+    rule w, xq (nq,). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES`
+    (int64). The state x, v, a (2n,): z = [p; q], z', z''.
+    """
+    n = x.shape[0] // 2
+    rA, m_i, m, g, g_b, L, EI, chi = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0
+    beam, mass, inertia = on[5] != 0, on[6] != 0, on[7] != 0
+    wx, wy, wz, dwy, dwz, Wa2 = R[j, 0], R[j, 1], R[j, 2], R[j, 3], R[j, 4], R[j, 5]
+    S, s, ds, dds = R[j, 6], R[j, 7], R[j, 8], R[j, 9]
+    # the state as rows Z = [p, q, p', q', p'', q''] (6, n); Q = [Qp, Qq] (2, n)
+    Z = np.empty((6, n))
+    for k in range(n):
+        Z[0, k], Z[1, k], Z[2, k], Z[3, k], Z[4, k], Z[5, k] = x[k], x[n + k], v[k], v[n + k], a[k], a[n + k]
+    Q = np.zeros((2, n))
+    at, GZ, quad, HZ = np.zeros((3, 6)), np.zeros((6, n)), np.zeros((6, 6)), np.zeros((2, n, n))
+    vs = ws = v1 = w1 = v2 = w2 = dv1 = dw1 = us = 0.0
+
+    if inertia:                         # the mass's point values (8.3): rows f, f1, f2 and Gs on every row of Z
+        Fj, Gj = F[j], Gs[j]
+        for r in range(6):
+            for k in range(n):
+                for l in range(n):
+                    GZ[r, k] += Gj[k, l] * Z[r, l]                # Gs Z
+                for e in range(3):
+                    at[e, r] += Fj[e, k] * Z[r, k]                        # f Z, f1 Z, f2 Z
+        vs, ws, v1, w1, v2, w2 = at[0, 0], at[0, 1], at[1, 0], at[1, 1], at[2, 0], at[2, 1]   # v(s), w(s), ...
+        dv1, dw1 = at[1, 2], at[1, 3]                                     # v_t'(s), w_t'(s)
+        for r in range(6):
+            for r2 in range(6):
+                for k in range(n):
+                    quad[r, r2] += Z[r, k] * GZ[r2, k]                    # z_r^T Gs z_r2
+        us = -0.5 * (quad[0, 0] + quad[1, 1])                             # u(s), 8.3
+    if beam and (P or Y):               # (H_j z)_k = sum_l H[j, k, l] z_l for z = p, q
+        for jj in range(n):
+            for k in range(n):
+                hp, hq = 0.0, 0.0
+                for l in range(n):
+                    hp += H[jj, k, l] * Z[0, l]
+                    hq += H[jj, k, l] * Z[1, l]
+                HZ[0, jj, k], HZ[1, jj, k] = hp, hq
+
+    if P:                # docs/theory.md 8.3: -rho A H[b] z - m a_m1 Gs z
+        if beam:
+            for jj in range(n):
+                b = (2.0 * (wy * Z[3, jj] - wz * Z[2, jj]) + dwy * Z[1, jj] - dwz * Z[0, jj]
+                     + wx * (wy * Z[0, jj] + wz * Z[1, jj]))
+                for e in range(2):
+                    for k in range(n):
+                        Q[e, k] -= rA * b * HZ[e, jj, k]
+        if inertia:
+            Dv, Dw = at[0, 2] + ds * v1, at[0, 3] + ds * w1
+            a_m1 = 2.0 * (wy * Dw - wz * Dv) + dwy * ws - dwz * vs + wx * (wy * vs + wz * ws)
+            for e in range(2):
+                for k in range(n):
+                    Q[e, k] -= m_i * a_m1 * GZ[e, k]
+
+    if Y:                # docs/theory.md 8.3: a_y2 = 2 wz u_t + (wz' + wx wy) u, a_z2 = -2 wy u_t + (wx wz - wy') u
+        if beam:
+            for jj in range(n):
+                U, Ut = 0.0, 0.0                                          # int u phi_j, int u_t phi_j
+                for e in range(2):
+                    for k in range(n):
+                        U -= 0.5 * HZ[e, jj, k] * Z[e, k]
+                        Ut -= HZ[e, jj, k] * Z[2 + e, k]
+                Q[0, jj] += rA * (2.0 * wz * Ut + (dwz + wx * wy) * U)
+                Q[1, jj] += rA * (-2.0 * wy * Ut + (wx * wz - dwy) * U)
+        if inertia:
+            Du = -(quad[2, 0] + quad[3, 1]) - 0.5 * ds * (v1**2 + w1**2)
+            yp = m_i * (2.0 * wz * Du + (dwz + wx * wy) * us)
+            yq = m_i * (-2.0 * wy * Du + (wx * wz - dwy) * us)
+            for k in range(n):
+                Q[0, k] += yp * F[j, 0, k]
+                Q[1, k] += yq * F[j, 0, k]
+
+    if beam and (C1 or C2):             # v', w' (and v'', w'') at the rule's points
+        for i in range(w.shape[0]):
+            s1v, s1w, s2v, s2w = 0.0, 0.0, 0.0, 0.0
+            for k in range(n):
+                s1v += d1[i, k] * Z[0, k]
+                s1w += d1[i, k] * Z[1, k]
+                s2v += d2[i, k] * Z[0, k]
+                s2w += d2[i, k] * Z[1, k]
+            if C1:   # docs/theory.md 8.4: EI (v'v'' + w'w'')(v'' dv' + v' dv'' + w'' dw' + w' dw'')
+                cc = EI * w[i] * (s1v * s2v + s1w * s2w)
+                for k in range(n):
+                    Q[0, k] += d1[i, k] * (cc * s2v) + d2[i, k] * (cc * s1v)
+                    Q[1, k] += d1[i, k] * (cc * s2w) + d2[i, k] * (cc * s1w)
+            if C2:   # docs/theory.md 8.4: 1/2 int N0 a (v' dv' + w' dw'), N0 = Fx (3.1's, the beam's)
+                N0 = rA * (Wa2 * 0.5 * (L * L - xq[i] * xq[i]) - g_b * S * (L - xq[i]))
+                cc = 0.5 * w[i] * N0 * (s1v * s1v + s1w * s1w)
+                for k in range(n):
+                    Q[0, k] += d1[i, k] * (cc * s1v)
+                    Q[1, k] += d1[i, k] * (cc * s1w)
+
+    if C2 and mass:      # docs/theory.md 8.4: the mass's N0 = m (Wa^2 s - chi_A s'') - m g S, on [0, s]
+        N0 = m_i * (Wa2 * s - chi * dds) - m * g * S
+        for i in range(rule_s.shape[1]):
+            s1v, s1w = 0.0, 0.0
+            for k in range(n):
+                s1v += d1s[j, i, k] * Z[0, k]
+                s1w += d1s[j, i, k] * Z[1, k]
+            cc = 0.5 * N0 * rule_s[j, i] * (s1v * s1v + s1w * s1w)
+            for k in range(n):
+                Q[0, k] += d1s[j, i, k] * (cc * s1v)
+                Q[1, k] += d1s[j, i, k] * (cc * s1w)
+
+    if C3:               # docs/theory.md 8.4: int N2 (v' dv' + w' dw'), N2 from a_x2 = u_tt - Wa^2 u
+        if beam:
+            # N2_beam(x) = rho A int_x^L E dxi with E(xi) = int_0^xi (v' v_tt' + w' w_tt' + v_t'^2 + w_t'^2
+            # - Wa^2 a / 2) = sum_kl W_kl G_kl(xi): Q = rho A (int_0^L E G dxi) z
+            # G is symmetric in (k, l): on its upper triangles Gu (nq, n (n + 1) / 2), W symmetrized
+            Wu = np.empty(Gu.shape[1])
+            t = 0
+            for k in range(n):
+                for l in range(k, n):
+                    Wu[t] = (Z[0, k] * Z[4, l] + Z[1, k] * Z[5, l] + Z[2, k] * Z[2, l] + Z[3, k] * Z[3, l]
+                             - 0.5 * Wa2 * (Z[0, k] * Z[0, l] + Z[1, k] * Z[1, l]))
+                    if l != k:
+                        Wu[t] += (Z[0, l] * Z[4, k] + Z[1, l] * Z[5, k] + Z[2, l] * Z[2, k] + Z[3, l] * Z[3, k]
+                                  - 0.5 * Wa2 * (Z[0, l] * Z[0, k] + Z[1, l] * Z[1, k]))
+                    t += 1
+            Mu = np.zeros(Gu.shape[1])                                    # int_0^L E G dxi
+            for i in range(w.shape[0]):
+                E = 0.0
+                for t in range(Gu.shape[1]):
+                    E += Wu[t] * Gu[i, t]
+                E *= w[i]
+                for t in range(Gu.shape[1]):
+                    Mu[t] += E * Gu[i, t]
+            M = np.empty((n, n))
+            t = 0
+            for k in range(n):
+                for l in range(k, n):
+                    M[k, l] = M[l, k] = Mu[t]
+                    t += 1
+            for e in range(2):
+                for k in range(n):
+                    mz = 0.0
+                    for l in range(n):
+                        mz += M[k, l] * Z[e, l]
+                    Q[e, k] += rA * mz
+        if inertia:
+            u_tt = -(quad[4, 0] + quad[5, 1] + quad[2, 2] + quad[3, 3])
+            D2u = (u_tt - 2.0 * ds * (v1 * dv1 + w1 * dw1) - 0.5 * dds * (v1**2 + w1**2)
+                   - ds**2 * (v1 * v2 + w1 * w2))                          # D^2 u_s, 8.4
+            a_m2 = D2u - Wa2 * us
+            for e in range(2):
+                for k in range(n):
+                    Q[e, k] -= m_i * a_m2 * GZ[e, k]
+    return Q.reshape(2 * n)
