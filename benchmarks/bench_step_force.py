@@ -4,9 +4,11 @@ force it replaced (the vectorized ``_forces`` at one time, rebuilt here), interl
 
     python benchmarks/bench_step_force.py [--repeat 7] [--runs]
 
-Prints the median time per call (case5's kinematics, random states) at orders 2 and 3 for a
-few mode counts; with ``--runs``, also the median time per step of a modal run (case5 cut to
-1 s, static start, 10 modes, dt = 1.25e-4 s) at orders 1, 2, 3 with either force.
+Prints the median time per call (case5's kinematics, random states; the kinematics-only pieces
+computed before, in one block) at orders 2 and 3 for a few mode counts, and what those pieces
+cost per time (:func:`~flexarm.modal.higher_order.kinematics`, while the mass moves: each step
+pays it once, whichever force); with ``--runs``, also the median time per step of a modal run
+(case5 cut to 1 s, static start, 10 modes, dt = 1.25e-4 s) at orders 1, 2, 3 with either force.
 """
 
 import argparse
@@ -46,10 +48,11 @@ STEPPERS = {"numpy": numpy_stepper, "compiled": higher_order.stepper}
 
 def per_call(repeat, calls=2000):
     case = cases.get("case5")
-    kin = case.motion.evaluate(np.linspace(0.0, case.t_end, calls))
+    kin = case.motion.evaluate(1.0 + 1.25e-4 * np.arange(calls))      # the mass moving
     rng = np.random.default_rng(1)
+    higher_order.BLOCK_BYTES, block_bytes = 1e15, higher_order.BLOCK_BYTES           # one block
     print(f"per call, median of {repeat} interleaved rounds of {calls} calls")
-    print(f"{'modes':>5s} {'order':>5s} {'numpy':>10s} {'compiled':>10s} {'ratio':>7s}")
+    print(f"{'modes':>5s} {'order':>5s} {'numpy':>10s} {'compiled':>10s} {'ratio':>7s} {'kinematics':>11s}")
     for n in (5, 10, 20, 40):
         for order in (2, 3):
             system = ModalSystem(case, n, order=order)
@@ -65,7 +68,14 @@ def per_call(repeat, calls=2000):
                         f(i, x, v, a)
                     times[name].append((time.perf_counter() - start) / calls)
             med = {name: 1e6 * statistics.median(t) for name, t in times.items()}
-            print(f"{n:5d} {order:5d} {med['numpy']:8.1f}us {med['compiled']:8.1f}us {med['numpy'] / med['compiled']:6.1f}x")
+            pieces = []
+            for _ in range(repeat):
+                start = time.perf_counter()
+                higher_order.kinematics(system, kin)
+                pieces.append((time.perf_counter() - start) / calls)
+            print(f"{n:5d} {order:5d} {med['numpy']:8.1f}us {med['compiled']:8.1f}us {med['numpy'] / med['compiled']:6.1f}x "
+                  f"{1e6 * statistics.median(pieces):9.1f}us")
+    higher_order.BLOCK_BYTES = block_bytes
 
 
 def per_step(repeat):

@@ -10,7 +10,18 @@ as the time loops of :mod:`flexarm.timestep.kernels` (its ``_jit``); imported on
 
 import numpy as np
 
-from ..timestep.kernels import _jit
+from numba import njit
+
+
+def _jit(f):
+    """As :func:`flexarm.timestep.kernels._jit` (cached, or compiled in every process where no
+    cache folder is writable), and free to reassociate sums and contract a * b + c (which lets
+    the dot products vectorize; NaN and infinities keep their meaning)."""
+    flags = {"reassoc", "contract"}
+    try:
+        return njit(cache=True, nogil=True, fastmath=flags)(f)
+    except RuntimeError:
+        return njit(nogil=True, fastmath=flags)(f)
 
 #: Columns of the per-time rates (:func:`~flexarm.modal.higher_order.layout`): omega, omega'
 #: (8.1), Wa^2, sin(theta), s, s', s''.

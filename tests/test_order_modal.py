@@ -368,7 +368,7 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
     """The per-step callable (:func:`higher_order.stepper`, the compiled
     :func:`~flexarm.modal.kernels.step_force`) is the vectorized :func:`higher_order.forces`
     at random kinematics and states, for the order's terms and every single term, the parts
-    beam, mass and both: to 1e-13 of the largest entry at each time. Measured: <= 2.4e-15
+    beam, mass and both: to 1e-13 of the largest entry at each time. Measured: <= 2.5e-15
     (round-off: the sums are taken in another order)."""
     case = cases.get("case5")
     if variant == "weightless":
@@ -406,7 +406,7 @@ BEFORE_COMPILED = {
 @pytest.mark.parametrize("name, start, moving", list(BEFORE_COMPILED))
 def test_order_3_runs_as_before_the_compiled_step(name, start, moving):
     """A run of order 3 (the third order's static start, the velocity jump of case3's rate steps
-    at t = 0, the lagged steps) is that of the numpy per-step force. Measured: 2.3e-16 relative."""
+    at t = 0, the lagged steps) is that of the numpy per-step force. Measured: 2.6e-16 relative."""
     case = dataclasses.replace(cases.get(name).with_options(start=start), t_end=0.1)
     r = flexarm.run(RunSpec(case, "modal", order=3, moving=moving))
     got = (r.tip_v[400], r.tip_w[400], r.tip_v[-1], r.tip_w[-1])
