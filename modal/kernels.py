@@ -3,13 +3,13 @@
 
 :func:`step_force` is :func:`~flexarm.modal.higher_order.forces` (the vectorized reference, on
 which the tests check it to round-off) for one time and one state, in plain loops: the same
-formulas of docs/theory.md 8.3-8.4 in the same order, without numpy's per-call overhead
-(about 100 small array operations a step there). Compiled once per machine and cached on disk
-as the time loops of :mod:`flexarm.timestep.kernels` (its ``_jit``); imported on first use.
+formulas of docs/theory.md 8.3-8.4, term by term, without numpy's per-call overhead (about 100
+small array operations a step there); only the order of the sums differs (round-off). Compiled
+once per machine and cached on disk as the time loops of :mod:`flexarm.timestep.kernels`;
+imported on first use.
 """
 
 import numpy as np
-
 from numba import njit
 
 
@@ -22,6 +22,7 @@ def _jit(f):
         return njit(cache=True, nogil=True, fastmath=flags)(f)
     except RuntimeError:
         return njit(nogil=True, fastmath=flags)(f)
+
 
 #: Columns of the per-time rates (:func:`~flexarm.modal.higher_order.layout`): omega, omega'
 #: (8.1), Wa^2, sin(theta), s, s', s''.
