@@ -44,7 +44,7 @@ def main():
              for n in (8, 16, 32)]
     for name, t in rows:
         print(f"{name:28s} {t:8.3f}s {1e6 * t / steps:8.1f}us {t / base:8.1f}x")
-    print(f"\nconverged runs of case5 (static start, 12 s): the report's settings")
+    print("\nconverged runs of case5 (static start, 12 s): the report's settings")
     runs = [(f"modal, {LINEAR['modal']}", lambda: modal.solve(full, **LINEAR["modal"])),
             (f"fem, {LINEAR['fem']}", lambda: fem.solve(full, **LINEAR["fem"])),
             (f"exudyn, {EXACT}", lambda: multibody.solve(full, **EXACT))]

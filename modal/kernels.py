@@ -194,3 +194,39 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
                 for k in range(n):
                     Q[e, k] -= m_i * a_m2 * GZ[e, k]
     return Q.reshape(2 * n)
+
+
+@_jit
+def curvature_band(d1, d2, w, EI, x):
+    """C1's tangent (docs/theory.md 8.4) at z = x (2n,) as the band (2n, 4n - 1) of the paired
+    operators' stacks (u = 2n - 1: entry [c, r - c + u] is row r of column c), and its product
+    with x: :func:`~flexarm.modal.higher_order.curvature_stiffness` in loops."""
+    nq, n = d1.shape
+    B = np.zeros((2 * n, 2 * n))
+    g = np.empty(2 * n)
+    for k in range(nq):
+        s1p = s1q = s2p = s2q = 0.0
+        for i in range(n):
+            s1p += d1[k, i] * x[i]
+            s1q += d1[k, i] * x[n + i]
+            s2p += d2[k, i] * x[i]
+            s2q += d2[k, i] * x[n + i]
+        kappa, wk = s1p * s2p + s1q * s2q, EI * w[k]
+        for i in range(n):                    # g = d kappa / dz = phi'' z' + phi' z'' per direction
+            g[i] = d2[k, i] * s1p + d1[k, i] * s2p
+            g[n + i] = d2[k, i] * s1q + d1[k, i] * s2q
+        for r in range(2 * n):
+            for c in range(2 * n):
+                B[r, c] += wk * g[r] * g[c]
+        for i in range(n):                    # kappa (phi' phi''^T + phi'' phi'^T), each direction
+            for j in range(n):
+                m = wk * kappa * (d1[k, i] * d2[k, j] + d2[k, i] * d1[k, j])
+                B[i, j] += m
+                B[n + i, n + j] += m
+    u = 2 * n - 1
+    band, Bx = np.zeros((2 * n, 2 * u + 1)), np.zeros(2 * n)
+    for r in range(2 * n):
+        for c in range(2 * n):
+            band[c, r - c + u] = B[r, c]
+            Bx[r] += B[r, c] * x[c]
+    return band, Bx

@@ -6,7 +6,6 @@ import numpy as np
 
 from ..arm.spec import resolution
 from ..arm.system import ArmSystem
-from ..timestep.banded import band_from_dense
 from . import higher_order
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
@@ -52,11 +51,13 @@ class ModalSystem(ArmSystem):
 
     def stiffness(self, kin):
         """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: dense, as the
-        band of u = 2n - 1 that the paired operators' stacks use (it depends on z alone)."""
-        def stiffness(i, x):
-            B = higher_order.curvature_stiffness(self, x)
-            return band_from_dense(B[None])[0], B @ x
-        return stiffness
+        band of u = 2n - 1 that the paired operators' stacks use (it depends on z alone;
+        compiled, :func:`~flexarm.modal.kernels.curvature_band`, of which
+        :func:`~flexarm.modal.higher_order.curvature_stiffness` is the reference)."""
+        from .kernels import curvature_band         # numba, on first use
+        tab, EI = self.tables, self.case.arm.EI_z
+        d1, d2, w = (np.ascontiguousarray(a, dtype=float) for a in (tab.d1, tab.d2, tab.w))
+        return lambda i, x: curvature_band(d1, d2, w, EI, np.ascontiguousarray(x, dtype=float))
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass for displacements X (nt, 2n): (nt, 4)."""

@@ -139,3 +139,25 @@ def test_the_third_order_static_sag_is_the_elastica(solver, res, s0):
     linear, third = (-flexarm.run(RunSpec(case, solver, dt=1e-3, order=o, **res)).tip_w[0] for o in (1, 3))
     assert linear / drop - 1 > 5e-5                                       # the slope squared
     assert abs(third / drop - 1) < STATIC_SAG[solver]
+
+
+@pytest.mark.parametrize("solver, res", [("modal", dict(n_modes=6)), ("fem", dict(n_elements=6))])
+def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
+    """The step's C1 tangent (the band the driver adds to K) is dC1/dz: against central
+    differences of the solver's own C1 force (measured 3.4e-9, the differences' own error), and
+    exactly 3 C1(z) times z (C1 is cubic)."""
+    from flexarm import fem, modal
+    from flexarm.timestep.banded import dense_from_band
+    package = modal if solver == "modal" else fem
+    case = cases.get("case5", start="static")
+    system = package.solver.system(RunSpec(case, solver, order=3, **res))
+    kin = case.motion.evaluate(np.array([1.0]))
+    C1 = lambda x: package.higher_order.forces(system, kin, x[None], 0 * x[None], 0 * x[None], terms=("C1",))[0]
+    x = 0.01 * rng.normal(size=system.n_dof)
+    band, Bx = system.stiffness(kin)(0, x)
+    B = dense_from_band(band[None], (band.shape[1] - 1) // 2)[0]
+    e = 1e-6
+    J = np.column_stack([(C1(x + e * d) - C1(x - e * d)) / (2 * e) for d in np.eye(system.n_dof)])
+    assert np.max(np.abs(B - J)) < 1e-7 * np.max(np.abs(B))
+    assert np.max(np.abs(Bx - 3 * C1(x))) < 1e-13 * np.max(np.abs(Bx))
+    assert np.max(np.abs(B @ x - Bx)) < 1e-13 * np.max(np.abs(Bx))
