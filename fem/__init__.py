@@ -3,7 +3,7 @@ DOFs) for v and w, weak forms in the rotating frame's own terms, the moving mass
 terms. It shares only the problem definition, the integrators and the Response with modal."""
 
 from ..arm.response import Snapshots
-from . import forms, layout, points
+from . import forms, higher_order, layout, points
 from .mesh import Mesh
 from .solver import frequencies, run, solve
 from .system import FemSystem
@@ -11,4 +11,4 @@ from .terms import weak_form
 from .xdmf import write_xdmf
 
 __all__ = ["solve", "run", "frequencies", "FemSystem", "Mesh", "Snapshots", "weak_form", "write_xdmf", "forms",
-           "layout", "points"]
+           "layout", "points", "higher_order"]

@@ -88,8 +88,9 @@ def quadrature(mesh):
 class Pieces(NamedTuple):
     """What the terms take of the kinematics at nt times, each array's first axis the time.
 
-    axial : (nt, 4)
-        a_x1 = axial . (v, v_t, w, w_t) (docs/theory.md 8.2): (wx wy - wz', -2 wz, wx wz + wy', 2 wy).
+    axial : (nt, 2, 2)
+        a_x1 = sum of axial[:, k, d] times (v, w)[d] (k = 0) or their rates (k = 1) (docs/theory.md
+        8.2): rows (wx wy - wz', wx wz + wy') and (-2 wz, 2 wy).
     transverse : (nt, 2, 2)
         (a_y2, a_z2) = (u, u_t) @ transverse (8.2): rows (wz' + wx wy, wx wz - wy') and (2 wz, -2 wy).
     Wa2, ds, dds : (nt,)
@@ -131,7 +132,7 @@ def pieces(system, kin):
     S, Cs = np.sin(kin.theta), np.cos(kin.theta)
     wx, wy, wz = -kin.dalpha * S, -kin.dtheta, -kin.dalpha * Cs                       # docs/theory.md 8
     dwy, dwz = -kin.ddtheta, -kin.ddalpha * Cs + kin.dalpha * kin.dtheta * S
-    axial = np.stack([wx * wy - dwz, -2 * wz, wx * wz + dwy, 2 * wy], 1)             # 8.2 a_x1
+    axial = np.stack([np.stack([wx * wy - dwz, wx * wz + dwy], 1), np.stack([-2 * wz, 2 * wy], 1)], 1)   # 8.2 a_x1
     transverse = np.stack([np.stack([dwz + wx * wy, wx * wz - dwy], 1), np.stack([2 * wz, -2 * wy], 1)], 1)
     Wa2 = wy**2 + wz**2
     m_i = arm.m if system.moving == "mass" else 0.0          # the mass's inertia; its weight stays
@@ -172,8 +173,38 @@ def _from_tip(quad, f):
 
 
 def _dot(f, i, j):
-    """v_i v_j + w_i w_j of fields f (..., 2, 3), (v, w) by (x, v, a): (...,)."""
-    return f[..., 0, i] * f[..., 0, j] + f[..., 1, i] * f[..., 1, j]
+    """v_i v_j + w_i w_j of fields f (x/v/a, direction, ...)."""
+    return f[i, 0] * f[j, 0] + f[i, 1] * f[j, 1]
+
+
+def _fields(quad, pc, X_, V_, A_):
+    """The fields of the states X_, V_, A_ (nt, n_dof), contiguous with the time and space axes
+    last: at the Gauss points (3, 3, 2, nt, n_e, GAUSS), [derivative, x/v/a, direction (v, w)];
+    at s (3, 3, 2, nt), [value/slope/curvature, x/v/a, direction]; the slopes on [x_c, s]
+    (3, 2, nt, GAUSS)."""
+    nt, n_e = X_.shape[0], len(quad.x)
+    full = np.zeros((nt, X_.shape[1] + CLAMPED, 3))
+    full[:, CLAMPED:] = np.stack([X_, V_, A_], -1)
+    Z = full[:, _element_index(n_e)].reshape(nt, n_e, 4, 6)                       # (direction, x/v/a) last
+    field = (quad.B @ Z).reshape(nt, n_e, 3, GAUSS, 2, 3).transpose(2, 5, 4, 0, 1, 3)
+    at = (pc.at @ Z[np.arange(nt), pc.cells]).reshape(nt, 3 + GAUSS, 2, 3)
+    return (np.ascontiguousarray(field), np.ascontiguousarray(at[:, :3].transpose(1, 3, 2, 0)),
+            np.ascontiguousarray(at[:, 3:].transpose(3, 2, 0, 1)))
+
+
+def _assemble(quad, pc, dens, rows, part):
+    """The force (nt, n_dof) of densities on (dv, dw), their slopes and curvatures at the Gauss
+    points (3, 2, nt, n_e, GAUSS), rows at s (2, nt) and slope densities times the weights on
+    [x_c, s] (2, nt, GAUSS)."""
+    nt, n_e = dens.shape[2:4]
+    E = quad.BT @ dens.transpose(2, 3, 0, 4, 1).reshape(nt, n_e, 3 * GAUSS, 2)              # (nt, n_e, 4, 2)
+    if rows is not None:
+        local = np.concatenate([rows.T[:, None], np.zeros((nt, 2, 2)), part.transpose(1, 2, 0)], 1)
+        E[np.arange(nt), pc.cells] += np.swapaxes(pc.at, 1, 2) @ local
+    out = np.zeros((nt, 4 * (n_e + 1)))
+    out[:, :-4] += E[:, :, :2].reshape(nt, -1)              # the elements' left nodes ...
+    out[:, 4:] += E[:, :, 2:].reshape(nt, -1)               # ... and right nodes
+    return out[:, CLAMPED:]
 
 
 def evaluate(system, pc, X_, V_, A_, terms, parts=PARTS):
@@ -184,80 +215,67 @@ def evaluate(system, pc, X_, V_, A_, terms, parts=PARTS):
     rA, EI = arm.rho_A, arm.EI_z                              # C1: EI_y = EI_z (check)
     m_i = arm.m if system.moving == "mass" else 0.0
     beam, mass = "beam" in parts, "mass" in parts
-    t = np.arange(nt)
-    full = np.zeros((nt, X_.shape[1] + CLAMPED, 3))
-    full[:, CLAMPED:] = np.stack([X_, V_, A_], -1)
-    Z = full[:, _element_index(n_e)].reshape(nt, n_e, 4, 6)                 # (direction, x/v/a) last
-    field = (quad.B @ Z).reshape(nt, n_e, 3, GAUSS, 2, 3)                    # [t, e, derivative, q, direction, x/v/a]
-    at = (pc.at @ Z[t, pc.cells]).reshape(nt, 3 + GAUSS, 2, 3)             # at s, then on [x_c, s]
-    slope, point, part = field[:, :, SLOPE], at[:, :3], at[:, 3:]
-    sl, sl_p, sl_s = slope[..., X], part[..., X], point[:, SLOPE, :, X]
-    a, a_p, a_s = _dot(slope, X, X), _dot(part, X, X), _dot(point[:, SLOPE], X, X)      # 8.1: a = v'^2 + w'^2
+    col = lambda c: c[:, None, None]                          # (nt,) on (nt, n_e, GAUSS)
+    field, point, part = _fields(quad, pc, X_, V_, A_)
+    slope, sl, sl_p, sl_s = field[SLOPE], field[SLOPE, X], part[X], point[SLOPE, X]
+    a, a_p, a_s = _dot(slope, X, X), _dot(part, X, X), _dot(point[SLOPE], X, X)         # 8.1: a = v'^2 + w'^2
 
     # u, u_t (and u_tt) from the root (docs/theory.md 8.1, 8.4), at the Gauss points and at s
     k = 3 if "C3" in terms else 2
     if {"Y", "C3"} & set(terms):
         rates = lambda f, a: np.stack([a, _dot(f, X, V), _dot(f, X, A) + _dot(f, V, V)][:k], -1)
         run, before = _from_root(quad, rates(slope, a))
-        to_s = before[t, pc.cells, 0] + (pc.dy[:, None] @ rates(part, a_p))[:, 0]
+        to_s = before[np.arange(nt), pc.cells, 0] + (pc.dy[:, None] @ rates(part, a_p))[:, 0]
         u, u_t = -0.5 * run[..., 0], -run[..., 1]
         u_s, Du = -0.5 * to_s[:, 0], -to_s[:, 1] - 0.5 * pc.ds * a_s                        # 8.1: D u
     # the axial forces from the tip: N1 (P) and N2 (C3), beam shares (8.2, 8.4)
     tips = []
     if "P" in terms:
-        tips.append(field[:, :, VALUE, ..., :2].reshape(nt, n_e, GAUSS, 4) @ pc.axial[:, None, :, None])
+        tips.append(np.einsum("tkd,kdteq->teq", pc.axial, field[VALUE, :2]))                   # a_x1
     if "C3" in terms:
-        tips.append((-run[..., 2] - pc.Wa2[:, None, None] * u)[..., None])                     # u_tt - Wa^2 u
-    N = -rA * _from_tip(quad, np.concatenate(tips, -1)) if tips and beam else None
+        tips.append(-run[..., 2] - col(pc.Wa2) * u)                                           # u_tt - Wa^2 u
+    N = -rA * _from_tip(quad, np.stack(tips, -1)) if tips and beam else None
 
-    g = np.zeros((nt, n_e, GAUSS))       # the beam's axial force on v' dv' + w' dw'
-    c, ca = np.zeros(nt), np.zeros(nt)   # the mass's on [0, s]: (c + ca a) (v' dv' + w' dw')
-    dens = np.zeros((nt, n_e, 3, GAUSS, 2))  # on dv, dv', dv'' at the Gauss points
-    rows = np.zeros((nt, 2))                 # on dv, dw at s
-    if "P" in terms:                     # 8.2: N1 (v' dv' + w' dw')
+    g = np.zeros((nt, n_e, GAUSS))           # the beam's axial force on v' dv' + w' dw'
+    c, ca = np.zeros(nt), np.zeros(nt)       # the mass's on [0, s]: (c + ca a) (v' dv' + w' dw')
+    dens = np.zeros((3, 2, nt, n_e, GAUSS))  # on dv, dv', dv'' at the Gauss points
+    rows = np.zeros((2, nt))                 # on dv, dw at s
+    if "P" in terms:                         # 8.2: N1 (v' dv' + w' dw')
         if beam:
             g += N[..., 0]
-        if mass and m_i:                 # a_m1: a_x1 at s with v_t -> D v = v_t + s' v' (8.1)
-            moving = np.stack([point[:, VALUE, :, X], point[:, VALUE, :, V] + pc.ds[:, None] * sl_s], -1)
-            c -= m_i * np.sum(moving.reshape(nt, 4) * pc.axial, -1)
-    if "Y" in terms:                     # 8.2: rho A (a_y2 dv + a_z2 dw) + m (a_my2 dv_s + a_mz2 dw_s)
+        if mass and m_i:                     # a_m1: a_x1 at s with v_t -> D v = v_t + s' v' (8.1)
+            moving = np.stack([point[VALUE, X], point[VALUE, V] + pc.ds * sl_s])
+            c -= m_i * np.einsum("tkd,kdt->t", pc.axial, moving)
+    if "Y" in terms:                         # 8.2: rho A (a_y2 dv + a_z2 dw) + m (a_my2 dv_s + a_mz2 dw_s)
         if beam:
-            dens[:, :, VALUE] += rA * (np.stack([u, u_t], -1) @ pc.transverse[:, None])
+            dens[VALUE] += rA * np.einsum("tkd,kteq->dteq", pc.transverse, np.stack([u, u_t]))
         if mass and m_i:
-            rows += m_i * (np.stack([u_s, Du], -1)[:, None] @ pc.transverse)[:, 0]
-    if "C1" in terms and beam:           # 8.4: EI (v'v'' + w'w'') (v'' dv' + v' dv'' + w'' dw' + w' dw'')
-        cu = field[:, :, CURVATURE, ..., X]
-        kappa = EI * np.sum(sl * cu, -1)[..., None]
-        dens[:, :, SLOPE] += kappa * cu
-        dens[:, :, CURVATURE] += kappa * sl
-    if "C2" in terms:                    # 8.4: N0 a/2 (v' dv' + w' dw')
+            rows += m_i * np.einsum("tkd,kt->dt", pc.transverse, np.stack([u_s, Du]))
+    if "C1" in terms and beam:               # 8.4: EI (v'v'' + w'w'') (v'' dv' + v' dv'' + w'' dw' + w' dw'')
+        cu = field[CURVATURE, X]
+        kappa = EI * (sl[0] * cu[0] + sl[1] * cu[1])
+        dens[SLOPE] += kappa * cu
+        dens[CURVATURE] += kappa * sl
+    if "C2" in terms:                        # 8.4: N0 a/2 (v' dv' + w' dw')
         if beam:
             g += 0.5 * (pc.N0 @ quad.axial.reshape(2, -1)).reshape(nt, n_e, GAUSS) * a
         if mass:
             ca += 0.5 * pc.N0_mass
-    if "C3" in terms:                    # 8.4: N2 (v' dv' + w' dw')
+    if "C3" in terms:                        # 8.4: N2 (v' dv' + w' dw')
         if beam:
             g += N[..., -1]
-        if mass and m_i:                 # D^2 u_s = u_tt(s) + 2 s' u_xt + s'' u_x + s'^2 u_xx
-            u_xt = -_dot(point[:, SLOPE], X, V)
-            u_xx = -np.sum(sl_s * point[:, CURVATURE, :, X], -1)
+        if mass and m_i:                     # D^2 u_s = u_tt(s) + 2 s' u_xt + s'' u_x + s'^2 u_xx
+            u_xt = -_dot(point[SLOPE], X, V)
+            u_xx = -(sl_s[0] * point[CURVATURE, X, 0] + sl_s[1] * point[CURVATURE, X, 1])
             D2u = -to_s[:, 2] + 2 * pc.ds * u_xt - 0.5 * pc.dds * a_s + pc.ds**2 * u_xx
             c -= m_i * (D2u - pc.Wa2 * u_s)
 
     if mass:
         left = np.arange(n_e) < pc.cells[:, None]                                           # [x < s], whole elements
-        g = g + left[..., None] * (c[:, None, None] + ca[:, None, None] * a)
-    dens[:, :, SLOPE] += g[..., None] * sl
-    E = quad.BT @ dens.reshape(nt, n_e, 3 * GAUSS, 2)                                       # (nt, n_e, 4, 2)
-    if mass:
-        local = np.zeros((nt, 3 + GAUSS, 2))
-        local[:, VALUE] = rows
-        local[:, 3:] = ((c[:, None] + ca[:, None] * a_p) * pc.dy)[..., None] * sl_p
-        E[t, pc.cells] += np.swapaxes(pc.at, 1, 2) @ local
-    out = np.zeros((nt, 4 * (n_e + 1)))
-    out[:, :-4] += E[:, :, :2].reshape(nt, -1)              # the elements' left nodes ...
-    out[:, 4:] += E[:, :, 2:].reshape(nt, -1)               # ... and right nodes
-    return out[:, CLAMPED:]
+        g = g + left[..., None] * (col(c) + col(ca) * a)
+    dens[SLOPE] += g * sl
+    part = ((c[:, None] + ca[:, None] * a_p) * pc.dy) * sl_p if mass else None
+    return _assemble(quad, pc, dens, rows if mass else None, part)
 
 
 def check(system, terms, parts):

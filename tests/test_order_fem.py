@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexarm import fem
-from flexarm.arm import PAPER_ARM, NonFiniteError, cases
+from flexarm.arm import PAPER_ARM, NonFiniteError, ParameterError, cases
 from flexarm.arm.motion import Kinematics
 from flexarm.arm.system import TERMS
 from flexarm.fem import higher_order, points
@@ -224,3 +224,15 @@ def test_the_third_order_lag_has_a_step_limit_the_fixed_point_has_not():
         fem.solve(case, 64, dt=1e-4, order=3)
     fixed = fem.solve(case, 64, dt=1e-4, order=3, fixed_point=True)
     assert np.max(np.abs(fixed.tip_w + 0.022)) < 1e-3
+
+
+def test_terms_and_parts_are_checked():
+    system = FemSystem(resting(PAPER_ARM, 1.0), 4, order=2)
+    x, kin = np.zeros((1, system.n_dof)), TABLE_KIN
+    for bad in ({"terms": ("Q",)}, {"parts": ("tip",)}):
+        with pytest.raises(ParameterError):
+            higher_order.forces(system, kin, x, x, x, **bad)
+    unequal = FemSystem(resting(replace(PAPER_ARM, I_y=2 * PAPER_ARM.I_z), 1.0), 4, order=2)
+    assert not higher_order.forces(unequal, kin, x, x, x).any()              # P and Y: any EI
+    with pytest.raises(ParameterError, match="C1"):
+        higher_order.forces(unequal, kin, x, x, x, terms=("C1",))

@@ -172,7 +172,7 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
         When the displacements overflow; its ``t`` is the first time they do.
     """
     kernel = resolve(kernel, system)
-    with _one_blas_thread() if kernel == "compiled" else nullcontext():
+    with _one_blas_thread() if kernel == "compiled" or system.lagged else nullcontext():
         return _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, every)
 
 
@@ -182,9 +182,10 @@ def _blas():
 
 
 def _one_blas_thread():
-    """BLAS on one thread while the compiled kernel runs: its numpy parts are small products,
-    which OpenBLAS's threads make 10-50 times slower on a busy 2-core machine (measured on the
-    FEM's band forming, fem.assembly)."""
+    """BLAS on one thread while the compiled kernel, or a lagged system's direct steps, run: their
+    numpy parts are small products, which OpenBLAS's threads make 10-50 times slower on a busy
+    2-core machine (measured on the FEM's band forming, fem.assembly; a lagged FEM step at 32
+    elements, order 2, runs twice as fast on one thread)."""
     return _blas().limit(limits=1, user_api="blas")
 
 
