@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexarm import fem
-from flexarm.arm import PAPER_ARM, NonFiniteError, RunSpec, cases
+from flexarm.arm import PAPER_ARM, NonFiniteError, ParameterError, RunSpec, cases
 from flexarm.arm.motion import Kinematics
 from flexarm.arm.system import TERMS
 from flexarm.fem import higher_order, points
@@ -229,3 +229,15 @@ def test_the_implicit_curvature_removes_the_lags_step_limit():
     implicit = fem.solve(case, 64, dt=1e-4, order=3)
     fixed = fem.solve(case, 64, dt=1e-4, order=3, fixed_point=True)
     assert np.max(np.abs(implicit.tip_w - fixed.tip_w)) < 1e-8 * np.max(np.abs(fixed.tip_w))
+
+
+def test_terms_and_parts_are_checked():
+    system = FemSystem(resting(PAPER_ARM, 1.0), 4, order=2)
+    x, kin = np.zeros((1, system.n_dof)), TABLE_KIN
+    for bad in ({"terms": ("Q",)}, {"parts": ("tip",)}):
+        with pytest.raises(ParameterError):
+            higher_order.forces(system, kin, x, x, x, **bad)
+    unequal = FemSystem(resting(replace(PAPER_ARM, I_y=2 * PAPER_ARM.I_z), 1.0), 4, order=2)
+    assert not higher_order.forces(unequal, kin, x, x, x).any()              # P and Y: any EI
+    with pytest.raises(ParameterError, match="C1"):
+        higher_order.forces(unequal, kin, x, x, x, terms=("C1",))
