@@ -392,25 +392,26 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
                 assert scale > 0 or np.all(got == 0.0)
 
 
-#: (case, start, moving) -> tip v, tip w at step 400 (t = 0.05) and at t = 0.1: order 3, 8 modes,
-#: dt = 1.25e-4 (the defaults), computed by the numpy per-step force before the compiled one
-#: (commit 1a69a3a).
-BEFORE_COMPILED = {
-    ("case3", "static", "mass"): (0.10226968219747841, -0.03223049326851739, 0.05588826082335335, -0.02755499937061602),
-    ("case3", "straight", "load"): (0.10227442026940266, -0.026422205281047547, 0.055868375317447365,
-                                    -0.046696340618147175),
-    ("case5", "static", "mass"): (0.0004793670021946495, -0.022179561999103033, 0.0012083000873522962,
-                                  -0.022422551542846534)}
+def _numpy_stepper(system, kin, terms=None, parts=higher_order.PARTS):
+    """The per-step force through the vectorized numpy reference, one time a call."""
+    return lambda i, x, v, a: higher_order.forces(system, higher_order._rows(kin, i, i + 1), x[None], v[None], a[None],
+                                                  terms, parts)[0]
 
 
-@pytest.mark.parametrize("name, start, moving", list(BEFORE_COMPILED))
-def test_order_3_runs_as_before_the_compiled_step(name, start, moving):
+@pytest.mark.parametrize("name, start, moving", [("case3", "static", "mass"), ("case3", "straight", "load"),
+                                                 ("case5", "static", "mass")])
+def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
     """A run of order 3 (the third order's static start, the velocity jump of case3's rate steps
-    at t = 0, the lagged steps) is that of the numpy per-step force. Measured: 2.6e-16 relative."""
+    at t = 0, the lagged steps) with the compiled per-step force is the run with the numpy
+    reference's. Measured: 2.6e-16 relative."""
     case = dataclasses.replace(cases.get(name).with_options(start=start), t_end=0.1)
-    r = flexarm.run(RunSpec(case, "modal", order=3, moving=moving))
-    got = (r.tip_v[400], r.tip_w[400], r.tip_v[-1], r.tip_w[-1])
-    assert np.allclose(got, BEFORE_COMPILED[name, start, moving], rtol=1e-13, atol=0)
+    spec = RunSpec(case, "modal", order=3, moving=moving)
+    compiled = flexarm.run(spec)
+    monkeypatch.setattr(higher_order, "stepper", _numpy_stepper)
+    reference = flexarm.run(spec)
+    for c in ("tip_v", "tip_w"):
+        a, b = getattr(compiled, c), getattr(reference, c)
+        assert np.max(np.abs(a - b)) <= 1e-13 * np.max(np.abs(b))
 
 
 #: The lagged step against the fixed point (docs/theory.md 8.5): THEORY's measured bounds (tip, m,
