@@ -143,9 +143,16 @@ PLANS = {
 
 
 def _cost(spec):
-    """A rough relative cost of a run, to start the longest first."""
+    """A rough relative cost of a run, to start the longest first: per step about the compiled
+    linear step's, the exact model's 6-10 times the modal one's, and at orders 2 and 3 (measured,
+    benchmarks/bench_orders.py) 3-10 times (modal) and 13-24 times (FEM) the linear one's."""
     steps = spec.case.t_end / spec.dt
-    return steps * ((1.0 + (spec.n_modes / 8) ** 2) if spec.solver == "modal" else 1.0 + spec.n_elements / 16)
+    if spec.solver == "exudyn":
+        return steps * 10.0 * spec.n_elements / 16
+    order = spec.order - 1
+    if spec.solver == "modal":
+        return steps * (1.0 + (spec.n_modes / 8) ** 2) * (1.0 + 4.0 * order)
+    return steps * (1.0 + spec.n_elements / 16) * (1.0 + 11.0 * order)
 
 
 class _Held(Cache):
