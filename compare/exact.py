@@ -123,8 +123,11 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
     gravities : sequence of float
         Factors of g (:func:`scaled`) for the variants with the arm's weight (the sag's own terms
         grow like g, its stiffening like g^2); the weightless ones run at g x1 only.
-    exact, linear : dict
-        The exact model's RunSpec fields and, per linear solver, its own.
+    exact : dict or None
+        The exact model's RunSpec fields; None: no exact run (the error measures are NaN, the
+        peaks are there).
+    linear : dict
+        Per linear solver, its RunSpec fields.
     only : dict, optional
         Per linear solver, the variants (Cases) it runs on, at g x1 only (default: every one).
     **sweep_options
@@ -143,15 +146,16 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
     runs = [[solver for solver in linear if solver not in only or (g == 1.0 and case in only[solver])]
             for case, g in pairs]
     specs = [s for (case, g), solvers in zip(pairs, runs) for s in
-             [RunSpec(scaled(case, g), "exudyn", **exact)]
+             ([RunSpec(scaled(case, g), "exudyn", **exact)] if exact is not None else [])
              + [RunSpec(scaled(case, g), solver, order=o, **linear[solver]) for solver in solvers for o in orders]]
     done = iter(sweep(specs, **sweep_options))
     rows = []
     for (case, g), solvers in zip(pairs, runs):
-        ref = next(done)
+        ref = next(done) if exact is not None else None
         for r in [next(done) for _ in range(len(solvers) * len(orders))]:
+            error = measures.errors(r, ref) if ref is not None else dict.fromkeys(measures.errors(r, r), math.nan)
             rows.append(dict(case=_label(case), beam_weight=case.beam_weight, gravity=g, solver=r.params.solver,
-                             order=r.params.order, **measures.errors(r, ref),
+                             order=r.params.order, **error,
                              peak_tip=measures.peaks(r)["peak_tip"], linear_ms=_ms(r)))
     return pd.DataFrame(rows)
 

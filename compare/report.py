@@ -124,7 +124,8 @@ class Plan:
                                                      mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4),
                                                      orders=dict(cases=exact.ORDER_CASES, weights=(False, True),
                                                                  gravities=(1.0, 2.0), orders=(1, 2, 3),
-                                                                 settings=exact.ORDER_EXACT, fem=(("case5", None),))))
+                                                                 settings=exact.ORDER_EXACT, fem=(("case5", None),),
+                                                                 no_exact=("case4a", "case4b", "case4c"))))
 
 
 PLANS = {
@@ -138,7 +139,7 @@ PLANS = {
                              linear={"modal": dict(n_modes=8, dt=1e-3), "fem": dict(n_elements=16, dt=1e-3)},
                              mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3),
                              orders=dict(cases=(("case5", None),), weights=(True,), gravities=(1.0,), orders=(1, 2, 3),
-                                         settings=dict(n_elements=8, dt=1e-3), fem=(("case5", None),)))),
+                                         settings=dict(n_elements=8, dt=1e-3), fem=(("case5", None),), no_exact=()))),
 }
 
 
@@ -613,6 +614,18 @@ def _section_limits(doc, impact, warned, plan=None, exact_results=None):
         doc.table("model_warnings", pd.DataFrame({"warning": warned}))
 
 
+def _rough_orders(variants, others, orders, settings, linear, **options):
+    """The orders study on the paper's own runs: against the exact runs of ``variants``, and on
+    ``others`` without an exact run (their peaks only); one sweep, one table."""
+    from .sweep import sweep
+    with_exact = [RunSpec(c, "exudyn", **settings) for c in variants]
+    linear_runs = [RunSpec(c, s, order=o, **r) for c in list(variants) + list(others) for s, r in linear.items()
+                   for o in orders]
+    sweep(with_exact + linear_runs, **options)              # all at once; the two calls below read them back
+    return pd.concat([exact.orders(variants, orders, (1.0,), exact=settings, linear=linear, **options),
+                      exact.orders(others, orders, (1.0,), exact=None, linear=linear, **options)], ignore_index=True)
+
+
 def _section_orders(doc, plan, exact_results):
     """Section 7's orders study: the linear model at orders 1-3 against the exact one."""
     if plan is None or not plan.exact.get("orders"):
@@ -640,8 +653,9 @@ def _section_orders(doc, plan, exact_results):
     doc.text(_orders_text(df))
     if rough is not None:
         doc.text("The paper's own runs (straight start, rate steps, Yau-Fung), against section 6's exact runs of them "
-                 "(whose own time error there is given in section 6): the gaps at each order, and the peak tip "
-                 "deflection |(v, w)| of the linear model at each order relative to order 1.")
+                 "(whose own time error there is given in section 6; case 4's have none, so only their peaks "
+                 "appear): the gaps at each order, and the peak tip deflection |(v, w)| of the linear model at each "
+                 "order relative to order 1 (`peak_change`), modal.")
         first_order = rough[rough.order == 1].set_index(["case", "solver"]).peak_tip
         rough = rough.assign(peak_change=rough.peak_tip / first_order.loc[list(zip(rough.case, rough.solver))].values - 1)
         table = rough.pivot_table(index=["case", "solver"], columns="order", values=["tip", "peak_change"])
@@ -704,9 +718,9 @@ def _exact_studies(plan):
         # modal on every variant; FEM, whose steps beyond first order cost the most, on o["fem"]
         out.append(partial(exact.orders, exact.variants(o["cases"], o["weights"]), o["orders"], o["gravities"],
                            exact=o["settings"], linear=linear, only={"fem": exact.variants(o["fem"], (True,))}))
-        if x["rough"]:          # the paper's own runs, against section 6's exact runs of them
-            out.append(partial(exact.orders, [cases.get(n) for n in x["rough"]], o["orders"], (1.0,),
-                               exact=settings, linear={"modal": linear["modal"]}))
+        if x["rough"]:          # the paper's own runs, against section 6's exact runs of them, and case 4's
+            out.append(partial(_rough_orders, [cases.get(n) for n in x["rough"]],
+                               [cases.get(n) for n in o["no_exact"]], o["orders"], settings, {"modal": linear["modal"]}))
     out += [partial(studies.convergence, RunSpec(case5, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
                     x["mesh"][-1], time_check=False),
             partial(studies.convergence, RunSpec(case5, "exudyn", n_elements=settings["n_elements"]), "dt",
