@@ -50,7 +50,10 @@ def variants(smooth=SMOOTH, weights=(False, True), start="static"):
 
 def scaled(case, gravity=1.0, motion=1.0):
     """``case`` with g times ``gravity`` and the arm's turning (alpha and theta: every rate and
-    acceleration) times ``motion``; the mass's travel s(t) is kept."""
+    acceleration) times ``motion``; the mass's travel s(t) is kept. Factors of 1 return ``case``
+    itself (whatever its motion)."""
+    if gravity == 1.0 and motion == 1.0:
+        return case
     def turn(profile):
         return replace(profile, accel=tuple(motion * a for a in profile.accel),
                        rate_steps=tuple(motion * j for j in profile.rate_steps),
