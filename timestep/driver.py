@@ -15,6 +15,9 @@ coefficients as stacks, a block of times per call. ``transition`` (small dense s
 scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
 matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
 applied step by step in Python (large or banded systems). The numbers agree to round-off.
+A system with a force of its state (:attr:`System.lagged`: the terms beyond first order) runs
+one step a call of the compiled kernel, or the numpy step, with that force lagged on each
+step's predictor (:func:`lagged_step`).
 """
 
 import os
@@ -63,7 +66,7 @@ class System:
     lagged : bool
         True if the equations carry a force of the state, ``M x'' + C x' + K x + F + Q(x, x', x'') = 0``
         (:meth:`extra`): each step then adds Q at the step's predictor to F (:func:`lagged_step`),
-        in the direct kernel.
+        in the compiled Newmark kernel one step a call, or in the numpy step (kernel direct).
     fixed_point : bool
         With ``lagged``: re-evaluate Q at the corrected state and re-solve until the step's
         correction is at most :data:`FIXED_POINT_TOL` of the largest displacement.
@@ -452,6 +455,7 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffne
     linearized at the state where Q is evaluated (:meth:`System.extra_stiffness`).
     """
     _check_family(scheme)
+
     def forced(x, v, a):
         if stiffness is None:
             return Forced(ops, force(x, v, a))
