@@ -662,7 +662,13 @@ def _section_orders(doc, plan, exact_results):
         table.columns = [f"{c} order {k}" for c, k in table.columns]
         table = table.drop(columns="peak_change order 1")
         doc.table("orders_paper_runs", table.reset_index())
-        doc.text(_orders_text(rough, rough=True))
+        own = exact_results[1].exact_error.max()            # section 6's: halving the exact model's dt
+        at3 = rough[rough.order == rough.order.max()].tip.max()
+        doc.text(_orders_text(rough, rough=True) + f" Halving the exact model's dt moves these runs by up to {_pct(own)} "
+                 f"(section 6), so at order {rough.order.max()} the gaps (at most {_pct(at3)}) are "
+                 + ("within the exact model's own time error." if at3 <= own else
+                    "of the size of the exact model's own time error: they no longer tell the two models apart."
+                    if at3 <= 2 * own else "still larger than its own error."))
 
 
 def _orders_text(df, rough=False):
