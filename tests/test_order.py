@@ -161,3 +161,5 @@ def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
     assert np.max(np.abs(B - J)) < 1e-7 * np.max(np.abs(B))
     assert np.max(np.abs(Bx - 3 * C1(x))) < 1e-13 * np.max(np.abs(Bx))
     assert np.max(np.abs(B @ x - Bx)) < 1e-13 * np.max(np.abs(Bx))
+    if solver == "modal":                   # the compiled band is the numpy reference's
+        assert np.max(np.abs(B - modal.higher_order.curvature_stiffness(system, x))) < 1e-13 * np.max(np.abs(B))
