@@ -365,3 +365,80 @@ def curvature_stiffness(system, x, u):
     Tz = np.einsum("eab,eb->ea", T, z.reshape(n_e, 8)).ravel()
     out = np.bincount(_element_index(n_e).ravel(), Tz, minlength=n + CLAMPED)[CLAMPED:]
     return band, out
+
+
+#: Bytes of per-time pieces (:func:`pieces`) that :func:`stepper` keeps at a time.
+BLOCK_BYTES = 8e6
+
+
+def _rows(kin, a, b):
+    """Times a:b of a Kinematics."""
+    return kin.replace(**{name: getattr(kin, name)[a:b] for name in kin.__dataclass_fields__})
+
+
+def layout(pc):
+    """The :class:`Pieces` ``pc`` (nt times) as the contiguous arrays that
+    :func:`~flexarm.fem.kernels.step_force` takes: the rates (nt, 14) in the order of
+    :data:`~flexarm.fem.kernels.RATES`, the cells (nt,, int64), ``at`` (nt, 3 + GAUSS, 4) and
+    ``dy`` (nt, GAUSS)."""
+    nt = len(pc.cells)
+    rates = np.column_stack([pc.axial.reshape(nt, 4), pc.transverse.reshape(nt, 4), pc.Wa2, pc.ds, pc.dds,
+                             pc.N0, pc.N0_mass])
+    flat = lambda y: np.ascontiguousarray(y, dtype=float)
+    return flat(rates), np.ascontiguousarray(pc.cells, dtype=np.int64), flat(pc.at), flat(pc.dy)
+
+
+def switches(system, terms, parts):
+    """The constants (float64) and switches (int64) of :func:`~flexarm.fem.kernels.step_force`,
+    in the order of its :data:`~flexarm.fem.kernels.CONSTANTS` and
+    :data:`~flexarm.fem.kernels.SWITCHES`."""
+    from .kernels import CONSTANTS, SWITCHES
+
+    arm = system.case.arm
+    c = dict(rA=arm.rho_A, EI=arm.EI_z, m_i=arm.m if system.moving == "mass" else 0.0)
+    on = {name: name in terms for name in TERMS}
+    on.update(beam="beam" in parts, mass="mass" in parts)
+    return np.array([c[name] for name in CONSTANTS], float), np.array([on[name] for name in SWITCHES], np.int64)
+
+
+def stepper(system, kin, terms=None, parts=PARTS):
+    """The per-step force of :func:`forces` over the nt times of ``kin``: ``force(i, x, v, a)
+    -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each.
+
+    The kinematics-only :func:`pieces` are computed a block of times at a time (at most
+    :data:`BLOCK_BYTES` of them) and laid out by :func:`layout`; each call is one call of the
+    compiled :func:`~flexarm.fem.kernels.step_force` (numba: imported, and compiled or loaded
+    from its cache, on first use), which does only the state's products.
+    """
+    terms, parts = check(system, system.terms if terms is None else terms, parts)
+    n_dof = system.n_dof
+    if not terms or not parts:
+        return lambda i, x, v, a: np.zeros(n_dof)
+    from .kernels import step_force
+
+    quad = quadrature(system.mesh)
+    flat = lambda y: np.ascontiguousarray(y, dtype=float)
+    fixed = tuple(flat(t) for t in (quad.B, quad.BT, quad.axial, quad.to_point, quad.from_point))
+    fixed = fixed + switches(system, terms, parts)
+    one = layout(pieces(system, _rows(kin, 0, 1)))
+    size = max(1, int(BLOCK_BYTES // max(1, sum(y.nbytes for y in one))))
+    block = {"start": None}
+
+    def force(i, x, v, a):
+        start = i - i % size
+        if block["start"] != start:
+            block["start"] = start
+            block["k"] = layout(pieces(system, _rows(kin, start, start + size)))
+        return step_force(i - start, *block["k"], *fixed, flat(x), flat(v), flat(a))
+
+    return force
+
+
+def numpy_stepper(system, kin, terms=None, parts=PARTS):
+    """:func:`stepper` through the vectorized numpy :func:`evaluate` (the reference), its
+    :func:`pieces` computed once for the nt times."""
+    terms, parts = check(system, system.terms if terms is None else terms, parts)
+    if not terms or not parts:
+        return lambda i, x, v, a: np.zeros(system.n_dof)
+    pc = pieces(system, kin)
+    return lambda i, x, v, a: evaluate(system, pc.at_time(i), x[None], v[None], a[None], terms, parts)[0]

@@ -103,13 +103,12 @@ class FemSystem(ArmSystem):
     def nonlinear(self, kin):
         """The terms beyond first order (docs/theory.md 8.3-8.4) at the kinematics ``kin`` of nt
         times: None at order 1, else ``force(i, x, v, a) -> Q (n_dof,)`` at time i (see
-        :meth:`~flexarm.arm.system.ArmSystem.nonlinear`), O(n_dof) a call: the kinematics' share
-        (:func:`~flexarm.fem.higher_order.pieces`) is computed here, once for the nt times."""
+        :meth:`~flexarm.arm.system.ArmSystem.nonlinear`), O(n_dof) a call: the compiled
+        :func:`~flexarm.fem.higher_order.stepper` (the kinematics' share,
+        :func:`~flexarm.fem.higher_order.pieces`, computed a block of times at a time)."""
         if not self.terms:
             return None
-        terms, parts = higher_order.check(self, self.terms, higher_order.PARTS)
-        pc = higher_order.pieces(self, kin)
-        return lambda i, x, v, a: higher_order.evaluate(self, pc.at_time(i), x[None], v[None], a[None], terms, parts)[0]
+        return higher_order.stepper(self, kin)
 
     def stiffness(self, kin):
         """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: a band of the

@@ -241,3 +241,62 @@ def test_terms_and_parts_are_checked():
     assert not higher_order.forces(unequal, kin, x, x, x).any()              # P and Y: any EI
     with pytest.raises(ParameterError, match="C1"):
         higher_order.forces(unequal, kin, x, x, x, terms=("C1",))
+
+
+# The compiled per-step force (flexarm.fem.kernels.step_force)
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("variant", ["mass", "load", "weightless"])
+@pytest.mark.parametrize("order", [2, 3])
+@pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (7, 2.0)])
+def test_the_compiled_step_is_forces(n_elements, grading, order, variant, rng, monkeypatch):
+    """The per-step callable (:func:`higher_order.stepper`, the compiled
+    :func:`~flexarm.fem.kernels.step_force`) is the vectorized :func:`higher_order.forces` at
+    random kinematics and states, for the order's terms and every single term, the parts beam,
+    mass and both, on uniform and graded meshes, the mass inside elements, at an inner node, at
+    the root and at the tip: to 1e-13 of the largest entry at each time. Measured: <= 9e-16
+    (round-off: the sums are taken in another order)."""
+    case = cases.get("case5")
+    if variant == "weightless":
+        case = case.with_options(beam_weight=False)
+    system = FemSystem(case, n_elements, grading=grading, moving="load" if variant == "load" else "mass", order=order)
+    nodes = system.mesh.nodes
+    s = np.concatenate([rng.uniform(0.0, case.arm.L, 4), nodes[[2, 0, -1]]])
+    nt, n_dof = len(s), system.n_dof
+    kin = random_kinematics(rng, s)
+    X, V, A = (rng.uniform(-0.02, 0.02, (nt, n_dof)) for _ in range(3))
+    one = sum(y.nbytes for y in higher_order.layout(higher_order.pieces(system, higher_order._rows(kin, 0, 1))))
+    monkeypatch.setattr(higher_order, "BLOCK_BYTES", 3 * one)               # blocks of 3 times
+    for terms in [None] + [(term,) for term in TERMS]:
+        for parts in [("beam",), ("mass",), ("beam", "mass")]:
+            want = higher_order.forces(system, kin, X, V, A, terms, parts)
+            force = higher_order.stepper(system, kin, terms, parts)
+            for i in (0, 4, 2, 6, 3, 1, 5):                                # out of order: blocks recomputed
+                got = force(i, X[i], V[i], A[i])
+                scale = np.max(np.abs(want[i]))
+                assert got.shape == (n_dof,)
+                assert np.max(np.abs(got - want[i])) <= 1e-13 * scale, (terms, parts, i)
+                assert scale > 0 or np.all(got == 0.0)
+
+
+#: The compiled force's run against the numpy force's, relative (see the test).
+RUN_TOLERANCE = 1e-11
+
+
+@pytest.mark.parametrize("name, start, moving", [("case5", "static", "mass"), ("case3", "straight", "load")])
+def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
+    """A short run of order 3 (the static start, the lagged steps, C1 implicit) with the compiled
+    per-step force is the run with the numpy reference's (:func:`higher_order.numpy_stepper`),
+    to :data:`RUN_TOLERANCE` of the largest tip deflection. Measured: 1.2e-12 (case5 tip_w, case3
+    tip_v), the runs' own round-off floor: the numpy force plus random noise of 1e-16 of its
+    largest entry moves case5's tip_w by 3e-12 (1e-15: 1.3e-12; a proportional 1e-15: 0), the
+    same steps bitwise equal up to step 267 of 400."""
+    import flexarm
+    case = replace(cases.get(name).with_options(start=start), t_end=0.05)
+    spec = RunSpec(case, "fem", order=3, moving=moving)
+    compiled = flexarm.run(spec)
+    monkeypatch.setattr(higher_order, "stepper", higher_order.numpy_stepper)
+    reference = flexarm.run(spec)
+    for c in ("tip_v", "tip_w"):
+        a, b = getattr(compiled, c), getattr(reference, c)
+        assert np.max(np.abs(b)) > 0
+        assert np.max(np.abs(a - b)) <= RUN_TOLERANCE * np.max(np.abs(b)), c

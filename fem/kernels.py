@@ -1,0 +1,210 @@
+"""The force of the terms beyond first order at one time on the Hermite mesh, compiled (numba):
+the per-step call of :func:`~flexarm.fem.higher_order.stepper`.
+
+:func:`step_force` is :func:`~flexarm.fem.higher_order.evaluate` (the vectorized reference of
+:func:`~flexarm.fem.higher_order.forces`, on which the tests check it to round-off) for one time
+and one state, in plain loops over the elements and their Gauss points: the fields there, the
+running integrals from the root (u and its rates) and from the tip (N1, N2), the densities
+assembled into the nodal force, and the rows at the mass; the same formulas of docs/theory.md
+8.2-8.4 term by term, without numpy's per-call overhead (about 60 small array operations a step
+there); only the order of the sums differs (round-off). Compiled once per machine and cached on
+disk like :mod:`flexarm.modal.kernels`; imported on first use.
+"""
+
+import numpy as np
+
+from ..modal.kernels import _jit
+
+#: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
+#: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
+#: Wa^2, s', s'', the beam's N0 factors (rho A Wa^2, rho A g sin(theta)) and the mass's N0 on [0, s].
+RATES = ("ax00", "ax01", "ax10", "ax11", "tr00", "tr01", "tr10", "tr11", "Wa2", "ds", "dds", "N0_Wa2", "N0_g",
+         "N0_mass")
+#: Entries of the constants: rho A, EI, the mass's inertia (0 for a moving load).
+CONSTANTS = ("rA", "EI", "m_i")
+#: Entries of the switches (1 on, 0 off): the terms and the parts.
+SWITCHES = ("P", "Y", "C1", "C2", "C3", "beam", "mass")
+
+
+@_jit
+def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x, v, a):
+    """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.2-8.4).
+
+    Per time of the block (leading axis): R the :data:`RATES` (nt, 14), cells the element
+    holding the mass (nt,), at its Hermite functions at s and their slopes on [x_c, s]
+    (nt, 3 + q, 4), dy those points' weights (nt, q) (:class:`~flexarm.fem.higher_order.Pieces`).
+    The mesh's tables (:class:`~flexarm.fem.higher_order.Quadrature`): B (n_e, 3 q, 4), BT
+    (n_e, 4, 3 q), axial (2, n_e, q), to_point, from_point (n_e, q + 1, q). c: the
+    :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64). The state x, v, a (n_dof,).
+    """
+    n_e, q = axial.shape[1], axial.shape[2]
+    n = x.shape[0]
+    rA, EI, m_i = c[0], c[1], c[2]
+    P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0
+    beam, mass = on[5] != 0, on[6] != 0
+    ax00, ax01, ax10, ax11 = R[j, 0], R[j, 1], R[j, 2], R[j, 3]
+    tr00, tr01, tr10, tr11 = R[j, 4], R[j, 5], R[j, 6], R[j, 7]
+    Wa2, ds, dds, N0_Wa2, N0_g, N0_mass = R[j, 8], R[j, 9], R[j, 10], R[j, 11], R[j, 12], R[j, 13]
+    cell = cells[j]
+    # the state, root included: Z[4 e + 2 k + d, x/v/a] is element e's DOF k in direction d
+    Z = np.zeros((n + 4, 3))
+    for k in range(n):
+        Z[4 + k, 0], Z[4 + k, 1], Z[4 + k, 2] = x[k], v[k], a[k]
+    running = Y or C3
+    n_sl = 3 if C3 else (2 if running else 1)            # slopes of x, v (Y, C3), a (C3)
+    n_r = 3 if C3 else 2                                  # the rates a, a_t/2, a_tt/2 from the root
+
+    # the fields at the Gauss points: values of x, v (P), slopes, curvatures of x (C1)
+    val = np.zeros((2, 2, n_e, q))                        # [x/v, direction, e, i]
+    sl = np.zeros((3, 2, n_e, q))
+    cu = np.zeros((2, n_e, q))
+    for e in range(n_e):
+        for i in range(q):
+            for k in range(4):
+                b0, b1, b2 = B[e, i, k], B[e, q + i, k], B[e, 2 * q + i, k]
+                for d in range(2):
+                    row = 4 * e + 2 * k + d
+                    if P:
+                        val[0, d, e, i] += b0 * Z[row, 0]
+                        val[1, d, e, i] += b0 * Z[row, 1]
+                    for t in range(n_sl):
+                        sl[t, d, e, i] += b1 * Z[row, t]
+                    if C1:
+                        cu[d, e, i] += b2 * Z[row, 0]
+    # at s: value, slope, curvature of x/v/a (pt[r, t, d]); the slopes on [x_c, s] (part[t, d, i])
+    pt = np.zeros((3, 3, 2))
+    part = np.zeros((3, 2, q))
+    for k in range(4):
+        for d in range(2):
+            row = 4 * cell + 2 * k + d
+            for t in range(3):
+                z = Z[row, t]
+                for r in range(3):
+                    pt[r, t, d] += at[j, r, k] * z
+                for i in range(q):
+                    part[t, d, i] += at[j, 3 + i, k] * z
+    a_s = pt[1, 0, 0] * pt[1, 0, 0] + pt[1, 0, 1] * pt[1, 0, 1]
+
+    # u, u_t (and u_tt) from the root (8.1, 8.4): run[r, e, i], and int_0^s (to_s)
+    run = np.zeros((3, n_e, q))
+    to_s = np.zeros(3)
+    if running:
+        f = np.zeros((3, q))
+        before = np.zeros(3)
+        for e in range(n_e):
+            for i in range(q):
+                f[0, i] = sl[0, 0, e, i] * sl[0, 0, e, i] + sl[0, 1, e, i] * sl[0, 1, e, i]
+                f[1, i] = sl[0, 0, e, i] * sl[1, 0, e, i] + sl[0, 1, e, i] * sl[1, 1, e, i]
+                if C3:
+                    f[2, i] = (sl[0, 0, e, i] * sl[2, 0, e, i] + sl[0, 1, e, i] * sl[2, 1, e, i]
+                               + sl[1, 0, e, i] * sl[1, 0, e, i] + sl[1, 1, e, i] * sl[1, 1, e, i])
+            if e == cell:
+                for r in range(n_r):
+                    to_s[r] = before[r]
+            for r in range(n_r):
+                for i in range(q):
+                    acc = 0.0
+                    for l in range(q):
+                        acc += to_point[e, i, l] * f[r, l]
+                    run[r, e, i] = acc + before[r]
+                whole = 0.0
+                for l in range(q):
+                    whole += to_point[e, q, l] * f[r, l]
+                before[r] += whole
+        for i in range(q):
+            fp0 = part[0, 0, i] * part[0, 0, i] + part[0, 1, i] * part[0, 1, i]
+            fp1 = part[0, 0, i] * part[1, 0, i] + part[0, 1, i] * part[1, 1, i]
+            to_s[0] += dy[j, i] * fp0
+            to_s[1] += dy[j, i] * fp1
+            if C3:
+                to_s[2] += dy[j, i] * (part[0, 0, i] * part[2, 0, i] + part[0, 1, i] * part[2, 1, i]
+                                       + part[1, 0, i] * part[1, 0, i] + part[1, 1, i] * part[1, 1, i])
+    u_s = -0.5 * to_s[0]
+    Du = -to_s[1] - 0.5 * ds * a_s
+
+    # the beam's axial forces from the tip (8.2, 8.4): N1 (P) and N2 (C3), in g
+    g = np.zeros((n_e, q))
+    if beam and (P or C3):
+        tip = np.zeros((2, q))
+        after = np.zeros(2)
+        for e in range(n_e - 1, -1, -1):
+            for i in range(q):
+                if P:      # a_x1
+                    tip[0, i] = (ax00 * val[0, 0, e, i] + ax01 * val[0, 1, e, i]
+                                 + ax10 * val[1, 0, e, i] + ax11 * val[1, 1, e, i])
+                if C3:     # u_tt - Wa^2 u
+                    tip[1, i] = -run[2, e, i] + Wa2 * 0.5 * run[0, e, i]
+            for r in range(2):
+                if (r == 0 and P) or (r == 1 and C3):
+                    for i in range(q):
+                        acc = 0.0
+                        for l in range(q):
+                            acc += from_point[e, i, l] * tip[r, l]
+                        g[e, i] -= rA * (acc + after[r])
+                    whole = 0.0
+                    for l in range(q):
+                        whole += from_point[e, q, l] * tip[r, l]
+                    after[r] += whole
+
+    # the mass's axial force on [0, s]: (cm + ca a) (v' dv' + w' dw'); its rows at s
+    cm, ca = 0.0, 0.0
+    row_v, row_w = 0.0, 0.0
+    if mass:
+        if P and m_i != 0.0:      # a_m1: a_x1 at s with v_t -> D v = v_t + s' v' (8.1)
+            cm -= m_i * (ax00 * pt[0, 0, 0] + ax01 * pt[0, 0, 1]
+                         + ax10 * (pt[0, 1, 0] + ds * pt[1, 0, 0]) + ax11 * (pt[0, 1, 1] + ds * pt[1, 0, 1]))
+        if Y and m_i != 0.0:
+            row_v = m_i * (tr00 * u_s + tr10 * Du)
+            row_w = m_i * (tr01 * u_s + tr11 * Du)
+        if C2:
+            ca += 0.5 * N0_mass
+        if C3 and m_i != 0.0:     # D^2 u_s = u_tt(s) + 2 s' u_xt + s'' u_x + s'^2 u_xx
+            u_xt = -(pt[1, 0, 0] * pt[1, 1, 0] + pt[1, 0, 1] * pt[1, 1, 1])
+            u_xx = -(pt[1, 0, 0] * pt[2, 0, 0] + pt[1, 0, 1] * pt[2, 0, 1])
+            D2u = -to_s[2] + 2.0 * ds * u_xt - 0.5 * dds * a_s + ds * ds * u_xx
+            cm -= m_i * (D2u - Wa2 * u_s)
+
+    # the densities at the Gauss points, assembled: E[k, d] = sum over the points of BT times them
+    out = np.zeros(n + 4)
+    E = np.zeros((4, 2))
+    for e in range(n_e):
+        E[:, :] = 0.0
+        left = mass and e < cell
+        for i in range(q):
+            s1v, s1w = sl[0, 0, e, i], sl[0, 1, e, i]
+            aa = s1v * s1v + s1w * s1w
+            gi = g[e, i]
+            if C2 and beam:
+                gi += 0.5 * (N0_Wa2 * axial[0, e, i] + N0_g * axial[1, e, i]) * aa
+            if left:
+                gi += cm + ca * aa
+            dSv, dSw = gi * s1v, gi * s1w
+            dVv, dVw, dCv, dCw = 0.0, 0.0, 0.0, 0.0
+            if C1 and beam:
+                kappa = EI * (s1v * cu[0, e, i] + s1w * cu[1, e, i])
+                dSv += kappa * cu[0, e, i]
+                dSw += kappa * cu[1, e, i]
+                dCv, dCw = kappa * s1v, kappa * s1w
+            if Y and beam:
+                uu, ut = -0.5 * run[0, e, i], -run[1, e, i]
+                dVv = rA * (tr00 * uu + tr10 * ut)
+                dVw = rA * (tr01 * uu + tr11 * ut)
+            for k in range(4):
+                w0, w1, w2 = BT[e, k, i], BT[e, k, q + i], BT[e, k, 2 * q + i]
+                E[k, 0] += w0 * dVv + w1 * dSv + w2 * dCv
+                E[k, 1] += w0 * dVw + w1 * dSw + w2 * dCw
+        if mass and e == cell:
+            for k in range(4):
+                E[k, 0] += at[j, 0, k] * row_v
+                E[k, 1] += at[j, 0, k] * row_w
+            for i in range(q):
+                ap = part[0, 0, i] * part[0, 0, i] + part[0, 1, i] * part[0, 1, i]
+                wgt = (cm + ca * ap) * dy[j, i]
+                pv, pw = wgt * part[0, 0, i], wgt * part[0, 1, i]
+                for k in range(4):
+                    E[k, 0] += at[j, 3 + i, k] * pv
+                    E[k, 1] += at[j, 3 + i, k] * pw
+        for k in range(4):
+            out[4 * e + 2 * k] += E[k, 0]
+            out[4 * e + 2 * k + 1] += E[k, 1]
+    return out[4:].copy()
