@@ -442,3 +442,15 @@ def numpy_stepper(system, kin, terms=None, parts=PARTS):
         return lambda i, x, v, a: np.zeros(system.n_dof)
     pc = pieces(system, kin)
     return lambda i, x, v, a: evaluate(system, pc.at_time(i), x[None], v[None], a[None], terms, parts)[0]
+
+
+def compiled_stiffness(system, u):
+    """:func:`curvature_stiffness` per step, compiled: ``stiffness(i, x) -> (band, band x)`` (the
+    band (n_dof, 2u + 1)), one call of :func:`~flexarm.fem.kernels.curvature_band` a step."""
+    from .kernels import curvature_band
+
+    quad = quadrature(system.mesh)
+    B = np.ascontiguousarray(quad.B, dtype=float)
+    hw = np.ascontiguousarray(np.diff(system.mesh.nodes)[:, None] * quad.weights, dtype=float)
+    EI = float(system.case.arm.EI_z)
+    return lambda i, x: curvature_band(B, hw, EI, u, np.ascontiguousarray(x, dtype=float))

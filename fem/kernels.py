@@ -208,3 +208,52 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
             out[4 * e + 2 * k] += E[k, 0]
             out[4 * e + 2 * k + 1] += E[k, 1]
     return out[4:].copy()
+
+
+@_jit
+def curvature_band(B, hw, EI, u, x):
+    """C1's tangent dC1/dx (docs/theory.md 8.4) at x (n_dof,) as the band (n_dof, 2u + 1) of the
+    operators' stacks (entry [c, r - c + u] is row r of column c), and its product with x:
+    :func:`~flexarm.fem.higher_order.curvature_stiffness` in loops over the elements. B: the
+    Hermite functions at the Gauss points (:attr:`~flexarm.fem.higher_order.Quadrature.B`,
+    (n_e, 3 q, 4)); hw: the points' weights (m) (n_e, q)."""
+    n_e, q = hw.shape
+    n = x.shape[0]
+    z = np.zeros(n + 4)
+    z[4:] = x
+    band, out = np.zeros((n, 2 * u + 1)), np.zeros(n + 4)
+    T = np.zeros((8, 8))
+    g = np.zeros(8)
+    for e in range(n_e):
+        T[:, :] = 0.0
+        for i in range(q):
+            s1v = s1w = s2v = s2w = 0.0
+            for k in range(4):
+                b1, b2 = B[e, q + i, k], B[e, 2 * q + i, k]
+                s1v += b1 * z[4 * e + 2 * k]
+                s1w += b1 * z[4 * e + 2 * k + 1]
+                s2v += b2 * z[4 * e + 2 * k]
+                s2w += b2 * z[4 * e + 2 * k + 1]
+            W = EI * hw[e, i]
+            kappa = W * (s1v * s2v + s1w * s2w)
+            for k in range(4):              # g = d kappa / dz = N'' v' + N' v'' (and w)
+                b1, b2 = B[e, q + i, k], B[e, 2 * q + i, k]
+                g[2 * k] = b2 * s1v + b1 * s2v
+                g[2 * k + 1] = b2 * s1w + b1 * s2w
+            for r in range(8):
+                for c in range(8):
+                    T[r, c] += W * g[r] * g[c]
+            for k in range(4):              # kappa (N' N''^T + N'' N'^T), each direction
+                for l in range(4):
+                    m = kappa * (B[e, q + i, k] * B[e, 2 * q + i, l] + B[e, 2 * q + i, k] * B[e, q + i, l])
+                    T[2 * k, 2 * l] += m
+                    T[2 * k + 1, 2 * l + 1] += m
+        for r in range(8):
+            acc = 0.0
+            for c in range(8):
+                acc += T[r, c] * z[4 * e + c]
+                row, col = 4 * e + r - 4, 4 * e + c - 4
+                if row >= 0 and col >= 0:
+                    band[col, row - col + u] += T[r, c]
+            out[4 * e + r] += acc
+    return band, out[4:].copy()

@@ -112,8 +112,9 @@ class FemSystem(ArmSystem):
 
     def stiffness(self, kin):
         """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: a band of the
-        mesh's half-bandwidth (C1 is local to each element; it depends on x alone)."""
-        return lambda i, x: higher_order.curvature_stiffness(self, x, HALF_BAND)
+        mesh's half-bandwidth (C1 is local to each element; it depends on x alone), compiled
+        (:func:`~flexarm.fem.higher_order.compiled_stiffness`)."""
+        return higher_order.compiled_stiffness(self, HALF_BAND)
 
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""

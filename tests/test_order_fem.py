@@ -285,7 +285,8 @@ RUN_TOLERANCE = 1e-11
 @pytest.mark.parametrize("name, start, moving", [("case5", "static", "mass"), ("case3", "straight", "load")])
 def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
     """A short run of order 3 (the static start, the lagged steps, C1 implicit) with the compiled
-    per-step force is the run with the numpy reference's (:func:`higher_order.numpy_stepper`),
+    per-step force and C1 tangent is the run with the numpy references' (:func:`higher_order.numpy_stepper`,
+    :func:`higher_order.curvature_stiffness`),
     to :data:`RUN_TOLERANCE` of the largest tip deflection. Measured: 1.2e-12 (case5 tip_w, case3
     tip_v), the runs' own round-off floor: the numpy force plus random noise of 1e-16 of its
     largest entry moves case5's tip_w by 3e-12 (1e-15: 1.3e-12; a proportional 1e-15: 0), the
@@ -295,8 +296,28 @@ def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
     spec = RunSpec(case, "fem", order=3, moving=moving)
     compiled = flexarm.run(spec)
     monkeypatch.setattr(higher_order, "stepper", higher_order.numpy_stepper)
+    monkeypatch.setattr(higher_order, "compiled_stiffness",
+                        lambda system, u: lambda i, x: higher_order.curvature_stiffness(system, x, u))
     reference = flexarm.run(spec)
     for c in ("tip_v", "tip_w"):
         a, b = getattr(compiled, c), getattr(reference, c)
         assert np.max(np.abs(b)) > 0
         assert np.max(np.abs(a - b)) <= RUN_TOLERANCE * np.max(np.abs(b)), c
+
+
+@pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (7, 2.0), (32, 1.0)])
+def test_the_compiled_curvature_tangent_is_the_numpy_one(n_elements, grading, rng):
+    """FemSystem.stiffness's per-step callable (:func:`~flexarm.fem.kernels.curvature_band`) is
+    :func:`higher_order.curvature_stiffness`: the band and its product with x, to 1e-13 of the
+    largest entry. Measured: <= 3.2e-16 (to 128 elements, graded)."""
+    from flexarm.fem.layout import HALF_BAND
+    system = FemSystem(cases.get("case5"), n_elements, grading=grading, order=3)
+    stiffness = system.stiffness(None)
+    for _ in range(3):
+        x = rng.uniform(-0.02, 0.02, system.n_dof)
+        (band, Bx), (want, want_x) = stiffness(0, x), higher_order.curvature_stiffness(system, x, HALF_BAND)
+        assert band.shape == want.shape and Bx.shape == want_x.shape
+        assert np.max(np.abs(band - want)) <= 1e-13 * np.max(np.abs(want))
+        assert np.max(np.abs(Bx - want_x)) <= 1e-13 * np.max(np.abs(want_x))
+        assert np.allclose(Bx, 3 * higher_order.forces(system, TABLE_KIN, x[None], x[None], x[None], ("C1",))[0],
+                           rtol=0, atol=1e-12 * np.max(np.abs(want_x)))
