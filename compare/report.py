@@ -94,8 +94,10 @@ class Plan:
         ``settings`` (the exact model's n_elements and dt), and its own convergence on case 5:
         ``mesh`` (elements, coarse to the reference) at ``mesh_dt`` and ``dts`` (to the
         reference); ``orders``, the orders study of section 7 (:func:`~flexarm.compare.exact.orders`):
-        its (case, ramp) ``cases`` with the arm ``weights``, ``gravities``, ``orders`` and the exact
-        model's ``settings``, or None.
+        its (case, ramp) ``cases`` with the arm ``weights``, ``gravities``, ``orders``, the exact
+        model's ``settings``, ``fem`` (the (case, ramp) the FEM runs, weighted at g x1 only; None:
+        every variant) and ``no_exact`` (the paper's cases whose orders are run without an exact
+        run, peaks only), or None.
     findings : dict
         The discretization of the paper's findings' runs (keywords of RunSpec; default
         :data:`~flexarm.compare.errata.RUN`).
@@ -124,7 +126,7 @@ class Plan:
                                                      mesh_dt=exact.EXACT["dt"], dts=(1e-3, 5e-4, 2.5e-4, 1.25e-4),
                                                      orders=dict(cases=exact.ORDER_CASES, weights=(False, True),
                                                                  gravities=(1.0, 2.0), orders=(1, 2, 3),
-                                                                 settings=exact.ORDER_EXACT, fem=(("case5", None),),
+                                                                 settings=exact.ORDER_EXACT, fem=None,
                                                                  no_exact=("case4a", "case4b", "case4c"))))
 
 
@@ -723,7 +725,8 @@ def _exact_studies(plan):
         o = x["orders"]
         # modal on every variant; FEM, whose steps beyond first order cost the most, on o["fem"]
         out.append(partial(exact.orders, exact.variants(o["cases"], o["weights"]), o["orders"], o["gravities"],
-                           exact=o["settings"], linear=linear, only={"fem": exact.variants(o["fem"], (True,))}))
+                           exact=o["settings"], linear=linear,
+                           only=None if o["fem"] is None else {"fem": exact.variants(o["fem"], (True,))}))
         if x["rough"]:          # the paper's own runs, against section 6's exact runs of them, and case 4's
             out.append(partial(_rough_orders, [cases.get(n) for n in x["rough"]],
                                [cases.get(n) for n in o["no_exact"]], o["orders"], settings, {"modal": linear["modal"]}))
