@@ -41,7 +41,7 @@ RAMP_STEPS = 32
 
 def check_order(order, formulation, arm):
     """``order`` checked against :data:`ORDERS`, the formulation and the arm: the int, or ParameterError."""
-    order = integer_in("order", order, 1, 3, "the order in the deflections kept in the equations")
+    order = integer_in("order", order, ORDERS[0], ORDERS[-1], "the order in the deflections kept in the equations")
     if order >= 2 and formulation != Formulation():
         raise ParameterError("order", order, f"1 with formulation {formulation} (the terms beyond first order "
                              "extend the consistent physics; the paper's model is first order)")

@@ -46,13 +46,14 @@ RTOL = 1e-10   # relative to the largest entry of a block; measured: <= 6e-15 on
 
 
 class PolynomialBasis:
-    """The basis of COEFFS as the project's basis protocol (numpy, vectorised)."""
+    """The basis ``coeffs`` (default COEFFS: rows of coefficients of (x/L)^k, degree <= 3) as the
+    project's basis protocol (numpy, vectorised)."""
 
-    def __init__(self, L):
-        self.n, self.L = N, float(L)
+    def __init__(self, L, coeffs=COEFFS):
+        self.n, self.L = len(coeffs), float(L)
         self.wavenumber = 4.0 / self.L          # degree <= 3: the Gauss rules are then exact
         P = np.polynomial.polynomial
-        c = [np.asarray(row, float) for row in COEFFS]
+        c = [np.asarray(row, float) for row in coeffs]
         self._c = [c, [P.polyder(r) for r in c], [P.polyder(r, 2) for r in c]]
 
     def evaluate(self, x):

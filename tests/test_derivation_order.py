@@ -58,11 +58,12 @@ from sympy.polys.rings import ring
 
 from flexarm.arm import Arm, Formulation
 from flexarm.arm.motion import Kinematics
+from flexarm.arm.system import TERMS, terms_of
 from flexarm.modal import higher_order
 from flexarm.modal.basis import integrals
 from flexarm.modal.matrices import blocks
 
-from test_derivation import block_errors, random_arm, random_kinematics
+from test_derivation import P_ROWS, Q_ROWS, PolynomialBasis, block_errors, random_arm, random_kinematics
 
 # ---------------------------------------------------------------------------------------------
 # Tolerances, in one place. Each mismatch is relative to the largest entry of what is compared
@@ -92,23 +93,6 @@ DETECT = 1e-3
 COEFFS = ((0, 0, 1, 0), (0, 0, 0, 1))
 N = len(COEFFS)
 K = 4                  # the Lagrangian is kept to quartic order in the deflections
-
-
-class PolynomialBasis:
-    """The basis of COEFFS in the project's basis protocol (numpy, vectorised)."""
-
-    def __init__(self, L):
-        self.n, self.L = N, float(L)
-        self.wavenumber = 4.0 / self.L          # degree <= 3: the Gauss rules are exact
-        P = np.polynomial.polynomial
-        c = [np.asarray(row, float) for row in COEFFS]
-        self._c = [c, [P.polyder(r) for r in c], [P.polyder(r, 2) for r in c]]
-
-    def evaluate(self, x):
-        xi = np.asarray(x, float).reshape(-1) / self.L
-        P = np.polynomial.polynomial
-        return tuple(np.stack([P.polyval(xi, r) for r in rows], axis=-1) / self.L**k
-                     for k, rows in enumerate(self._c))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -298,7 +282,6 @@ TERM_KEYS = {
     "C2": [(3, "axial", 1)],
     "C3": [(3, "axial", 0)],
 }
-TERMS_HIGH = ("P", "Y", "C1", "C2", "C3")
 
 
 def _expr(d, e):
@@ -352,13 +335,6 @@ def derived_forces(pieces):
     return evaluate
 
 
-#: Rows of the p- and q-equations as in test_derivation: block -> (family, time-derivative order)
-P_ROWS = {"M": ("p", 2), "Cv": ("p", 1), "Kp": ("p", 0), "Mpq": ("q", 2), "C1": ("q", 1),
-          "K1": ("q", 0), "Fp": None}
-Q_ROWS = {"Mq": ("q", 2), "Cw": ("q", 1), "Kq": ("q", 0), "Mqp": ("p", 2), "C2": ("p", 1),
-          "K2": ("p", 0), "Fq": None}
-
-
 @functools.cache
 def derived_blocks(pieces):
     """The order 0 + 1 equations as coefficient blocks: (function (arm, kin) -> {block: array},
@@ -403,7 +379,7 @@ def derived_blocks(pieces):
 
 
 def project_blocks(arm, kin, moving="mass", beam_weight=True, axial_inertia=True):
-    basis = PolynomialBasis(arm.L)
+    basis = PolynomialBasis(arm.L, COEFFS)
     b = blocks(basis, integrals(basis), arm, kin, Formulation.parse("consistent"),
                moving=moving, beam_weight=beam_weight, axial_inertia=axial_inertia)
     z = np.zeros_like(b.M)
@@ -433,7 +409,7 @@ def modal_system(arm, order, moving="mass", beam_weight=True):
     from flexarm.modal.system import ModalSystem
     case = Case("derivation", arm, segments([(1.0, {"s": ("rate", 0.0)})], (0.5 * arm.L, 0.0, 0.0)), 1.0,
                 beam_weight=beam_weight)
-    return ModalSystem(case, basis=PolynomialBasis(arm.L), moving=moving, order=order)
+    return ModalSystem(case, basis=PolynomialBasis(arm.L, COEFFS), moving=moving, order=order)
 
 
 def linear_residual(arm, kin, X, V, Acc, moving="mass", beam_weight=True, axial_inertia=True):
@@ -710,7 +686,7 @@ def _compare(seed, order, moving="mass", beam_weight=True, nt=4):
     X, V, Acc = random_state(seed, nt)
     system = modal_system(arm, order, moving, beam_weight)
     derived = derived_forces(pieces_for(moving, beam_weight))(arm, kin, X, V, Acc)
-    terms = TERMS_HIGH[:2] if order == 2 else TERMS_HIGH
+    terms = terms_of(order)
     implemented = {(t, part): np.asarray(ho.forces(system, kin, X, V, Acc, terms=(t,), parts=(part,)), float)
                    for t in terms for part in ("beam", "mass")}
     return derived, implemented, (arm, kin, X, V, Acc), system, ho
@@ -762,7 +738,7 @@ def test_order_three_is_the_exact_lagrangian(seed, moving, beam_weight):
     assert max(errors.values()) <= TOL_TERMS, errors
     whole = np.asarray(ho.forces(system, kin, X, V, Acc), float)      # P, Y, C1, C2, C3
     Q = whole
-    exact = _total(derived, ("F", "lin") + TERMS_HIGH)
+    exact = _total(derived, ("F", "lin") + TERMS)
     model = linear_residual(arm, kin, X, V, Acc, moving, beam_weight) + whole
     assert mismatch(model, exact, Q) <= TOL_RESIDUAL3
 

@@ -94,8 +94,8 @@ def test_the_kernels_and_the_implicit_curvature_agree(solver, res):
         with pytest.raises(flexarm.arm.NonFiniteError):
             run_system(spec, system)
     else:
-        c = run_system(spec, system)
-        assert np.max(np.abs(a.tip_w - c.tip_w)) < 1e-8 * np.max(np.abs(a.tip_w))
+        c = run_system(spec, system)                                     # measured 1.3e-9: twice that
+        assert np.max(np.abs(a.tip_w - c.tip_w)) < 2.6e-9 * np.max(np.abs(a.tip_w))
 
 
 @pytest.mark.parametrize("solver", ["modal", "fem"])
@@ -144,7 +144,8 @@ def test_the_third_order_static_sag_is_the_elastica(solver, res, s0):
 @pytest.mark.parametrize("solver, res", [("modal", dict(n_modes=6)), ("fem", dict(n_elements=6))])
 def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
     """The step's C1 tangent (the band the driver adds to K) is dC1/dz: against central
-    differences of the solver's own C1 force (measured 3.4e-9, the differences' own error), and
+    differences of the solver's own C1 force (measured 1.3e-9 modal, 6.9e-10 FEM: the
+    differences' own error; twice the larger), and
     exactly 3 C1(z) times z (C1 is cubic)."""
     from flexarm import fem, modal
     from flexarm.timestep.banded import dense_from_band
@@ -158,7 +159,7 @@ def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
     B = dense_from_band(band[None], (band.shape[1] - 1) // 2)[0]
     e = 1e-6
     J = np.column_stack([(C1(x + e * d) - C1(x - e * d)) / (2 * e) for d in np.eye(system.n_dof)])
-    assert np.max(np.abs(B - J)) < 1e-7 * np.max(np.abs(B))
+    assert np.max(np.abs(B - J)) < 2.7e-9 * np.max(np.abs(B))
     assert np.max(np.abs(Bx - 3 * C1(x))) < 1e-13 * np.max(np.abs(Bx))
     assert np.max(np.abs(B @ x - Bx)) < 1e-13 * np.max(np.abs(Bx))
     if solver == "modal":                   # the compiled band is the numpy reference's

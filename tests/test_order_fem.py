@@ -228,7 +228,7 @@ def test_the_implicit_curvature_removes_the_lags_step_limit():
         run_system(RunSpec(case, "fem", n_elements=64, dt=1e-4, order=3), lagged)
     implicit = fem.solve(case, 64, dt=1e-4, order=3)
     fixed = fem.solve(case, 64, dt=1e-4, order=3, fixed_point=True)
-    assert np.max(np.abs(implicit.tip_w - fixed.tip_w)) < 1e-8 * np.max(np.abs(fixed.tip_w))
+    assert np.max(np.abs(implicit.tip_w - fixed.tip_w)) < 1e-8 * np.max(np.abs(fixed.tip_w))    # measured 4.5e-9
 
 
 def test_terms_and_parts_are_checked():
