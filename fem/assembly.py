@@ -8,7 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..timestep.banded import BandedOps
+from ..timestep.operators import Terms
 from ..timestep.pool import Pool
+from .layout import CLAMPED
 
 BLOCK_BYTES = 8e6       # the direct kernel's matrices are formed about this much at a time
 
@@ -37,6 +39,20 @@ class Prefix:
 
 
 @dataclass(frozen=True)
+class Forms:
+    """The distributed terms of M, C and K by form, as the compiled kernels read them
+    (:class:`~flexarm.timestep.operators.Terms`): ``forms[f]`` (2p + 1, n_dir) form f's
+    per-direction matrix by diagonals, ``coef[t, op, f]`` (nt, 3, nf, 2, 2) the sum of op's terms
+    on form f, each its coefficient times its pattern (rows the equation's direction, columns the
+    unknown's), op 0, 1, 2 for M, C, K, and ``limit[t, f]`` (nt, nf) the per-direction columns
+    where form f acts (all but for the mass's share of the axial force on [0, s])."""
+
+    forms: np.ndarray
+    coef: np.ndarray
+    limit: np.ndarray
+
+
+@dataclass(frozen=True)
 class ElementTerms:
     """The terms local to the element holding the mass, per operator.
 
@@ -53,22 +69,24 @@ class ElementTerms:
 
 class FormedOps(BandedOps):
     """Banded operators whose M, C, K and their combinations are formed on demand from terms:
-    ``{op: Distributed}``, a :class:`Prefix` (in K) and :class:`ElementTerms`.
+    ``{op: Distributed}``, a :class:`Prefix` (in K) and :class:`ElementTerms`; the compiled
+    kernels read them as :meth:`terms` (with ``forms``, :class:`Forms`) and form each time's
+    matrices themselves.
 
-    A time's matrices are formed with those of its block of times, one matrix product per
+    For the numpy kernels, a time's matrices are formed with those of its block of times, one matrix product per
     run of times in one element and one scatter, sized to stay in cache until the steps use
     them (:data:`BLOCK_BYTES`). What a time's :class:`~flexarm.timestep.banded.BandedStep`
     hands out (its bands, its solver's factors) is a view of the block: valid until a time of
     another block of the same matrix is used, or :meth:`release`; the schemes use each at once.
     """
 
-    def __init__(self, distributed, prefix, elements, F, u, pool=None):
+    def __init__(self, distributed, prefix, elements, F, u, pool=None, forms=None):
         super().__init__(None, None, None, F, u)          # the bands are formed by matrix()
-        self._distributed, self._prefix, self._elements = distributed, prefix, elements
+        self._distributed, self._prefix, self._elements, self._forms = distributed, prefix, elements, forms
         self._blocks, self._cache = {}, {}
         self._pool = pool if pool is not None else Pool()
         n = F.shape[1]
-        self.block = int(np.clip(BLOCK_BYTES // (8 * n * (3 * (2 * u + 1) + 3 * u + 1)), 1, 128))
+        self.numpy_block = int(np.clip(BLOCK_BYTES // (8 * n * (3 * (2 * u + 1) + 3 * u + 1)), 1, 128))
 
     def release(self):
         """Hand this batch's matrices back to the pool for the next batch; the ops is unusable after."""
@@ -96,7 +114,7 @@ class FormedOps(BandedOps):
         used = tuple(op for op in "MCK" if weights.get(op))
         pieces, nb, n = self._pieces(used, width), b - a, self.n
         coefs = [weights[op] * self._distributed[op].coefs[a:b] for op in used]
-        out = self._pool.take((self.block if nb <= self.block else nb, n, width))[:nb]   # one shape per width
+        out = self._pool.take((self.numpy_block if nb <= self.numpy_block else nb, n, width))[:nb]   # one shape per width
         flat = out.reshape(nb, n * width)
         if "K" in used:                 # the prefix band's first columns, run by run of one element
             columns, coef = self._prefix.columns, self._prefix.coef
@@ -123,17 +141,17 @@ class FormedOps(BandedOps):
             self._bands[op] = self._form({op: 1.0}, 2 * self.u + 1, 0, len(self))
         return self._bands[op]
 
-    def stacks(self, a, b):
-        """M, C, K formed at times a:b (at most :attr:`block`), as :meth:`BandedOps.stacks`; the
-        arrays of the previous call go back to the pool."""
-        out = []
-        for op in "MCK":
-            _, old = self._blocks.pop(("stacks", op), (0, None))
-            if old is not None:
-                self._pool.give([old])
-            out.append(self._form({op: 1.0}, 2 * self.u + 1, a, b))
-            self._blocks["stacks", op] = (a, out[-1])
-        return (*out, np.ascontiguousarray(self.F[a:b]))
+    def terms(self, a, b):
+        """The terms at times a:b as the compiled kernels form them (:class:`~flexarm.timestep.operators.Terms`):
+        the forms with their coefficients (:class:`Forms`), and the element matrices at the mass
+        as dense 8 x 8 blocks at the element's first unknown."""
+        nb, forms, elements = b - a, self._forms, self._elements
+        local = np.stack([elements.matrices[op][a:b] for op in "MCK"], 1).reshape(nb, 3, 4, 4, 2, 2)
+        local = np.ascontiguousarray(local.transpose(0, 1, 2, 4, 3, 5)).reshape(nb, 3, 8, 8)   # (2a + d, 2b + e)
+        return Terms(np.zeros((0, 3, self.n, 2 * self.u + 1)), forms.forms, np.ascontiguousarray(forms.coef[a:b]),
+                     np.ascontiguousarray(forms.limit[a:b]), local,
+                     np.ascontiguousarray(4 * elements.cells[a:b] - CLAMPED, np.int64), CLAMPED,
+                     np.ascontiguousarray(self.F[a:b], float))
 
     def factorize(self, a_m, a_c, a_k):
         if len(self) == 1:                          # one time: its block is the batch
@@ -164,8 +182,8 @@ class FormedOps(BandedOps):
             weights, width = {key: 1.0}, 2 * self.u + 1
         else:
             weights, width = dict(zip("MCK", key)), 3 * self.u + 1
-        first = t - t % self.block
-        block = self._blocks[key] = (first, self._form(weights, width, first, min(first + self.block, len(self))))
+        first = t - t % self.numpy_block
+        block = self._blocks[key] = (first, self._form(weights, width, first, min(first + self.numpy_block, len(self))))
         self._pivots.pop(key, None)
         return block
 

@@ -14,6 +14,7 @@ from scipy import sparse
 from ..timestep.banded import band_from_coo
 
 HALF_BAND = 7          # coupled system: an element spans 8 consecutive unknowns
+DIRECTION_BAND = 3     # one direction: an element spans 4 consecutive DOFs
 CLAMPED = 4            # v, w, v', w' at the root
 
 
@@ -50,3 +51,14 @@ def local_index(n_elements, width):
     rows, cols = first + 2 * a + d, first + 2 * b + e
     flat = cols * width + (width - 1 - HALF_BAND) + rows - cols
     return np.where((rows >= 0) & (cols >= 0), flat, 0).reshape(n_elements, 64)
+
+
+def diagonals(A, p):
+    """A per-direction matrix A (sparse, n_dir x n_dir, half-bandwidth <= p) by diagonals:
+    (2p + 1, n_dir), entry [k, j] = A[j + k - p, j] (zero outside the matrix)."""
+    A = sparse.coo_matrix(A)
+    if A.nnz and np.max(np.abs(A.row - A.col)) > p:
+        raise ValueError(f"the matrix is wider than the half-bandwidth {p}")
+    out = np.zeros((2 * p + 1, A.shape[1]))
+    np.add.at(out, (A.row - A.col + p, A.col), A.data)
+    return out

@@ -7,7 +7,7 @@ import numpy as np
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
 from . import higher_order, layout, points
-from .assembly import Distributed, ElementTerms, FormedOps, Prefix
+from .assembly import Distributed, ElementTerms, FormedOps, Forms, Prefix
 from .layout import CLAMPED, HALF_BAND
 from .mesh import Mesh
 from .terms import BOTH, weak_form
@@ -51,6 +51,14 @@ class FemSystem(ArmSystem):
             mesh = self.mesh
             self._assembled[terms] = np.stack([layout.coupled(mesh.matrices[f], p, mesh.n) for f, p in terms])
         return self._assembled[terms]
+
+    def _forms(self, names):
+        """The per-direction matrices of the forms ``names`` by diagonals: (nf, 2p + 1, n_dir),
+        entry [f, k, J] = A_f[J + k - p, J], p = 3 (an element spans 4 DOFs)."""
+        key = ("forms",) + names
+        if key not in self._assembled:
+            self._assembled[key] = np.stack([layout.diagonals(self.mesh.matrices[f], layout.DIRECTION_BAND) for f in names])
+        return self._assembled[key]
 
     def coefficients(self, kin):
         """The banded operators (:class:`~flexarm.fem.assembly.FormedOps`) at kinematics ``kin``.
@@ -98,7 +106,17 @@ class FemSystem(ArmSystem):
             r = rows + load.direction
             keep = r >= 0
             F[np.broadcast_to(np.arange(nt)[:, None], r.shape)[keep], r[keep]] += (load.coef[:, None] * shapes[load.test])[keep]
-        return FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool)
+        # for the compiled kernels: the same terms by form, the prefix as slope_product on the
+        # columns up to node c (per direction 2 c + 2 of them)
+        names = tuple(dict.fromkeys(term.form for term in wf.distributed)) + ("slope_product",)
+        coef = np.zeros((nt, 3, len(names), 2, 2))
+        for term in wf.distributed:
+            coef[:, "MCK".index(term.op), names.index(term.form)] += term.coef[:, None, None] * np.asarray(term.pattern, float)
+        coef[:, 2, -1] = wf.axial_to_s[:, None, None] * np.asarray(BOTH, float)
+        limit = np.full((nt, len(names)), mesh.n_dir, np.int64)
+        limit[:, -1] = columns // 2 + 2
+        forms = Forms(self._forms(names), coef, limit)
+        return FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool, forms)
 
     def nonlinear(self, kin):
         """The terms beyond first order (docs/theory.md 8.3-8.4) at the kinematics ``kin`` of nt

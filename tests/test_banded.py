@@ -49,7 +49,7 @@ def test_lazy_blocks_in_any_order(rng, monkeypatch):
     system = FemSystem(cases.get("case3"), 5)
     t = np.linspace(0.0, 3.0, 7)
     ops = system.operators(t, np.zeros(len(t), bool))
-    assert ops.block == 2
+    assert ops.numpy_block == 2
     M, C, K = ops[:].dense()                                         # the whole batch at once
     x = rng.normal(size=(1, system.n_dof, 1))
     for i in (0, 5, 1, 4, 0, 6, 5):

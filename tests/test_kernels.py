@@ -5,12 +5,15 @@ import multiprocessing
 import warnings
 from dataclasses import replace
 
+import mpmath
 import numpy as np
 import pytest
 from scipy.linalg import lapack, solve_banded
 
 from flexarm import fem, modal
-from flexarm.arm import cases
+from flexarm.fem import FemSystem
+from flexarm.fem.solver import system as fem_system
+from flexarm.arm import RunSpec, cases
 from flexarm.arm.errors import ModelWarning
 from flexarm.timestep import NonFiniteError, ParameterError, driver, kernels, schemes
 from flexarm.timestep.banded import band_from_dense, dense_from_band
@@ -22,17 +25,29 @@ from test_integrators import LinearSystem
 #: Compiled vs today's kernel (modal: transition, fem: direct), max |difference| of the four
 #: observations over the tip's peak, on every registered case, both formulations, 2 modes / 4
 #: elements (band storage): it must be under the issue's 1e-12, or under twice the round-off of
-#: a reordered sum, which is how far today's two kernels (transition and direct) differ on the
-#: same runs. Measured, compiled / today's two: fem central difference 9.8e-13 / 1.2e-11, Newmark
-#: 5.8e-13 / 6.3e-13, generalized-alpha 4.5e-13 / 7.3e-13; modal 2.7e-14 / 2.1e-14, 3.2e-15 /
-#: 3.2e-15, 4.3e-15 / 4.3e-15. (The FEM's Hermite mass matrix is ill-conditioned, so any
-#: reordering of its sums moves the run by ~1e-12.)
+#: a reordered sum: how far today's two kernels (transition and direct) differ on the same runs,
+#: and for the FEM also how far today's kernel moves when its weak form's terms are summed in
+#: the reverse order (the compiled kernel forms M, C, K from the forms in its own order, and
+#: pivots less, :data:`~flexarm.timestep.kernels.PIVOT_THRESHOLD`). Measured, compiled / today's
+#: round-off: fem central difference 9.8e-13 / 1.2e-11, Newmark 1.6e-12 / 1.3e-12,
+#: generalized-alpha 1.5e-12 / 1.3e-12; modal 2.7e-14 / 2.1e-14, 3.2e-15 / 3.2e-15, 4.3e-15 /
+#: 4.3e-15. (The FEM's Hermite mass matrix is ill-conditioned, so any reordering of its sums
+#: moves the run by ~1e-12.)
 AGREEMENT, REORDERED = 1e-12, 2.0
 #: solve, resolution, today's kernel, central difference's dt (under its limit) and horizon
 #: (s; the FEM's 4e4 steps to the first break would cost 20 s here: its break is covered by
 #: the implicit integrators, at dt = 0.02 s, and by the modal runs)
 SOLVERS = {"modal": (modal.solve, dict(n_modes=2), "transition", 1e-2, None),
            "fem": (fem.solve, dict(n_elements=4), "direct", 2.5e-4, 0.5)}
+
+
+def reversed_sums(weak_form):
+    """FemSystem.weak_form with its terms in the reverse order: the same equations, summed otherwise."""
+    def reverse(self, kin):
+        wf = weak_form(self, kin)
+        return replace(wf, distributed=wf.distributed[::-1], point=wf.point[::-1], loads=wf.loads[::-1],
+                       point_loads=wf.point_loads[::-1])
+    return reverse
 
 
 def short(name, t_end=None):
@@ -48,7 +63,7 @@ def observations(r):
 
 @pytest.mark.parametrize("integrator", schemes.INTEGRATORS)
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_compiled_kernel_agrees_with_todays_on_every_case(solver, integrator):
+def test_compiled_kernel_agrees_with_todays_on_every_case(solver, integrator, monkeypatch):
     solve, resolution, old, dt, t_end = SOLVERS[solver]
     other = "direct" if old == "transition" else "transition"
     if integrator != "central-difference":
@@ -65,7 +80,12 @@ def test_compiled_kernel_agrees_with_todays_on_every_case(solver, integrator):
                 scale = np.max(np.hypot(b.tip_v, b.tip_w))
                 worst = max(worst, np.max(np.abs(observations(a) - observations(b))) / scale)
                 today = max(today, np.max(np.abs(observations(c) - observations(b))) / scale)
-    print(f"{solver} {integrator}: compiled {worst:.2g}, today's two kernels {today:.2g}")
+                if solver == "fem":
+                    with monkeypatch.context() as m:
+                        m.setattr(FemSystem, "weak_form", reversed_sums(FemSystem.weak_form))
+                        d = solve(case, kernel=old, **run)
+                    today = max(today, np.max(np.abs(observations(d) - observations(b))) / scale)
+    print(f"{solver} {integrator}: compiled {worst:.2g}, today's round-off {today:.2g}")
     assert 0.0 < worst < max(AGREEMENT, REORDERED * today)        # > 0: really different code
 
 
@@ -77,22 +97,30 @@ def band_matrix(rng, n, u, pivoting):
     return A
 
 
-def factor(A, u):
-    """band_lu's factors of A (n, n) in LAPACK's layout (n, 3u + 1), pivots and the return code."""
-    B = band_from_dense(A[None])[0, :, len(A) - 1 - u:len(A) + u]
-    W, piv = np.zeros((len(A), 3 * u + 1)), np.empty(len(A), np.int64)
-    kernels.combine(W, B, B, B, 1.0, 0.0, 0.0, u)
-    return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u))
+def lu_layout(A, u):
+    """A (n, n) in band_lu's layout (n, 3u + 1), the fill zero."""
+    n = len(A)
+    W = np.zeros((n, 3 * u + 1))
+    for j in range(n):
+        for i in range(max(0, j - u), min(n, j + u + 1)):
+            W[j, 2 * u + i - j] = A[i, j]
+    return W
+
+
+def factor(A, u, tau=1.0, weighed=False):
+    """band_lu's factors of A (n, n) in LAPACK's layout (n, 3u + 1), pivots and the return code:
+    dgbtf2's partial pivoting (tau = 1, unit weights), or threshold pivoting on the weights."""
+    W, piv, g = lu_layout(A, u), np.empty(len(A), np.int64), np.ones(len(A))
+    if weighed:
+        kernels.pivot_weights(W, 2 * u, g)
+    return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u), g, tau)
 
 
 @pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])        # 7: kernels.FIXED_BAND
 def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
     A = band_matrix(rng, n, u, pivoting=True)
     W, piv, info = factor(A, u)
-    ab = np.zeros((3 * u + 1, n))                  # LAPACK's band storage of the same matrix
-    for j in range(n):
-        for i in range(max(0, j - u), min(n, j + u + 1)):
-            ab[2 * u + i - j, j] = A[i, j]
+    ab = lu_layout(A, u).T.copy()                  # LAPACK's band storage of the same matrix
     lu, lapack_piv, lapack_info = lapack.dgbtrf(ab, u, u)
     assert info == -1 and lapack_info == 0
     assert np.array_equal(piv, lapack_piv) and np.any(piv != np.arange(n))    # the same row swaps, and some
@@ -106,6 +134,48 @@ def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
     assert np.max(np.abs(A @ x - b)) < 1e-10 * np.max(np.abs(b))
 
 
+@pytest.mark.parametrize("n, u", [(40, 7), (12, 11)])
+def test_threshold_pivoting_swaps_where_the_diagonal_is_small(rng, n, u):
+    """Tiny diagonals force swaps under the threshold too, and the solve stays backward stable;
+    on a diagonally dominant matrix it swaps nothing."""
+    for pivoting in (True, False):
+        A = band_matrix(rng, n, u, pivoting)
+        W, piv, info = factor(A, u, kernels.PIVOT_THRESHOLD, weighed=True)
+        b = rng.normal(size=n)
+        x = b.copy()
+        kernels.band_solve(W, u, u, piv, x)
+        assert info == -1 and np.any(piv != np.arange(n)) == pivoting
+        assert np.max(np.abs(A @ x - b)) < 1e-12 * np.max(np.abs(A)) * np.max(np.abs(x))
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "central-difference"])
+@pytest.mark.parametrize("n_elements", [8, 32])
+def test_threshold_pivoting_on_the_fems_step_matrices(integrator, n_elements):
+    """The FEM's step matrices (case 3): no swap, no growth of the factors, and a solve at least as
+    accurate as LAPACK dgbtrf's partial pivoting (which swaps in most columns), both against an
+    exact solve in 40-digit arithmetic. Measured: dgbtrf 6.8e-15 to 7.3e-13 of the solution,
+    threshold pivoting 1.5e-15 to 7.1e-14."""
+    case = short("case3")
+    scheme = schemes.get(integrator)
+    system = fem_system(RunSpec(case, "fem", dt=1e-3, n_elements=n_elements))
+    h = 1e-3 if integrator == "newmark" else 0.5 * 2.0 / system.highest_frequency(1e-3)
+    ops = system.operators(np.array([0.3]), np.zeros(1, bool))
+    M, C, K = (dense_from_band(B[:1], 7)[0] for B in (ops.M, ops.C, ops.K))
+    a_m, a_c, a_k = scheme.weights(h) if integrator == "newmark" else (2.0, h, 0.0)
+    S = a_m * M + a_c * C + a_k * K
+    b = S @ np.random.default_rng(0).normal(size=len(S))
+    mpmath.mp.dps = 40
+    exact = np.array(mpmath.lu_solve(mpmath.matrix(S.tolist()), mpmath.matrix(b.tolist())).tolist(), float).ravel()
+    W, piv, info = factor(S, 7, kernels.PIVOT_THRESHOLD, weighed=True)
+    x = b.copy()
+    kernels.band_solve(W, 7, 7, piv, x)
+    lu, lapack_piv, _ = lapack.dgbtrf(lu_layout(S, 7).T.copy(), 7, 7)
+    error = lambda y: np.max(np.abs(y - exact)) / np.max(np.abs(exact))
+    assert info == -1 and np.array_equal(piv, np.arange(len(S))) and np.any(lapack_piv != np.arange(len(S)))
+    assert np.max(np.abs(np.triu(dense_from_band(W[None, :, 7:], 7)[0]))) <= (1 + 1e-9) * np.max(np.abs(S))
+    assert error(x) <= error(lapack.dgbtrs(lu, 7, 7, b, lapack_piv)[0])
+
+
 def test_band_lu_reports_a_zero_pivot(rng):
     A = band_matrix(rng, 10, 2, pivoting=False)
     A[:, 4] = 0.0
@@ -117,10 +187,39 @@ def test_band_stacks_of_dense_and_paired_matrices(rng):
     assert np.array_equal(dense_from_band(band_from_dense(A), 5), A)
     assert band_from_dense(A).shape == (3, 6, 11)
     ops = PairedOps(*rng.normal(size=(7, 4, 3, 3)), *rng.normal(size=(2, 4, 3)))
-    *stacks, F = ops.stacks(1, 3)
-    for band, dense in zip(stacks, ops[1:3].dense()):
+    terms = ops.terms(1, 3)
+    for band, dense in zip(np.moveaxis(terms.bands, 1, 0), ops[1:3].dense()):
         assert np.array_equal(dense_from_band(band, 5), dense)
-    assert np.array_equal(F, ops.F[1:3])
+    assert np.array_equal(terms.F, ops.F[1:3])
+
+
+@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("moving", ["mass", "load"])
+def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
+    """The compiled kernels' M, C, K from the FEM's terms (per-direction forms, the mass's element,
+    an added band as the lagged stiffness adds one) against the matrices today's kernels form,
+    to round-off, at times along case 3 (the mass in every element)."""
+    case = cases.get("case3")
+    system = fem_system(RunSpec(case, "fem", dt=1e-3, n_elements=6, formulation=formulation, moving=moving))
+    t = np.linspace(0.0, case.t_end, 40)
+    ops = system.operators(t, np.zeros(len(t), bool))
+    terms, rng = ops.terms(0, len(t)), np.random.default_rng(1)
+    n, u = ops.n, 7
+    extra = rng.normal(size=(n, 2 * u + 1))
+    for i in range(len(t)):
+        M, C, K = (dense_from_band(B[i:i + 1], u)[0] for B in (ops.M, ops.C, ops.K))
+        for one, K_added in ((terms, K), (terms.at(i, extra), K + dense_from_band(extra[None], u)[0])):
+            j = i if one is terms else 0
+            part = tuple(one[:-1])
+            scratch = kernels.work(part, n)
+            xs, y, W, w = rng.normal(size=(3, n)), np.zeros(n), np.empty((n, 3 * u + 1)), np.array([1.0, 0.3, 0.01])
+            kernels.apply(j, part, xs, y, 0, 2, scratch)
+            expected = M @ xs[0] + C @ xs[1] + K_added @ xs[2]
+            assert np.max(np.abs(y - expected)) < 4e-15 * np.max(np.abs(expected))
+            kernels.combine(j, part, w, W, u, scratch)
+            S = w[0] * M + w[1] * C + w[2] * K_added
+            assert np.max(np.abs(dense_from_band(W[None, :, u:], u)[0] - S)) < 4e-15 * np.max(np.abs(S))
+            assert not np.any(W[:, :u])                 # the fill starts zero
 
 
 def test_non_finite_run_stops_at_the_same_time_as_todays_kernels():

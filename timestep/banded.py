@@ -11,7 +11,7 @@ from scipy import sparse
 from scipy.linalg.blas import dgbmv
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
-from .operators import Operators
+from .operators import Operators, Terms
 
 
 def band_from_coo(rows, cols, vals, n, u):
@@ -124,9 +124,9 @@ class BandedOps(Operators):
     def dense(self):
         return _dense(self)
 
-    def stacks(self, a, b):
-        """Band stacks (b - a, n, 2u + 1) of M, C, K and F (b - a, n), as :meth:`Operators.stacks`."""
-        return tuple(np.ascontiguousarray(A, float) for A in (self.M[a:b], self.C[a:b], self.K[a:b], self.F[a:b]))
+    def terms(self, a, b):
+        """M, C, K at times a:b as band stacks, :class:`~flexarm.timestep.operators.Terms`."""
+        return Terms.of_bands(self.M[a:b], self.C[a:b], self.K[a:b], self.F[a:b])
 
     def pencil(self, t):
         """(K_s, M_s) at time t as sparse CSR matrices (n, n)."""

@@ -11,7 +11,7 @@ section 5).
 Three kernels run a segment; each evaluates the coefficients in numpy a chunk of times at
 a time (:meth:`System.operators`) and then steps through the chunk. ``compiled`` (the
 default): the scheme's family's compiled loop (:mod:`flexarm.timestep.kernels`) on the
-coefficients as stacks, a block of times per call. ``transition`` (small dense systems): the
+coefficients as :class:`~flexarm.timestep.operators.Terms`, a block of times per call. ``transition`` (small dense systems): the
 scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
 matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
 applied step by step in Python (large or banded systems). The numbers agree to round-off.
@@ -105,7 +105,7 @@ class System:
     def extra_stiffness(self, t, left):
         """With :attr:`lagged`, for times t: None, or a callable ``stiffness(i, x) -> (B, B x)``:
         the tangent B = dQ/dx of the part of Q too stiff to lag (in the band layout of the
-        operators' :meth:`~flexarm.timestep.operators.Operators.stacks`, (n_dof, 2u + 1)) and its
+        operators' :meth:`~flexarm.timestep.operators.Operators.terms`, (n_dof, 2u + 1)) and its
         product with x. The step then solves that part implicitly, linearized at its predictor."""
         return None
 
@@ -348,7 +348,7 @@ def _run_direct(scheme, ops, h, state, check=64, step=None):
 
 class Forced:
     """Operators with a force Q (n,) added to F, and a stiffness B (a band (n, 2u + 1) as in
-    :meth:`Operators.stacks`, optional) added to K: what a step sees of
+    :meth:`Operators.terms`, optional) added to K: what a step sees of
     ``M a + C v + (K + B) x + F + Q = 0``. With B, its solves are dense."""
 
     def __init__(self, ops, Q, B=None):
@@ -405,29 +405,27 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
     block = ops.block or nt
     for a0 in range(0, nt, block):
-        M, C, K, F = ops.stacks(a0, min(a0 + block, nt))
-        for j in range(len(F)):
+        terms = ops.terms(a0, min(a0 + block, nt))
+        for j in range(len(terms.F)):
             i = a0 + j
             guess = _lagged_guess(scheme, h, *flat)
-            Q, Kj = force(i, *guess), K[j:j + 1]
+            Q, B = force(i, *guess), None
             if stiffness is not None:           # linearized at the guess: B (x - x*) + Q(x*)
                 B, Bx = stiffness(i, guess[0])
-                Q, Kj = Q - Bx, Kj + B
-            band = (M[j:j + 1], C[j:j + 1], Kj)
-            step = lambda y, Q: kernel(*band, F[j:j + 1] + Q, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1])
+                Q = Q - Bx
+            step = lambda y, one: kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1])
             if not fixed_point:
-                done = step(flat, Q)                    # in place
+                done = step(flat, terms.at(j, B, terms.F[j] + Q))          # in place
             else:
                 new = [y.copy() for y in flat]
-                done = step(new, Q)
+                done = step(new, terms.at(j, B, terms.F[j] + Q))
                 for _ in range(FIXED_POINT_PASSES):
                     again = [y.copy() for y in flat]
                     Q = force(i, *new[:3])
                     if stiffness is not None:
                         B, Bx = stiffness(i, new[0])
                         Q = Q - Bx
-                        band = (band[0], band[1], K[j:j + 1] + B)
-                    done = min(done, step(again, Q))
+                    done = min(done, step(again, terms.at(j, B, terms.F[j] + Q)))
                     change, new = np.max(np.abs(again[0] - new[0])), again
                     if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
                         break
@@ -488,7 +486,7 @@ def _run_compiled(scheme, ops, h, state, t):
     block = ops.block or nt
     for a in range(0, nt, block):
         b = min(a + block, nt)
-        done = kernel(*ops.stacks(a, b), k, *args, X[a:b])
+        done = kernel(*ops.terms(a, b), k, *args, X[a:b])
         if done < 0:
             raise np.linalg.LinAlgError(f"singular matrix at t = {t[a - 1 - done]:.6g} s")
         if done < b - a:

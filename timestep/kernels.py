@@ -51,28 +51,80 @@ newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alp
 newmark_correct = _jit(schemes.newmark_correct)
 
 
+#: The banded LU keeps the diagonal as pivot unless an entry below it is more than 1/PIVOT_THRESHOLD
+#: times larger, both weighed by the matrix's symmetric diagonal scaling (threshold partial
+#: pivoting, :func:`band_lu`). The schemes' step matrices M + a_c C + a_k K are dominated by the
+#: symmetric positive definite M; scaled, every multiplier stays below 1/PIVOT_THRESHOLD, so the
+#: growth of the factors is bounded as partial pivoting bounds it (by 1 + 1/threshold a column
+#: instead of 2). Measured on the FEM's step matrices (case 3, 8 to 128 elements, Newmark and
+#: central difference): no row swap at all, largest |U| at most 1.0 of the largest |S|, and a
+#: solve 10 to 70 times more accurate than LAPACK dgbtrf's partial pivoting, which swaps rows in
+#: 82 to 506 of the columns, because the Hermite mass matrix's slope diagonals are h^2 smaller
+#: than its value diagonals (tests/test_kernels.py).
+PIVOT_THRESHOLD = 0.1
+
+
 @_jit
-def band_lu(W, kl, ku, piv, m):
-    """Factorize in place, with partial pivoting, the matrix S (n, n) in LAPACK's band layout
-    by columns: ``W[j, kl + ku + i - j] = S[i, j]`` (n, 2 kl + ku + 1; the first kl entries of
-    each column start zero: the fill). As LAPACK dgbtf2: the first largest pivot of each column,
-    its fill tracked up to the farthest pivot row's band, the multipliers scaled by 1/pivot.
+def pivot_weights(W, kv, g):
+    """The weights g (n,) by which :func:`band_lu` compares a column's entries, 1/|S_ii| (the
+    squares of the symmetric scaling to a unit diagonal; a zero diagonal: 1/ its column's largest
+    |entry|, or 1), for S in :func:`band_lu`'s layout W with the diagonal in column kv."""
+    n = W.shape[0]
+    for i in range(n):
+        a = abs(W[i, kv])
+        if a == 0.0:
+            for k in range(max(0, kv - i), min(W.shape[1], kv + n - i)):
+                a = max(a, abs(W[i, k]))
+        g[i] = 1.0 / a if a > 0.0 else 1.0
+
+
+def _band_lu(W, kl, ku, piv, m, g, tau):
+    """Factorize in place, with threshold partial pivoting, the matrix S (n, n) in LAPACK's band
+    layout by columns: ``W[j, kl + ku + i - j] = S[i, j]`` (n, 2 kl + ku + 1; the first kl entries
+    of each column start zero: the fill). As LAPACK dgbtf2 (its fill tracked up to the farthest
+    pivot row's band, the multipliers scaled by 1/pivot), except for the choice of pivot: with
+    weights g (n,) (:func:`pivot_weights`; permuted here with the rows), the diagonal stays
+    unless ``g_j S_jj^2 < tau^2 max_i g_i S_ij^2``, then the first largest ``g_i S_ij^2``. With
+    g = 1 and tau = 1 this is dgbtf2 itself: the same pivots, fill and operations.
 
     Afterwards W holds U and the multipliers as dgbtf2 leaves them and ``piv[j]`` the row
     swapped with j; m (kl,) is work space. Returns -1, or the first column with a zero pivot."""
-    n, kv, singular, ju = W.shape[0], kl + ku, -1, 0
-    for j in range(n):
+    n, kv, tau2 = W.shape[0], kl + ku, tau * tau
+    j = 0
+    while j < n - max(kl, ku):                  # until the first swap: whole columns, no fill
+        col_j = W[j]
+        big = 0.0
+        for i in range(1, kl + 1):
+            big = max(big, g[j + i] * col_j[kv + i] * col_j[kv + i])
+        keep = g[j] * col_j[kv] * col_j[kv]
+        if keep == 0.0 or keep < tau2 * big:
+            break
+        piv[j] = j
+        inv = 1.0 / col_j[kv]
+        for i in range(kl):
+            col_j[kv + 1 + i] *= inv
+        for c in range(1, ku + 1):
+            col = W[j + c]
+            y = col[kv - c]
+            for i in range(kl):
+                col[kv - c + 1 + i] -= col_j[kv + 1 + i] * y
+        j += 1
+    singular, ju = -1, min(j - 1 + ku, n - 1) if j > 0 else 0
+    for j in range(j, n):
         km, col_j = min(kl, n - 1 - j), W[j]
-        p, big = 0, abs(col_j[kv])
+        p, big = 0, g[j] * col_j[kv] * col_j[kv]
         for i in range(1, km + 1):
-            if abs(col_j[kv + i]) > big:
-                p, big = i, abs(col_j[kv + i])
+            if g[j + i] * col_j[kv + i] * col_j[kv + i] > big:
+                p, big = i, g[j + i] * col_j[kv + i] * col_j[kv + i]
+        if p != 0 and g[j] * col_j[kv] * col_j[kv] >= tau2 * big:
+            p = 0
         piv[j] = j + p
         if big == 0.0:
             singular = j if singular < 0 else singular
             continue
         ju = max(ju, min(j + ku + p, n - 1))
         if p != 0:
+            g[j], g[j + p] = g[j + p], g[j]
             for col in range(j, ju + 1):
                 r = kv + j - col
                 W[col, r], W[col, r + p] = W[col, r + p], W[col, r]
@@ -84,17 +136,12 @@ def band_lu(W, kl, ku, piv, m):
             r = kv + j - col
             y = W[col, r]
             if y != 0.0:
-                if km == kl:                    # whole columns: fixed bounds
-                    for i in range(kl):
-                        W[col, r + 1 + i] -= m[i] * y
-                else:
-                    for i in range(km):
-                        W[col, r + 1 + i] -= m[i] * y
+                for i in range(km):
+                    W[col, r + 1 + i] -= m[i] * y
     return singular
 
 
-@_jit
-def band_solve(W, kl, ku, piv, b):
+def _band_solve(W, kl, ku, piv, b):
     """Solve S x = b in place with the factors of :func:`band_lu`, b (n,): as LAPACK dgbtrs
     (the swaps and L column by column, then U column by column, as dtbsv)."""
     n, kv = W.shape[0], kl + ku
@@ -103,8 +150,12 @@ def band_solve(W, kl, ku, piv, b):
         if p != j:
             b[j], b[p] = b[p], b[j]
         bj = b[j]
-        for i in range(1, min(kl, n - 1 - j) + 1):
-            b[j + i] -= W[j, kv + i] * bj
+        if j + kl < n:
+            for i in range(1, kl + 1):
+                b[j + i] -= W[j, kv + i] * bj
+        else:
+            for i in range(1, n - j):
+                b[j + i] -= W[j, kv + i] * bj
     for j in range(n - 1, -1, -1):
         if b[j] != 0.0:
             b[j] /= W[j, kv]
@@ -113,8 +164,7 @@ def band_solve(W, kl, ku, piv, b):
                 b[i] -= bj * W[j, kv + i - j]
 
 
-@_jit
-def mv_add(A, x, y, u):
+def _mv_add(A, x, y, u):
     """y += A x for a band A (n, 2u + 1), ``A[j, k] = S[j + k - u, j]``; x, y (n,). Column by
     column, as BLAS dgbmv."""
     n = A.shape[0]
@@ -128,36 +178,166 @@ def mv_add(A, x, y, u):
                 y[i] += A[j, i - j + u] * xj
 
 
-@_jit
-def combine(W, M, C, K, am, ac, ak, u):
-    """W <- a_m M + a_c C + a_k K (bands (n, 2u + 1)) in the layout of :func:`band_lu`
-    (n, 3u + 1), the fill zero; K is not read when a_k = 0."""
-    n = M.shape[0]
-    for j in range(n):
-        for r in range(u):
-            W[j, r] = 0.0
-        if ak != 0.0:
-            for k in range(2 * u + 1):
-                W[j, u + k] = am * M[j, k] + ac * C[j, k] + ak * K[j, k]
-        else:
-            for k in range(2 * u + 1):
-                W[j, u + k] = am * M[j, k] + ac * C[j, k]
+def _axpy(y, a, x, m):
+    """y[:m] += a[:m] x[:m], for m > 0."""
+    for i in range(m):
+        y[i] += a[i] * x[i]
+
+
+def _scaled_add(y, a, c, m):
+    """y[:m] += c a[:m], for m > 0."""
+    for i in range(m):
+        y[i] += c * a[i]
+
+
+def _apply(t, terms, xs, y, first, last, scratch):
+    """y (n,) += sum over op = first..last of op(t) xs[op], op 0, 1, 2 for M, C, K at time t of a
+    block's :class:`~flexarm.timestep.operators.Terms` (a tuple of its arrays but F, and skip);
+    xs (3, n). scratch: :func:`work`'s arrays."""
+    bands, forms, coef, limit, local, offset, skip = terms
+    n = y.shape[0]
+    if bands.shape[0] > 0:
+        u = bands.shape[3] // 2
+        for op in range(first, last + 1):
+            _mv_add_inline(bands[t, op], xs[op], y, u)
+    nf = forms.shape[0]
+    if nf > 0:
+        X, Z, Y, _ = scratch
+        p, nd = forms.shape[1] // 2, forms.shape[2]
+        for op in range(first, last + 1):       # the vectors by direction, the clamped unknowns zero
+            for J in range(skip // 2 + 1):
+                X[op, 0, J], X[op, 1, J] = 0.0, 0.0
+            for i in range(n):
+                X[op, (i + skip) & 1, (i + skip) >> 1] = xs[op, i]
+        for d in range(2):
+            for J in range(nd):
+                Y[d, J] = 0.0
+        for f in range(nf):
+            L = limit[t, f]
+            for d in range(2):                  # equation d: sum_op,e coef[d, e] (A_f x_op,e)
+                used = False
+                for J in range(L):
+                    Z[J] = 0.0
+                for op in range(first, last + 1):
+                    for e in range(2):
+                        c = coef[t, op, f, d, e]
+                        if c != 0.0:
+                            used = True
+                            Xe = X[op, e]
+                            for J in range(L):
+                                Z[J] += c * Xe[J]
+                if used:                        # Y_d[J + o] += A_f[J + o, J] Z[J], o = k - p
+                    for k in range(2 * p + 1):
+                        o = k - p
+                        if o >= 0:                  # (views, so that every index is >= 0: vectorized)
+                            _axpy(Y[d, o:], forms[f, k], Z, min(L, nd - o))
+                        else:
+                            _axpy(Y[d], forms[f, k, -o:], Z[-o:], L + o)
+        for i in range(n):
+            y[i] += Y[(i + skip) & 1, (i + skip) >> 1]
+    m, o = local.shape[2], offset[t]
+    for op in range(first, last + 1):
+        for r in range(m):
+            if 0 <= o + r < n:
+                acc = 0.0
+                for q in range(max(0, -o), min(m, n - o)):
+                    acc += local[t, op, r, q] * xs[op, o + q]
+                y[o + r] += acc
+
+
+def _combine(t, terms, w, W, u, scratch):
+    """W (n, 3u + 1) <- w[0] M + w[1] C + w[2] K at time t of a block's Terms (as :func:`_apply`)
+    in the layout of :func:`band_lu`, the fill zero; an op of zero weight is not read."""
+    bands, forms, coef, limit, local, offset, skip = terms
+    n, flat = W.shape[0], W.reshape(-1)
+    for i in range(flat.shape[0]):
+        flat[i] = 0.0
+    if bands.shape[0] > 0:
+        for op in range(3):
+            if w[op] != 0.0:
+                B = bands[t, op]
+                for j in range(n):
+                    for k in range(2 * u + 1):
+                        W[j, u + k] += w[op] * B[j, k]
+    nf = forms.shape[0]
+    if nf > 0:
+        _, _, _, B = scratch
+        p, nd = forms.shape[1] // 2, forms.shape[2]
+        for d in range(2):                      # block (d, e): sum_f (sum_op w coef[d, e]) A_f
+            for e in range(2):
+                Bde = B[d, e]
+                for k in range(2 * p + 1):
+                    for J in range(nd):
+                        Bde[k, J] = 0.0
+                for f in range(nf):
+                    c = 0.0
+                    for op in range(3):
+                        if w[op] != 0.0:
+                            c += w[op] * coef[t, op, f, d, e]
+                    if c != 0.0:
+                        L = limit[t, f]
+                        for k in range(2 * p + 1):
+                            _scaled_add(Bde[k], forms[f, k], c, L)
+        for J in range(nd):                     # entry (2 (J + k - p) + d, 2 J + e) - skip of S
+            for e in range(2):
+                col = 2 * J + e - skip
+                if col < 0 or col >= n:
+                    continue
+                Wc = W[col]
+                if col - 2 * p - e >= 0 and col + 2 * p + 1 - e < n:      # every row inside: no checks
+                    for d in range(2):
+                        Bd = B[d, e]
+                        for k in range(2 * p + 1):
+                            Wc[2 * (u + k - p) + d - e] += Bd[k, J]
+                else:
+                    for d in range(2):
+                        for k in range(2 * p + 1):
+                            row = col + 2 * (k - p) + d - e
+                            if 0 <= row < n:
+                                Wc[2 * u + row - col] += B[d, e, k, J]
+    m, o = local.shape[2], offset[t]
+    for r in range(m):
+        row = o + r
+        if 0 <= row < n:
+            for q in range(m):
+                col = o + q
+                if 0 <= col < n:
+                    W[col, 2 * u + row - col] += w[0] * local[t, 0, r, q] + w[1] * local[t, 1, r, q] + w[2] * local[t, 2, r, q]
+
+
+def _work(terms, n):
+    """The work arrays of :func:`_apply` and :func:`_combine` for a block's Terms."""
+    forms = terms[1]
+    nd, w = forms.shape[2], forms.shape[1]
+    return np.empty((3, 2, nd)), np.empty(nd), np.empty((2, nd)), np.empty((2, 2, w, nd))
+
+
+# Each is compiled alone (for the tests and other callers) and inlined into the kernels, where
+# the half-bandwidth FIXED_BAND reaches their loops as a constant.
+band_lu, _band_lu_inline = _jit(_band_lu), _inline(_band_lu)
+band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
+mv_add, _mv_add_inline = _jit(_mv_add), _inline(_mv_add)
+_axpy, _scaled_add = _inline(_axpy), _inline(_scaled_add)
+apply, _apply_inline = _jit(_apply), _inline(_apply)
+combine, _combine_inline = _jit(_combine), _inline(_combine)
+work = _jit(_work)
 
 
 @_jit
-def paired_bands(M, Cv, C1, Kp, K1, K2, Kq, BM, BC, BK):
-    """Fill the zero band stacks BM, BC, BK (nt, 2n, 4n - 1; u = 2n - 1) with the coupled M, C, K
+def paired_bands(M, Cv, C1, Kp, K1, K2, Kq, B):
+    """Fill the zero band stacks B (nt, 3, 2n, 4n - 1; u = 2n - 1) with the coupled M, C, K
     of the paper's blocks (nt, n, n each; :class:`~flexarm.timestep.operators.PairedOps`):
-    [[M, 0], [0, M]], [[Cv, C1], [-C1, Cv]], [[Kp, K1], [K2, Kq]]; entry (i, j) at [t, j, u + i - j]."""
+    [[M, 0], [0, M]], [[Cv, C1], [-C1, Cv]], [[Kp, K1], [K2, Kq]]; entry (i, j) at [t, op, j, u + i - j]."""
     nt, n = M.shape[0], M.shape[1]
     u = 2 * n - 1
     for t in range(nt):
+        BM, BC, BK = B[t, 0], B[t, 1], B[t, 2]
         for j in range(n):
             for i in range(n):
                 d, below, above = u + i - j, u + n + i - j, u - n + i - j
-                BM[t, j, d], BM[t, n + j, d] = M[t, i, j], M[t, i, j]
-                BC[t, j, d], BC[t, j, below], BC[t, n + j, above], BC[t, n + j, d] = Cv[t, i, j], -C1[t, i, j], C1[t, i, j], Cv[t, i, j]
-                BK[t, j, d], BK[t, j, below], BK[t, n + j, above], BK[t, n + j, d] = Kp[t, i, j], K2[t, i, j], K1[t, i, j], Kq[t, i, j]
+                BM[j, d], BM[n + j, d] = M[t, i, j], M[t, i, j]
+                BC[j, d], BC[j, below], BC[n + j, above], BC[n + j, d] = Cv[t, i, j], -C1[t, i, j], C1[t, i, j], Cv[t, i, j]
+                BK[j, d], BK[j, below], BK[n + j, above], BK[n + j, d] = Kp[t, i, j], K2[t, i, j], K1[t, i, j], Kq[t, i, j]
 
 
 @_jit
@@ -169,83 +349,99 @@ def _finite(x):
 
 
 @_jit
-def central_difference(M, C, K, F, k, x, x_prev, X):
+def central_difference(bands, forms, coef, limit, local, offset, skip, F, k, x, x_prev, X):
     """Central difference (:class:`~flexarm.timestep.schemes.CentralDifference`) over the nt
-    times of the band stacks M, C, K (nt, n, 2u + 1) and F (nt, n): from (x, x_prev) (n,),
-    updated in place; the displacements into X (nt, n). k: the scheme's constants.
+    times of a block's :class:`~flexarm.timestep.operators.Terms` (its fields in order, F
+    (nt, n) last): from (x, x_prev) (n,), updated in place; the displacements into X (nt, n).
+    k: the scheme's constants.
 
     Returns the number of steps done: nt, fewer after a non-finite displacement (its row the
     last written), or -(1 + step) at a singular matrix."""
-    u = M.shape[2] // 2
+    terms = (bands, forms, coef, limit, local, offset, skip)
+    u = _half_band(bands, forms, local)
     if u == FIXED_BAND:
-        return _central_difference(M, C, K, F, k, x, x_prev, X, FIXED_BAND)
-    return _central_difference(M, C, K, F, k, x, x_prev, X, u)
+        return _central_difference(terms, F, k, x, x_prev, X, FIXED_BAND)
+    return _central_difference(terms, F, k, x, x_prev, X, u)
+
+
+@_jit
+def _half_band(bands, forms, local):
+    """The half-bandwidth of the matrices a block's terms form."""
+    u = bands.shape[3] // 2 if bands.shape[0] > 0 else 0
+    return max(u, forms.shape[1] if forms.shape[0] > 0 else 0, local.shape[2] - 1)
 
 
 @_inline
-def _central_difference(M, C, K, F, k, x, x_prev, X, u):
+def _central_difference(terms, F, k, x, x_prev, X, u):
     nt, n = F.shape
     h = k[0]
-    W, piv, m = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u)
-    z, Mz, Cx, Kx = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    scratch = work(terms, n)
+    W, piv, m, d = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u), np.empty(n)
+    xs, Mz, Cx, Kx, weights = np.empty((3, n)), np.empty(n), np.empty(n), np.empty(n), np.array([2.0, h, 0.0])
+    y = np.empty(n)
     for t in range(nt):
         for i in range(n):
-            z[i] = cd_combination(x[i], x_prev[i])
-        Mz[:], Cx[:], Kx[:] = 0.0, 0.0, 0.0
-        mv_add(M[t], z, Mz, u)
-        mv_add(C[t], x_prev, Cx, u)
-        mv_add(K[t], x, Kx, u)
-        combine(W, M[t], C[t], K[t], 2.0, h, 0.0, u)
-        if band_lu(W, u, u, piv, m) >= 0:
-            return -(1 + t)
+            xs[0, i], xs[1, i], xs[2, i] = cd_combination(x[i], x_prev[i]), x_prev[i], x[i]
+            Mz[i], Cx[i], Kx[i] = 0.0, 0.0, 0.0
+        _apply_inline(t, terms, xs, Mz, 0, 0, scratch)
+        _apply_inline(t, terms, xs, Cx, 1, 1, scratch)
+        _apply_inline(t, terms, xs, Kx, 2, 2, scratch)
         for i in range(n):
-            z[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
-        band_solve(W, u, u, piv, z)
-        x_prev[:] = x
-        x[:] = z
-        X[t] = x
+            y[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
+        _combine_inline(t, terms, weights, W, u, scratch)
+        pivot_weights(W, 2 * u, d)
+        if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
+            return -(1 + t)
+        _band_solve_inline(W, u, u, piv, y)
+        for i in range(n):
+            x_prev[i] = x[i]
+            x[i] = y[i]
+            X[t, i] = y[i]
         if not _finite(x):
             return t + 1
     return nt
 
 
 @_jit
-def newmark(M, C, K, F, k, x, v, a, A, X):
+def newmark(bands, forms, coef, limit, local, offset, skip, F, k, x, v, a, A, X):
     """Newmark and generalized-alpha (:class:`~flexarm.timestep.schemes.NewmarkFamily`), as
     :func:`central_difference`, from (x, v, a, A) (n,) (A unused by Newmark, n_state = 3)."""
-    u = M.shape[2] // 2
+    terms = (bands, forms, coef, limit, local, offset, skip)
+    u = _half_band(bands, forms, local)
     if u == FIXED_BAND:
-        return _newmark(M, C, K, F, k, x, v, a, A, X, FIXED_BAND)
-    return _newmark(M, C, K, F, k, x, v, a, A, X, u)
+        return _newmark(terms, F, k, x, v, a, A, X, FIXED_BAND)
+    return _newmark(terms, F, k, x, v, a, A, X, u)
 
 
 @_inline
-def _newmark(M, C, K, F, k, x, v, a, A, X, u):
+def _newmark(terms, F, k, x, v, a, A, X, u):
     nt, n = F.shape
-    h, b, g, am, af, c, wm, wc, wk = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8]
-    alpha = k[9] == 4.0
-    W, piv, m = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u)
-    xp, vp, Ap, r = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    h, b, g, am, af, c = k[0], k[1], k[2], k[3], k[4], k[5]
+    weights, alpha = k[6:9].copy(), k[9] == 4.0
+    scratch = work(terms, n)
+    W, piv, m, d = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u), np.empty(n)
+    xs, r, Ap = np.zeros((3, n)), np.empty(n), np.empty(n)
     for t in range(nt):
         for i in range(n):
             if alpha:
-                xp[i], vp[i], Ap[i] = alpha_predict(x[i], v[i], a[i], A[i], h, b, g, am, af)
+                xs[2, i], xs[1, i], Ap[i] = alpha_predict(x[i], v[i], a[i], A[i], h, b, g, am, af)
             else:
-                xp[i], vp[i] = newmark_predict(x[i], v[i], a[i], h, b, g)
-        r[:] = F[t]
-        mv_add(C[t], vp, r, u)
-        mv_add(K[t], xp, r, u)
-        r[:] = -r
-        combine(W, M[t], C[t], K[t], wm, wc, wk, u)
-        if band_lu(W, u, u, piv, m) >= 0:
-            return -(1 + t)
-        band_solve(W, u, u, piv, r)
+                xs[2, i], xs[1, i] = newmark_predict(x[i], v[i], a[i], h, b, g)
+            r[i] = F[t, i]
+        _apply_inline(t, terms, xs, r, 1, 2, scratch)       # F + C v_pred + K x_pred
         for i in range(n):
-            x[i], v[i] = newmark_correct(xp[i], vp[i], r[i], h, b, g, c)
+            r[i] = -r[i]
+        _combine_inline(t, terms, weights, W, u, scratch)
+        pivot_weights(W, 2 * u, d)
+        if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
+            return -(1 + t)
+        _band_solve_inline(W, u, u, piv, r)
+        for i in range(n):
+            x[i], v[i] = newmark_correct(xs[2, i], xs[1, i], r[i], h, b, g, c)
             a[i] = r[i]
             if alpha:
                 A[i] = Ap[i] + c * r[i]
-        X[t] = x
+            X[t, i] = x[i]
         if not _finite(x):
             return t + 1
     return nt

@@ -8,6 +8,8 @@ contract; :class:`DenseOps` holds dense stacks, :class:`PairedOps` the paper's b
 two coupled directions, and :mod:`flexarm.timestep.banded` band storage.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 
@@ -33,7 +35,7 @@ class Operators:
         True when the unknowns are ``x = [p; q]`` in the paper's block form (Eqs. 23-24), so
         that :meth:`eliminate` can solve as the paper does. False here.
     block : int or None
-        How many times :meth:`stacks` gives at once (the compiled kernel's unit of work);
+        How many times :meth:`terms` gives at once (the compiled kernel's unit of work);
         None: the whole batch.
     """
 
@@ -114,12 +116,12 @@ class Operators:
         """Time i of the batch as operators of one time (the direct kernel's unit of work)."""
         return self[i:i + 1]
 
-    def stacks(self, a, b):
-        """M, C, K and F at times a:b (at most :attr:`block` of them) for the compiled kernels
-        (:mod:`flexarm.timestep.kernels`): C-ordered float band stacks (b - a, n, 2u + 1) as in
-        :mod:`flexarm.timestep.banded`, here the dense matrices as the band u = n - 1, and F (b - a, n)."""
+    def terms(self, a, b):
+        """M, C, K and F at times a:b (at most :attr:`block` of them) as the compiled kernels
+        (:mod:`flexarm.timestep.kernels`) read them: :class:`Terms`, here the dense matrices as
+        band stacks of u = n - 1."""
         from .banded import band_from_dense
-        return tuple(band_from_dense(A) for A in self[a:b].dense()) + (np.ascontiguousarray(self.F[a:b], float),)
+        return Terms.of_bands(*(band_from_dense(A) for A in self[a:b].dense()), self.F[a:b])
 
     def release(self):
         """Hand back memory held for the batch; called by the driver once the batch is done."""
@@ -194,15 +196,15 @@ class PairedOps(Operators):
             top, bottom = mv(self.Kp, p) + mv(self.K1, q), mv(self.K2, p) + mv(self.Kq, q)
         return np.concatenate([top, bottom], axis=1)
 
-    def stacks(self, a, b):
-        """The coupled M, C, K as band stacks (b - a, 2n, 4n - 1), formed from the blocks by
-        :func:`~flexarm.timestep.kernels.paired_bands`, and F."""
+    def terms(self, a, b):
+        """The coupled M, C, K as :class:`Terms` of band stacks (b - a, 2n, 4n - 1), formed from
+        the blocks by :func:`~flexarm.timestep.kernels.paired_bands`."""
         from .kernels import paired_bands
         n = self.M.shape[-1]
-        out = [np.zeros((b - a, 2 * n, 4 * n - 1)) for _ in "MCK"]
+        bands = np.zeros((b - a, 3, 2 * n, 4 * n - 1))
         blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
-        paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), *out)
-        return (*out, np.ascontiguousarray(self.F[a:b], float))
+        paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), bands)
+        return Terms.of_bands(bands[:, 0], bands[:, 1], bands[:, 2], self.F[a:b], bands)
 
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
@@ -243,3 +245,52 @@ def _blocks(a, b, c, d):
 def _inverse(S):
     S_inv = np.linalg.inv(S)
     return lambda rhs: S_inv @ rhs
+
+
+class Terms(NamedTuple):
+    """M, C, K and F at a block of nb times as the compiled kernels form them, a time at a time:
+
+        op(t) = bands[t, op] + sum_f sum_(d, e) coef[t, op, f, d, e] A_f (x) E_de + local[t, op]
+
+    op 0, 1, 2 for M, C, K. ``bands`` are band stacks in the layout of
+    :mod:`flexarm.timestep.banded`. The forms carry two interleaved directions (the FEM's v, w)
+    that share their matrices: unknown i is entry J = (i + skip) // 2 of direction d = (i + skip)
+    % 2 (``skip`` leading entries removed, the clamped root's), A_f is form f's matrix in one
+    direction, used on its first ``limit[t, f]`` columns (the others zero), stored by diagonals,
+    ``forms[f, k, J] = A_f[J + k - p, J]`` (nf, 2p + 1, n_dir), and E_de couples direction e's
+    unknowns into direction d's equations. ``local[t, op]`` (m, m) is added at rows and columns
+    ``offset[t] + (0..m-1)`` (those outside the matrix dropped). A part that is absent has a
+    zero-length axis (``bands`` no times, ``forms`` none, ``local`` m = 0).
+
+    bands (nb or 0, 3, n, 2u + 1); forms (nf, 2p + 1, n_dir); coef (nb, 3, nf, 2, 2);
+    limit (nb, nf) int64; local (nb, 3, m, m); offset (nb,) int64; skip int; F (nb, n):
+    C-ordered.
+    """
+
+    bands: np.ndarray
+    forms: np.ndarray
+    coef: np.ndarray
+    limit: np.ndarray
+    local: np.ndarray
+    offset: np.ndarray
+    skip: int
+    F: np.ndarray
+
+    @classmethod
+    def of_bands(cls, M, C, K, F, bands=None):
+        """Terms of band stacks M, C, K (nb, n, 2u + 1) alone (``bands``: them stacked, if at hand)."""
+        nb = M.shape[0]
+        bands = np.ascontiguousarray(np.stack([M, C, K], axis=1) if bands is None else bands, float)
+        return cls(bands, np.zeros((0, 1, 0)), np.zeros((nb, 3, 0, 2, 2)), np.zeros((nb, 0), np.int64),
+                   np.zeros((nb, 3, 0, 0)), np.zeros(nb, np.int64), 0, np.ascontiguousarray(F, float))
+
+    def at(self, j, K=None, F=None):
+        """Time j alone, as Terms of one time; ``K`` (n, 2u + 1) added to K's bands and ``F``
+        (n,) in place of F, if given."""
+        one = slice(j, j + 1)
+        bands = self.bands[one] if len(self.bands) else self.bands
+        if K is not None:
+            bands = bands.copy() if len(bands) else np.zeros((1, 3) + K.shape)
+            bands[0, 2] += K
+        return Terms(bands, self.forms, self.coef[one], self.limit[one], self.local[one], self.offset[one],
+                     self.skip, self.F[one] if F is None else F[None])
