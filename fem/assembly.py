@@ -54,17 +54,32 @@ class Forms:
 
 @dataclass(frozen=True)
 class ElementTerms:
-    """The terms local to the element holding the mass, per operator.
+    """The terms local to the element holding the mass: per time, products of its Hermite
+    functions (or their derivatives) at the mass, and their weights in each operator.
 
-    matrices: ``{op: (nt, 16, 4)}``, entry [t, (a, b), (d, e)] of element ``cells[t]``'s
-    coupled matrix (a, b its DOFs per direction, d, e the directions); cells: (nt,);
-    index: ``index(width) -> (n_elements, 64)``, where each entry goes in a band of that
-    width (:func:`flexarm.fem.layout.local_index`).
+    outer: (nt, P, 16), entry [t, p, (a, b)] of product p, a and b the element's DOFs per
+    direction (test, trial); weights: (nt, 3, P, 4), entry [t, op, p, (d, e)], op 0, 1, 2 for
+    M, C, K and d, e the directions; the element matrix of op holds sum_p outer weights at entry
+    (2a + d, 2b + e). cells: (nt,); index: ``index(width) -> (n_elements, 64)``, where each
+    entry goes in a band of that width (:func:`flexarm.fem.layout.local_index`).
     """
 
-    matrices: dict
+    outer: np.ndarray
+    weights: np.ndarray
     cells: np.ndarray
     index: object
+
+    def matrices(self, op, a, b):
+        """op's ('M', 'C' or 'K') element matrices at times a:b, (b - a, 16, 4): [t, (a, b), (d, e)]."""
+        return np.matmul(self.outer[a:b].transpose(0, 2, 1), self.weights[a:b, "MCK".index(op)])
+
+    def blocks(self, a, b):
+        """The element matrices at times a:b as dense blocks (b - a, 3, 8, 8), entry (2a + d, 2b + e),
+        compiled (:func:`~flexarm.fem.kernels.element_blocks`)."""
+        from .kernels import element_blocks
+        out = np.empty((b - a, 3, 8, 8))
+        element_blocks(np.ascontiguousarray(self.outer[a:b]), np.ascontiguousarray(self.weights[a:b]), out)
+        return out
 
 
 class FormedOps(BandedOps):
@@ -130,7 +145,7 @@ class FormedOps(BandedOps):
             coefs = np.concatenate(coefs + [np.zeros((nb, len(pieces) - sum(c.shape[1] for c in coefs)))], axis=1)
             np.matmul(coefs, pieces, out=flat)
         elements = self._elements
-        local = sum(weights[op] * elements.matrices[op][a:b] for op in used)
+        local = sum(weights[op] * elements.matrices(op, a, b) for op in used)
         index = elements.index(width)[elements.cells[a:b]] + (n * width) * np.arange(nb)[:, None]
         out.reshape(-1)[index] += local.reshape(nb, 64)      # repeated only at the unread [0, 0]
         return out
@@ -145,11 +160,9 @@ class FormedOps(BandedOps):
         """The terms at times a:b as the compiled kernels form them (:class:`~flexarm.timestep.operators.Terms`):
         the forms with their coefficients (:class:`Forms`), and the element matrices at the mass
         as dense 8 x 8 blocks at the element's first unknown."""
-        nb, forms, elements = b - a, self._forms, self._elements
-        local = np.stack([elements.matrices[op][a:b] for op in "MCK"], 1).reshape(nb, 3, 4, 4, 2, 2)
-        local = np.ascontiguousarray(local.transpose(0, 1, 2, 4, 3, 5)).reshape(nb, 3, 8, 8)   # (2a + d, 2b + e)
+        forms, elements = self._forms, self._elements
         return Terms(np.zeros((0, 3, self.n, 2 * self.u + 1)), forms.forms, np.ascontiguousarray(forms.coef[a:b]),
-                     np.ascontiguousarray(forms.limit[a:b]), local,
+                     np.ascontiguousarray(forms.limit[a:b]), elements.blocks(a, b),
                      np.ascontiguousarray(4 * elements.cells[a:b] - CLAMPED, np.int64), CLAMPED,
                      np.ascontiguousarray(self.F[a:b], float))
 

@@ -257,3 +257,27 @@ def curvature_band(B, hw, EI, u, x):
                     band[col, row - col + u] += T[r, c]
             out[4 * e + r] += acc
     return band, out[4:].copy()
+
+
+@_jit
+def element_blocks(outer, weights, out):
+    """The element matrices at the mass (:class:`~flexarm.fem.assembly.ElementTerms`) as dense
+    blocks: ``out[t, op, 2a + d, 2b + e] = sum_p outer[t, p, 4a + b] weights[t, op, p, 2d + e]``,
+    outer (nt, P, 16), weights (nt, 3, P, 4), out (nt, 3, 8, 8)."""
+    nt, P = outer.shape[0], outer.shape[1]
+    for t in range(nt):
+        for op in range(3):
+            block = out[t, op]
+            for i in range(8):
+                for j in range(8):
+                    block[i, j] = 0.0
+            for p in range(P):
+                w = weights[t, op, p]
+                if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0 and w[3] == 0.0:
+                    continue
+                o = outer[t, p]
+                for a in range(4):
+                    for b in range(4):
+                        for d in range(2):
+                            for e in range(2):
+                                block[2 * a + d, 2 * b + e] += o[4 * a + b] * w[2 * d + e]

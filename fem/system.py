@@ -85,20 +85,17 @@ class FemSystem(ArmSystem):
         columns, correction = points.slope_left_of(mesh, cells)
         prefix = Prefix(columns, wf.axial_to_s, self._bands((("slope_product", BOTH),))[0])
         # ... and the part of the element holding s, with the point terms: per time, element
-        # matrices sum_k c_k(t) outer_k(t) (x) pattern_k, grouped by the product of shapes
-        outer = {"slope": (points.slope_to(mesh, kin.s, cells) + correction).reshape(nt, 16)}
-        weights = {("K", "slope"): wf.axial_to_s[:, None] * np.ravel(BOTH)}
-        for term in wf.point:   # shapes[order]: the Hermite functions' derivative of that order
-            pair = (term.test, term.trial)
-            if pair not in outer:
-                outer[pair] = (shapes[term.test][:, :, None] * shapes[term.trial][:, None, :]).reshape(nt, 16)
-            w = weights.setdefault((term.op, pair), np.zeros((nt, 4)))
-            w += term.coef[:, None] * np.ravel(term.pattern)
-        matrices = {}                                        # [t, (a, b), (d, e)]: entry (2a + d, 2b + e)
-        for op in "MCK":
-            keys = [key for o, key in weights if o == op]
-            matrices[op] = np.matmul(np.stack([outer[k] for k in keys], -1), np.stack([weights[op, k] for k in keys], 1))
-        elements = ElementTerms(matrices, cells, lambda width: layout.local_index(mesh.n_elements, width))
+        # matrices sum_p c_p(t) outer_p(t) (x) pattern_p, grouped by the product p of shapes
+        pairs = ["slope"] + list(dict.fromkeys((term.test, term.trial) for term in wf.point))
+        outer = np.empty((nt, len(pairs), 16))
+        outer[:, 0] = (points.slope_to(mesh, kin.s, cells) + correction).reshape(nt, 16)
+        for p, (test, trial) in enumerate(pairs[1:], 1):     # shapes[order]: the Hermite functions' derivative of that order
+            outer[:, p] = (shapes[test][:, :, None] * shapes[trial][:, None, :]).reshape(nt, 16)
+        weights = np.zeros((nt, 3, len(pairs), 4))
+        weights[:, 2, 0] = wf.axial_to_s[:, None] * np.ravel(BOTH)
+        for term in wf.point:
+            weights[:, "MCK".index(term.op), pairs.index((term.test, term.trial))] += term.coef[:, None] * np.ravel(term.pattern)
+        elements = ElementTerms(outer, weights, cells, lambda width: layout.local_index(mesh.n_elements, width))
         F = (np.column_stack([load.coef for load in wf.loads])
              @ np.stack([self._loads[load.form, load.direction] for load in wf.loads]))
         rows = layout.element_rows(cells)

@@ -245,20 +245,32 @@ def _apply(t, terms, xs, y, first, last, scratch):
                 y[o + r] += acc
 
 
+def _combine_bands(W, M, C, K, am, ac, ak, u):
+    """W <- a_m M + a_c C + a_k K (bands (n, 2u + 1)) in the layout of :func:`band_lu`
+    (n, 3u + 1), the fill zero; K is not read when a_k = 0."""
+    n = M.shape[0]
+    for j in range(n):
+        for r in range(u):
+            W[j, r] = 0.0
+        if ak != 0.0:
+            for k in range(2 * u + 1):
+                W[j, u + k] = am * M[j, k] + ac * C[j, k] + ak * K[j, k]
+        else:
+            for k in range(2 * u + 1):
+                W[j, u + k] = am * M[j, k] + ac * C[j, k]
+
+
 def _combine(t, terms, w, W, u, scratch):
     """W (n, 3u + 1) <- w[0] M + w[1] C + w[2] K at time t of a block's Terms (as :func:`_apply`)
     in the layout of :func:`band_lu`, the fill zero; an op of zero weight is not read."""
     bands, forms, coef, limit, local, offset, skip = terms
-    n, flat = W.shape[0], W.reshape(-1)
-    for i in range(flat.shape[0]):
-        flat[i] = 0.0
-    if bands.shape[0] > 0:
-        for op in range(3):
-            if w[op] != 0.0:
-                B = bands[t, op]
-                for j in range(n):
-                    for k in range(2 * u + 1):
-                        W[j, u + k] += w[op] * B[j, k]
+    n = W.shape[0]
+    if bands.shape[0] > 0:                      # the fill zero, the band w M + w C + w K
+        _combine_bands(W, bands[t, 0], bands[t, 1], bands[t, 2], w[0], w[1], w[2], u)
+    else:
+        flat = W.reshape(-1)
+        for i in range(flat.shape[0]):
+            flat[i] = 0.0
     nf = forms.shape[0]
     if nf > 0:
         _, _, _, B = scratch
@@ -317,7 +329,7 @@ def _work(terms, n):
 band_lu, _band_lu_inline = _jit(_band_lu), _inline(_band_lu)
 band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
 mv_add, _mv_add_inline = _jit(_mv_add), _inline(_mv_add)
-_axpy, _scaled_add = _inline(_axpy), _inline(_scaled_add)
+_axpy, _scaled_add, _combine_bands = _inline(_axpy), _inline(_scaled_add), _inline(_combine_bands)
 apply, _apply_inline = _jit(_apply), _inline(_apply)
 combine, _combine_inline = _jit(_combine), _inline(_combine)
 work = _jit(_work)

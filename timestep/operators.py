@@ -167,6 +167,7 @@ class PairedOps(Operators):
     """
 
     paired = True
+    block = 128             # times of band stacks formed at once for the compiled kernels: in cache
 
     def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq):
         self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq = M, Cv, C1, Kp, K1, K2, Kq
