@@ -13,7 +13,7 @@ disk like :mod:`flexarm.modal.kernels`; imported on first use.
 
 import numpy as np
 
-from ..modal.kernels import _jit
+from ..timestep.kernels import _jit
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
