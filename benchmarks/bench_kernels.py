@@ -78,11 +78,12 @@ class LoopTimer:
     """Wraps the compiled kernels to add up the time spent inside them."""
 
     def __init__(self):
-        self.total, self.real = 0.0, dict(kernels.KERNELS)
+        self.total, self.real = 0.0, {"KERNELS": dict(kernels.KERNELS), "FIXED": dict(kernels.FIXED)}
 
     def __enter__(self):
-        for name, fn in self.real.items():
-            kernels.KERNELS[name] = self._timed(fn)
+        for table, real in self.real.items():
+            for name, fn in real.items():
+                getattr(kernels, table)[name] = self._timed(fn)
         return self
 
     def _timed(self, fn):
@@ -94,7 +95,8 @@ class LoopTimer:
         return timed
 
     def __exit__(self, *exc):
-        kernels.KERNELS.update(self.real)
+        for table, real in self.real.items():
+            getattr(kernels, table).update(real)
 
 
 def main():

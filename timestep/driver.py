@@ -396,16 +396,17 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
     evaluated in Python at :func:`_lagged_guess` and added to its F (and with ``stiffness``, its
     stiff part's tangent to K). Returns the final state and the displacements (nt, n), NaN after
     a non-finite one (checked every ``check`` steps)."""
-    from .kernels import KERNELS as COMPILED            # imported (numba, its cache) on first use
+    from .kernels import kernel as compiled             # imported (numba, its cache) on first use
 
     _check_family(scheme)
-    kernel, k, nt = COMPILED["newmark"], scheme.constants(h), len(ops)
+    k, nt = scheme.constants(h), len(ops)
     X = np.full((nt, ops.n), np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
     block = ops.block or nt
     for a0 in range(0, nt, block):
         terms = ops.terms(a0, min(a0 + block, nt))
+        kernel = compiled("newmark", terms)
         for j in range(len(terms.F)):
             i = a0 + j
             guess = _lagged_guess(scheme, h, *flat)
@@ -477,16 +478,17 @@ def _run_compiled(scheme, ops, h, state, t):
     """The compiled kernel of the scheme's family on a chunk of nt steps (at times t, (nt,)),
     :attr:`Operators.block` times a call. Returns the final state and the displacements (nt, n),
     NaN after a non-finite one."""
-    from .kernels import KERNELS as COMPILED            # imported (numba, its cache) on first use
+    from .kernels import kernel                         # imported (numba, its cache) on first use
 
-    kernel, k, nt = COMPILED[scheme.family], scheme.constants(h), len(ops)
+    k, nt = scheme.constants(h), len(ops)
     X = np.full((nt, ops.n), np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     args = flat + [np.empty(0)] * (scheme.family == "newmark" and scheme.n_state == 3)     # Newmark: no A
     block = ops.block or nt
     for a in range(0, nt, block):
         b = min(a + block, nt)
-        done = kernel(*ops.terms(a, b), k, *args, X[a:b])
+        terms = ops.terms(a, b)
+        done = kernel(scheme.family, terms)(*terms, k, *args, X[a:b])
         if done < 0:
             raise np.linalg.LinAlgError(f"singular matrix at t = {t[a - 1 - done]:.6g} s")
         if done < b - a:

@@ -2,18 +2,20 @@
 
 A kernel executes a scheme family's :meth:`~flexarm.timestep.schemes.Scheme.step` with the
 family's ``constants`` and the same elementwise update functions as the numpy step
-(:mod:`flexarm.timestep.schemes`), on the coefficients of a block of nt times as band stacks
-``B[t, j, k] = A[t, j + k - u, j]`` (nt, n, 2u + 1), as in :mod:`flexarm.timestep.banded` (a
-dense matrix is the band u = n - 1). Each step forms its matrix in LAPACK's band layout,
-factorizes it by a banded LU with partial pivoting (LAPACK dgbtf2's algorithm: the same pivots,
-fill and operations) and solves as dgbtrs. The state is updated in place.
+(:mod:`flexarm.timestep.schemes`), on the coefficients of a block of nt times as
+:class:`~flexarm.timestep.operators.Terms`: band stacks (the modal solver's paired blocks, a dense
+matrix as the band u = n - 1), or the FEM's forms, per-direction matrices with a 2 x 2
+coefficient each, and the element matrices at the mass. Each step forms what it needs from them
+(:func:`apply`: the products with M, C, K; :func:`combine`: the step's matrix in LAPACK's band
+layout), factorizes by a banded LU with threshold partial pivoting on the symmetrically scaled
+matrix (:data:`PIVOT_THRESHOLD`; dgbtf2's operations, its partial pivoting the case of unit
+weights and threshold 1) and solves as dgbtrs. The state is updated in place.
 
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
 ``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
-of compiling. The first run after an install compiles what it uses, about 10 s on a busy
-2-core machine (README, Kernels); a forked sweep worker imports numba and loads the kernels in
-0.5 s.
+of compiling. The first run after an install compiles what it uses (README, Kernels); a forked
+sweep worker imports numba and loads the kernels in 0.5 s.
 """
 
 import numpy as np
@@ -42,8 +44,7 @@ def _inline(f):
 
 #: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
 #: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
-#: faster, on the FEM's own, which pivot about every other column, a step 10-20 % faster);
-#: others run the same code with variable bounds.
+#: faster); others run the same code with variable bounds.
 FIXED_BAND = 7
 
 cd_combination, cd_rhs = _jit(schemes.cd_combination), _jit(schemes.cd_rhs)
@@ -328,7 +329,7 @@ def _work(terms, n):
 # the half-bandwidth FIXED_BAND reaches their loops as a constant.
 band_lu, _band_lu_inline = _jit(_band_lu), _inline(_band_lu)
 band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
-mv_add, _mv_add_inline = _jit(_mv_add), _inline(_mv_add)
+_mv_add_inline = _inline(_mv_add)
 _axpy, _scaled_add, _combine_bands = _inline(_axpy), _inline(_scaled_add), _inline(_combine_bands)
 apply, _apply_inline = _jit(_apply), _inline(_apply)
 combine, _combine_inline = _jit(_combine), _inline(_combine)
@@ -370,10 +371,14 @@ def central_difference(bands, forms, coef, limit, local, offset, skip, F, k, x, 
     Returns the number of steps done: nt, fewer after a non-finite displacement (its row the
     last written), or -(1 + step) at a singular matrix."""
     terms = (bands, forms, coef, limit, local, offset, skip)
-    u = _half_band(bands, forms, local)
-    if u == FIXED_BAND:
-        return _central_difference(terms, F, k, x, x_prev, X, FIXED_BAND)
-    return _central_difference(terms, F, k, x, x_prev, X, u)
+    return _central_difference(terms, F, k, x, x_prev, X, _half_band(bands, forms, local))
+
+
+@_jit
+def central_difference_fixed(bands, forms, coef, limit, local, offset, skip, F, k, x, x_prev, X):
+    """:func:`central_difference` for the half-bandwidth :data:`FIXED_BAND`, a constant in its loops."""
+    terms = (bands, forms, coef, limit, local, offset, skip)
+    return _central_difference(terms, F, k, x, x_prev, X, FIXED_BAND)
 
 
 @_jit
@@ -419,10 +424,14 @@ def newmark(bands, forms, coef, limit, local, offset, skip, F, k, x, v, a, A, X)
     """Newmark and generalized-alpha (:class:`~flexarm.timestep.schemes.NewmarkFamily`), as
     :func:`central_difference`, from (x, v, a, A) (n,) (A unused by Newmark, n_state = 3)."""
     terms = (bands, forms, coef, limit, local, offset, skip)
-    u = _half_band(bands, forms, local)
-    if u == FIXED_BAND:
-        return _newmark(terms, F, k, x, v, a, A, X, FIXED_BAND)
-    return _newmark(terms, F, k, x, v, a, A, X, u)
+    return _newmark(terms, F, k, x, v, a, A, X, _half_band(bands, forms, local))
+
+
+@_jit
+def newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, k, x, v, a, A, X):
+    """:func:`newmark` for the half-bandwidth :data:`FIXED_BAND`, a constant in its loops."""
+    terms = (bands, forms, coef, limit, local, offset, skip)
+    return _newmark(terms, F, k, x, v, a, A, X, FIXED_BAND)
 
 
 @_inline
@@ -459,5 +468,12 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
     return nt
 
 
-#: The compiled kernel of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`).
+#: The compiled kernel of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`), and
+#: its variant for the half-bandwidth FIXED_BAND (each compiled when first used).
 KERNELS = {"central-difference": central_difference, "newmark": newmark}
+FIXED = {"central-difference": central_difference_fixed, "newmark": newmark_fixed}
+
+
+def kernel(family, terms):
+    """The compiled kernel of a scheme family for a block's :class:`~flexarm.timestep.operators.Terms`."""
+    return (FIXED if _half_band(terms.bands, terms.forms, terms.local) == FIXED_BAND else KERNELS)[family]
