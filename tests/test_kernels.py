@@ -222,6 +222,32 @@ def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
             assert not np.any(W[:, :u])                 # the fill starts zero
 
 
+@pytest.mark.parametrize("integrator", ["newmark", "central-difference"])
+def test_an_unchanged_step_matrix_keeps_its_factors_with_the_same_numbers(integrator):
+    """From t = 5 s on case 3 the mass rests and the rates hold, so a step's matrix is the one
+    before, bit for bit, and the kernels reuse its factors: the block in one call must give the
+    very numbers of one call a step (each factorizing afresh), across the mass's stop."""
+    system = fem_system(RunSpec(cases.get("case3"), "fem", dt=1e-3, n_elements=4))
+    t = np.linspace(4.9, 5.1, 41)
+    terms = system.operators(t, np.zeros(len(t), bool)).terms(0, len(t))
+    scheme = schemes.get(integrator)
+    k, n = scheme.constants(1e-3), system.n_dof
+    weights = np.array(scheme.weights(1e-3) if integrator == "newmark" else (2.0, 1e-3, 0.0))
+    reused = [kernels.unchanged(j, tuple(terms[:-1]), weights) for j in range(len(t))]
+    assert 0 < sum(reused) < len(t) - 1 and not any(reused[:20]) and all(reused[21:])
+    start = np.random.default_rng(2).normal(size=(scheme.n_state, n)) * 1e-3
+    runs = []
+    for calls in (["block"], range(len(t))):
+        state, X = [s.copy() for s in start], np.empty((len(t), n))
+        extra = [] if integrator == "central-difference" or scheme.n_state == 4 else [np.empty(0)]
+        for j in calls:
+            one = terms if j == "block" else terms.at(j)
+            rows = slice(None) if j == "block" else slice(j, j + 1)
+            assert kernels.kernel(scheme.family, one)(*one, k, *state, *extra, X[rows]) == len(one.F)
+        runs.append(X)
+    assert np.array_equal(runs[0], runs[1])
+
+
 def test_non_finite_run_stops_at_the_same_time_as_todays_kernels():
     """x grows 1.2x a step: the step that overflows 1.8e308 is decided by round-off, so the
     kernels agree to one step."""

@@ -318,6 +318,34 @@ def _combine(t, terms, w, W, u, scratch):
                     W[col, 2 * u + row - col] += w[0] * local[t, 0, r, q] + w[1] * local[t, 1, r, q] + w[2] * local[t, 2, r, q]
 
 
+def _unchanged(t, terms, w):
+    """Whether w[0] M + w[1] C + w[2] K at time t of a block is the one at t - 1, bit for bit (its
+    terms the same): then so are its factors, which the kernels keep from the step before."""
+    bands, forms, coef, limit, local, offset, skip = terms
+    if t == 0 or offset[t] != offset[t - 1]:
+        return False
+    for f in range(limit.shape[1]):
+        if limit[t, f] != limit[t - 1, f]:
+            return False
+    for op in range(3):
+        if w[op] == 0.0:
+            continue
+        now, before = coef[t, op].reshape(-1), coef[t - 1, op].reshape(-1)
+        for i in range(now.shape[0]):
+            if now[i] != before[i]:
+                return False
+        now, before = local[t, op].reshape(-1), local[t - 1, op].reshape(-1)
+        for i in range(now.shape[0]):
+            if now[i] != before[i]:
+                return False
+        if bands.shape[0] > 0:
+            now, before = bands[t, op].reshape(-1), bands[t - 1, op].reshape(-1)
+            for i in range(now.shape[0]):
+                if now[i] != before[i]:
+                    return False
+    return True
+
+
 def _work(terms, n):
     """The work arrays of :func:`_apply` and :func:`_combine` for a block's Terms."""
     forms = terms[1]
@@ -333,6 +361,7 @@ _mv_add_inline = _inline(_mv_add)
 _axpy, _scaled_add, _combine_bands = _inline(_axpy), _inline(_scaled_add), _inline(_combine_bands)
 apply, _apply_inline = _jit(_apply), _inline(_apply)
 combine, _combine_inline = _jit(_combine), _inline(_combine)
+unchanged, _unchanged_inline = _jit(_unchanged), _inline(_unchanged)
 work = _jit(_work)
 
 
@@ -405,10 +434,11 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
         _apply_inline(t, terms, xs, Kx, 2, 2, scratch)
         for i in range(n):
             y[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
-        _combine_inline(t, terms, weights, W, u, scratch)
-        pivot_weights(W, 2 * u, d)
-        if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
-            return -(1 + t)
+        if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
+            _combine_inline(t, terms, weights, W, u, scratch)
+            pivot_weights(W, 2 * u, d)
+            if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
+                return -(1 + t)
         _band_solve_inline(W, u, u, piv, y)
         for i in range(n):
             x_prev[i] = x[i]
@@ -452,10 +482,11 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
         _apply_inline(t, terms, xs, r, 1, 2, scratch)       # F + C v_pred + K x_pred
         for i in range(n):
             r[i] = -r[i]
-        _combine_inline(t, terms, weights, W, u, scratch)
-        pivot_weights(W, 2 * u, d)
-        if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
-            return -(1 + t)
+        if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
+            _combine_inline(t, terms, weights, W, u, scratch)
+            pivot_weights(W, 2 * u, d)
+            if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
+                return -(1 + t)
         _band_solve_inline(W, u, u, piv, r)
         for i in range(n):
             x[i], v[i] = newmark_correct(xs[2, i], xs[1, i], r[i], h, b, g, c)
