@@ -29,8 +29,8 @@ from test_integrators import LinearSystem
 #: and for the FEM also how far today's kernel moves when its weak form's terms are summed in
 #: the reverse order (the compiled kernel forms M, C, K from the forms in its own order, and
 #: pivots less, :data:`~flexarm.timestep.kernels.PIVOT_THRESHOLD`). Measured, compiled / today's
-#: round-off: fem central difference 9.8e-13 / 1.2e-11, Newmark 1.6e-12 / 1.3e-12,
-#: generalized-alpha 1.5e-12 / 1.3e-12; modal 2.7e-14 / 2.1e-14, 3.2e-15 / 3.2e-15, 4.3e-15 /
+#: round-off: fem central difference 3.2e-12 / 1.2e-11, Newmark 1.6e-12 / 2.4e-12,
+#: generalized-alpha 1.3e-12 / 2.6e-12; modal 2.7e-14 / 2.1e-14, 3.2e-15 / 3.2e-15, 4.3e-15 /
 #: 4.3e-15. (The FEM's Hermite mass matrix is ill-conditioned, so any reordering of its sums
 #: moves the run by ~1e-12.)
 AGREEMENT, REORDERED = 1e-12, 2.0

@@ -9,7 +9,9 @@ coefficient each, and the element matrices at the mass. Each step forms what it 
 (:func:`apply`: the products with M, C, K; :func:`combine`: the step's matrix in LAPACK's band
 layout), factorizes by a banded LU with threshold partial pivoting on the symmetrically scaled
 matrix (:data:`PIVOT_THRESHOLD`; dgbtf2's operations, its partial pivoting the case of unit
-weights and threshold 1) and solves as dgbtrs. The state is updated in place.
+weights and threshold 1) and solves as dgbtrs; a step whose matrix is the step before's, bit for
+bit (:func:`unchanged`: the mass at rest and the rates held, half the steps of the paper's cases
+1-4), keeps its factors. The state is updated in place.
 
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
