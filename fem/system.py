@@ -57,7 +57,8 @@ class FemSystem(ArmSystem):
         entry [f, k, J] = A_f[J + k - p, J], p = 3 (an element spans 4 DOFs)."""
         key = ("forms",) + names
         if key not in self._assembled:
-            self._assembled[key] = np.stack([layout.diagonals(self.mesh.matrices[f], layout.DIRECTION_BAND) for f in names])
+            self._assembled[key] = np.stack([layout.diagonals(self.mesh.matrices[f], layout.DIRECTION_BAND)
+                                             for f in names])
         return self._assembled[key]
 
     def coefficients(self, kin):
@@ -89,12 +90,13 @@ class FemSystem(ArmSystem):
         pairs = ["slope"] + list(dict.fromkeys((term.test, term.trial) for term in wf.point))
         outer = np.empty((nt, len(pairs), 16))
         outer[:, 0] = (points.slope_to(mesh, kin.s, cells) + correction).reshape(nt, 16)
-        for p, (test, trial) in enumerate(pairs[1:], 1):     # shapes[order]: the Hermite functions' derivative of that order
+        for p, (test, trial) in enumerate(pairs[1:], 1):     # shapes[order]: the Hermite functions' derivative
             outer[:, p] = (shapes[test][:, :, None] * shapes[trial][:, None, :]).reshape(nt, 16)
         weights = np.zeros((nt, 3, len(pairs), 4))
         weights[:, 2, 0] = wf.axial_to_s[:, None] * np.ravel(BOTH)
         for term in wf.point:
-            weights[:, "MCK".index(term.op), pairs.index((term.test, term.trial))] += term.coef[:, None] * np.ravel(term.pattern)
+            p = pairs.index((term.test, term.trial))
+            weights[:, "MCK".index(term.op), p] += term.coef[:, None] * np.ravel(term.pattern)
         elements = ElementTerms(outer, weights, cells, lambda width: layout.local_index(mesh.n_elements, width))
         F = (np.column_stack([load.coef for load in wf.loads])
              @ np.stack([self._loads[load.form, load.direction] for load in wf.loads]))
@@ -108,7 +110,8 @@ class FemSystem(ArmSystem):
         names = tuple(dict.fromkeys(term.form for term in wf.distributed)) + ("slope_product",)
         coef = np.zeros((nt, 3, len(names), 2, 2))
         for term in wf.distributed:
-            coef[:, "MCK".index(term.op), names.index(term.form)] += term.coef[:, None, None] * np.asarray(term.pattern, float)
+            f = names.index(term.form)
+            coef[:, "MCK".index(term.op), f] += term.coef[:, None, None] * np.asarray(term.pattern, float)
         coef[:, 2, -1] = wf.axial_to_s[:, None, None] * np.asarray(BOTH, float)
         limit = np.full((nt, len(names)), mesh.n_dir, np.int64)
         limit[:, -1] = columns // 2 + 2

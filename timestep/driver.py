@@ -11,8 +11,8 @@ section 5).
 Three kernels run a segment; each evaluates the coefficients in numpy a chunk of times at
 a time (:meth:`System.operators`) and then steps through the chunk. ``compiled`` (the
 default): the scheme's family's compiled loop (:mod:`flexarm.timestep.kernels`) on the
-coefficients as :class:`~flexarm.timestep.operators.Terms`, a block of times per call. ``transition`` (small dense systems): the
-scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
+coefficients as :class:`~flexarm.timestep.operators.Terms`, a block of times per call.
+``transition`` (small dense systems): the scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
 matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
 applied step by step in Python (large or banded systems). The numbers agree to round-off.
 A system with a force of its state (:attr:`System.lagged`: the terms beyond first order) runs

@@ -219,23 +219,22 @@ def _apply(t, terms, xs, y, first, last, scratch):
             L = limit[t, f]
             for d in range(2):                  # equation d: sum_op,e coef[d, e] (A_f x_op,e)
                 used = False
+                for op in range(first, last + 1):
+                    used = used or coef[t, op, f, d, 0] != 0.0 or coef[t, op, f, d, 1] != 0.0
+                if not used:
+                    continue
                 for J in range(L):
                     Z[J] = 0.0
                 for op in range(first, last + 1):
                     for e in range(2):
-                        c = coef[t, op, f, d, e]
-                        if c != 0.0:
-                            used = True
-                            Xe = X[op, e]
-                            for J in range(L):
-                                Z[J] += c * Xe[J]
-                if used:                        # Y_d[J + o] += A_f[J + o, J] Z[J], o = k - p
-                    for k in range(2 * p + 1):
-                        o = k - p
-                        if o >= 0:                  # (views, so that every index is >= 0: vectorized)
-                            _axpy(Y[d, o:], forms[f, k], Z, min(L, nd - o))
-                        else:
-                            _axpy(Y[d], forms[f, k, -o:], Z[-o:], L + o)
+                        if coef[t, op, f, d, e] != 0.0:
+                            _scaled_add(Z, X[op, e], coef[t, op, f, d, e], L)
+                for k in range(2 * p + 1):      # Y_d[J + o] += A_f[J + o, J] Z[J], o = k - p
+                    o = k - p
+                    if o >= 0:                  # (views, so that every index is >= 0: vectorized)
+                        _axpy(Y[d, o:], forms[f, k], Z, min(L, nd - o))
+                    else:
+                        _axpy(Y[d], forms[f, k, -o:], Z[-o:], L + o)
         for i in range(n):
             y[i] += Y[(i + skip) & 1, (i + skip) >> 1]
     m, o = local.shape[2], offset[t]
@@ -317,7 +316,8 @@ def _combine(t, terms, w, W, u, scratch):
             for q in range(m):
                 col = o + q
                 if 0 <= col < n:
-                    W[col, 2 * u + row - col] += w[0] * local[t, 0, r, q] + w[1] * local[t, 1, r, q] + w[2] * local[t, 2, r, q]
+                    W[col, 2 * u + row - col] += (w[0] * local[t, 0, r, q] + w[1] * local[t, 1, r, q]
+                                                  + w[2] * local[t, 2, r, q])
 
 
 def _unchanged(t, terms, w):
