@@ -355,14 +355,14 @@ def _work(terms, n):
     return np.empty((3, 2, nd)), np.empty(nd), np.empty((2, nd)), np.empty((2, 2, w, nd))
 
 
-# Each is compiled alone (for the tests and other callers) and inlined into the kernels, where
-# the half-bandwidth FIXED_BAND reaches their loops as a constant.
+# The LU, the solve and the products with a band are compiled alone (for the tests and other
+# callers) and inlined into the kernels, where the half-bandwidth FIXED_BAND reaches their loops as
+# a constant; apply and combine are called (inlined, they cost compile time and no speed).
 band_lu, _band_lu_inline = _jit(_band_lu), _inline(_band_lu)
 band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
 _mv_add_inline = _inline(_mv_add)
 _axpy, _scaled_add, _combine_bands = _inline(_axpy), _inline(_scaled_add), _inline(_combine_bands)
-apply, _apply_inline = _jit(_apply), _inline(_apply)
-combine, _combine_inline = _jit(_combine), _inline(_combine)
+apply, combine = _jit(_apply), _jit(_combine)
 unchanged, _unchanged_inline = _jit(_unchanged), _inline(_unchanged)
 work = _jit(_work)
 
@@ -431,13 +431,13 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
         for i in range(n):
             xs[0, i], xs[1, i], xs[2, i] = cd_combination(x[i], x_prev[i]), x_prev[i], x[i]
             Mz[i], Cx[i], Kx[i] = 0.0, 0.0, 0.0
-        _apply_inline(t, terms, xs, Mz, 0, 0, scratch)
-        _apply_inline(t, terms, xs, Cx, 1, 1, scratch)
-        _apply_inline(t, terms, xs, Kx, 2, 2, scratch)
+        apply(t, terms, xs, Mz, 0, 0, scratch)
+        apply(t, terms, xs, Cx, 1, 1, scratch)
+        apply(t, terms, xs, Kx, 2, 2, scratch)
         for i in range(n):
             y[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
         if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
-            _combine_inline(t, terms, weights, W, u, scratch)
+            combine(t, terms, weights, W, u, scratch)
             pivot_weights(W, 2 * u, d)
             if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
                 return -(1 + t)
@@ -481,11 +481,11 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
             else:
                 xs[2, i], xs[1, i] = newmark_predict(x[i], v[i], a[i], h, b, g)
             r[i] = F[t, i]
-        _apply_inline(t, terms, xs, r, 1, 2, scratch)       # F + C v_pred + K x_pred
+        apply(t, terms, xs, r, 1, 2, scratch)               # F + C v_pred + K x_pred
         for i in range(n):
             r[i] = -r[i]
         if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
-            _combine_inline(t, terms, weights, W, u, scratch)
+            combine(t, terms, weights, W, u, scratch)
             pivot_weights(W, 2 * u, d)
             if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
                 return -(1 + t)
