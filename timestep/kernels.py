@@ -61,7 +61,7 @@ newmark_correct = _jit(schemes.newmark_correct)
 #: growth of the factors is bounded as partial pivoting bounds it (by 1 + 1/threshold a column
 #: instead of 2). Measured on the FEM's step matrices (case 3, 8 to 128 elements, Newmark and
 #: central difference): no row swap at all, largest |U| at most 1.0 of the largest |S|, and a
-#: solve 10 to 70 times more accurate than LAPACK dgbtrf's partial pivoting, which swaps rows in
+#: solve 5 to 70 times more accurate than LAPACK dgbtrf's partial pivoting, which swaps rows in
 #: 82 to 506 of the columns, because the Hermite mass matrix's slope diagonals are h^2 smaller
 #: than its value diagonals (tests/test_kernels.py).
 PIVOT_THRESHOLD = 0.1
