@@ -134,6 +134,11 @@ def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
     assert np.max(np.abs(A @ x - b)) < 1e-10 * np.max(np.abs(b))
 
 
+#: Threshold pivoting's backward error, |A x - b| over max|A| max|x|: measured at most 3.2e-15 on
+#: 80 such random matrices; twice that, rounded up.
+BACKWARD = 7e-15
+
+
 @pytest.mark.parametrize("n, u", [(40, 7), (12, 11)])
 def test_threshold_pivoting_swaps_where_the_diagonal_is_small(rng, n, u):
     """Tiny diagonals force swaps under the threshold too, and the solve stays backward stable;
@@ -145,7 +150,7 @@ def test_threshold_pivoting_swaps_where_the_diagonal_is_small(rng, n, u):
         x = b.copy()
         kernels.band_solve(W, u, u, piv, x)
         assert info == -1 and np.any(piv != np.arange(n)) == pivoting
-        assert np.max(np.abs(A @ x - b)) < 1e-12 * np.max(np.abs(A)) * np.max(np.abs(x))
+        assert np.max(np.abs(A @ x - b)) < BACKWARD * np.max(np.abs(A)) * np.max(np.abs(x))
 
 
 @pytest.mark.parametrize("integrator", ["newmark", "central-difference"])
@@ -193,6 +198,11 @@ def test_band_stacks_of_dense_and_paired_matrices(rng):
     assert np.array_equal(terms.F, ops.F[1:3])
 
 
+#: The compiled forming against today's matrices, over their largest entry: measured 6.0e-16
+#: (products) and 6.1e-16 (the step's matrix) on these runs; twice that.
+FORMED = 1.2e-15
+
+
 @pytest.mark.parametrize("formulation", ["paper", "consistent"])
 @pytest.mark.parametrize("moving", ["mass", "load"])
 def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
@@ -215,10 +225,10 @@ def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
             xs, y, W, w = rng.normal(size=(3, n)), np.zeros(n), np.empty((n, 3 * u + 1)), np.array([1.0, 0.3, 0.01])
             kernels.apply(j, part, xs, y, 0, 2, scratch)
             expected = M @ xs[0] + C @ xs[1] + K_added @ xs[2]
-            assert np.max(np.abs(y - expected)) < 4e-15 * np.max(np.abs(expected))
+            assert np.max(np.abs(y - expected)) < FORMED * np.max(np.abs(expected))
             kernels.combine(j, part, w, W, u, scratch)
             S = w[0] * M + w[1] * C + w[2] * K_added
-            assert np.max(np.abs(dense_from_band(W[None, :, u:], u)[0] - S)) < 4e-15 * np.max(np.abs(S))
+            assert np.max(np.abs(dense_from_band(W[None, :, u:], u)[0] - S)) < FORMED * np.max(np.abs(S))
             assert not np.any(W[:, :u])                 # the fill starts zero
 
 

@@ -126,7 +126,7 @@ class BandedOps(Operators):
 
     def terms(self, a, b):
         """M, C, K at times a:b as band stacks, :class:`~flexarm.timestep.operators.Terms`."""
-        return Terms.of_bands(self.M[a:b], self.C[a:b], self.K[a:b], self.F[a:b])
+        return Terms.of_bands(np.stack([self.M[a:b], self.C[a:b], self.K[a:b]], axis=1), self.F[a:b])
 
     def pencil(self, t):
         """(K_s, M_s) at time t as sparse CSR matrices (n, n)."""

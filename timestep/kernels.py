@@ -392,6 +392,20 @@ def _finite(x):
     return True
 
 
+@_inline
+def _step_solve(t, terms, weights, W, u, piv, m, g, scratch, y):
+    """y <- S^-1 y for the step's matrix S = weights . (M, C, K) at time t of a block, factorized
+    into W, piv (g, m work) unless it is the step before's (:func:`unchanged`), whose factors W
+    holds already. False where S is singular."""
+    if not _unchanged_inline(t, terms, weights):
+        combine(t, terms, weights, W, u, scratch)
+        pivot_weights(W, 2 * u, g)
+        if _band_lu_inline(W, u, u, piv, m, g, PIVOT_THRESHOLD) >= 0:
+            return False
+    _band_solve_inline(W, u, u, piv, y)
+    return True
+
+
 @_jit
 def central_difference(bands, forms, coef, limit, local, offset, skip, F, k, x, x_prev, X):
     """Central difference (:class:`~flexarm.timestep.schemes.CentralDifference`) over the nt
@@ -436,12 +450,8 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
         apply(t, terms, xs, Kx, 2, 2, scratch)
         for i in range(n):
             y[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
-        if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
-            combine(t, terms, weights, W, u, scratch)
-            pivot_weights(W, 2 * u, d)
-            if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
-                return -(1 + t)
-        _band_solve_inline(W, u, u, piv, y)
+        if not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, y):
+            return -(1 + t)
         for i in range(n):
             x_prev[i] = x[i]
             x[i] = y[i]
@@ -484,12 +494,8 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
         apply(t, terms, xs, r, 1, 2, scratch)               # F + C v_pred + K x_pred
         for i in range(n):
             r[i] = -r[i]
-        if not _unchanged_inline(t, terms, weights):          # else W holds its factors already
-            combine(t, terms, weights, W, u, scratch)
-            pivot_weights(W, 2 * u, d)
-            if _band_lu_inline(W, u, u, piv, m, d, PIVOT_THRESHOLD) >= 0:
-                return -(1 + t)
-        _band_solve_inline(W, u, u, piv, r)
+        if not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, r):
+            return -(1 + t)
         for i in range(n):
             x[i], v[i] = newmark_correct(xs[2, i], xs[1, i], r[i], h, b, g, c)
             a[i] = r[i]

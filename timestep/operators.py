@@ -121,7 +121,7 @@ class Operators:
         (:mod:`flexarm.timestep.kernels`) read them: :class:`Terms`, here the dense matrices as
         band stacks of u = n - 1."""
         from .banded import band_from_dense
-        return Terms.of_bands(*(band_from_dense(A) for A in self[a:b].dense()), self.F[a:b])
+        return Terms.of_bands(np.stack([band_from_dense(A) for A in self[a:b].dense()], axis=1), self.F[a:b])
 
     def release(self):
         """Hand back memory held for the batch; called by the driver once the batch is done."""
@@ -205,7 +205,7 @@ class PairedOps(Operators):
         bands = np.zeros((b - a, 3, 2 * n, 4 * n - 1))
         blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
         paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), bands)
-        return Terms.of_bands(bands[:, 0], bands[:, 1], bands[:, 2], self.F[a:b], bands)
+        return Terms.of_bands(bands, self.F[a:b])
 
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
@@ -278,10 +278,10 @@ class Terms(NamedTuple):
     F: np.ndarray
 
     @classmethod
-    def of_bands(cls, M, C, K, F, bands=None):
-        """Terms of band stacks M, C, K (nb, n, 2u + 1) alone (``bands``: them stacked, if at hand)."""
-        nb = M.shape[0]
-        bands = np.ascontiguousarray(np.stack([M, C, K], axis=1) if bands is None else bands, float)
+    def of_bands(cls, bands, F):
+        """Terms of band stacks alone: M, C, K stacked as ``bands`` (nb, 3, n, 2u + 1)."""
+        nb = bands.shape[0]
+        bands = np.ascontiguousarray(bands, float)
         return cls(bands, np.zeros((0, 1, 0)), np.zeros((nb, 3, 0, 2, 2)), np.zeros((nb, 0), np.int64),
                    np.zeros((nb, 3, 0, 0)), np.zeros(nb, np.int64), 0, np.ascontiguousarray(F, float))
 
