@@ -124,11 +124,26 @@ class ArmSystem(System):
 
     def extra(self, t, left):
         """:meth:`nonlinear` at times t (the driver's view)."""
-        return self.nonlinear(self.case.motion.evaluate(t, left))
+        return self.nonlinear(self.kinematics(t, left))
 
     def extra_stiffness(self, t, left):
         """:meth:`stiffness` at times t (the driver's view)."""
-        return self.stiffness(self.case.motion.evaluate(t, left)) if "C1" in self.terms else None
+        return self.stiffness(self.kinematics(t, left)) if "C1" in self.terms else None
+
+    def kinematics(self, t, left=None):
+        """The motion at times t (nt,), ``left`` as in :meth:`operators`: the case's
+        :meth:`~flexarm.arm.motion.Motion.evaluate`, the last call's kept (the driver observes an
+        implicit scheme's steps at the times whose coefficients it has just evaluated)."""
+        t = np.asarray(t, float)
+        left = np.zeros(t.shape, bool) if left is None else np.asarray(left, bool)
+        last = self._last_kinematics
+        if last is not None and np.array_equal(last[0], t) and np.array_equal(last[1], left):
+            return last[2]
+        kin = self.case.motion.evaluate(t, left)
+        self._last_kinematics = (t.copy(), left.copy(), kin)      # one assignment: safe for threads
+        return kin
+
+    _last_kinematics = None
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass (m) for displacements X (nt, n_dof) at times t
@@ -137,7 +152,7 @@ class ArmSystem(System):
 
     def operators(self, t, left=None):
         """Coefficients at times t (nt,), one-sided where ``left`` says (docs/theory.md 5)."""
-        return self.coefficients(self.case.motion.evaluate(t, left))
+        return self.coefficients(self.kinematics(t, left))
 
     def velocity_jump(self, t, x):
         """The velocity jump (n_dof,) of the rate step at t (docs/theory.md 5.3), x of shape (n_dof,).

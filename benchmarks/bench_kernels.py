@@ -1,7 +1,8 @@
-"""Median wall time of a run with today's numpy kernel and with the compiled one, measured in the
-same run, per solver, integrator and size (case 3).
+"""Median wall time of a run's time stepping with today's numpy kernel and with the compiled one,
+measured in the same run, per solver, integrator and size (case 3).
 
     python benchmarks/bench_kernels.py [--repeat 3] [--steps 10000] [--solver modal fem]
+        [--integrator ...] [--sizes ...]
 
 modal at 5, 10, 40 modes (today's kernel: transition), fem at 8, 32, 128, 512 elements (today's:
 direct). The implicit integrators step at dt = 1e-3 s; central difference at 0.8 of its
@@ -9,6 +10,12 @@ stability limit. A run takes ``--steps`` steps (a fifth of them at 40 modes and 
 whose old runs take minutes). Also printed: the time to evaluate the coefficients over the
 same grid (numpy, chunk by chunk as the driver does: the part no kernel removes), and for the
 compiled kernel the time spent in its compiled loop itself. The two kernels run in turn; the ratio is the median of the pairs'.
+
+"today", "compiled" and "ratio" time the stepping (:func:`flexarm.timestep.driver.integrate`,
+coefficients and observations included). "fixed" is what a whole run (:func:`flexarm.arm.run.run`)
+adds to it, once per run whatever its length: central difference's stability check, 36
+eigenproblems, is 0.04 s at 32 elements and 0.4 s at 128, where a 10 000-step window takes 0.2 s
+and 0.8 s but a whole case 1e7 steps or more. "run" is the ratio of whole runs of this window.
 """
 
 import argparse
@@ -104,27 +111,33 @@ def main():
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--steps", type=int, default=10000)
     p.add_argument("--solver", nargs="+", default=["modal", "fem"], choices=["modal", "fem"])
+    p.add_argument("--integrator", nargs="+", default=list(schemes.INTEGRATORS), choices=schemes.INTEGRATORS)
+    p.add_argument("--sizes", nargs="+", type=int, help="modes or elements (default: 5 10 40 and 8 32 128 512)")
     args = p.parse_args()
     warnings.simplefilter("ignore", ModelWarning)
     blas = max((lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"), default=None)
     print(f"case3; {args.steps} steps ({args.steps // 5} at 40 modes and 512 elements); medians of {args.repeat}; "
           f"BLAS threads {blas} (the compiled kernel's run uses 1; OPENBLAS_NUM_THREADS=1 gives both 1)")
     print(f"{'solver':6s} {'integrator':19s} {'size':>5s} {'steps':>6s} {'today':>9s} {'compiled':>9s} {'ratio':>7s}"
-          f" {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
+          f" {'run':>7s} {'fixed':>8s} {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
     for solver in args.solver:
-        for integrator in schemes.INTEGRATORS:
-            for size in SIZES[solver]:
+        for integrator in args.integrator:
+            for size in args.sizes or SIZES[solver]:
                 steps = args.steps // 5 if size == LARGE[solver] else args.steps
                 spec, system = spec_of(solver, size, integrator, steps)
-                go = lambda kernel: run(spec, system, kernel=kernel)
+                scheme, (x0, v0) = spec.scheme(), system.initial_state()
+                go = lambda kernel: driver.integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, system.observe,
+                                                     kernel)
                 go("compiled")                                      # warm up (and compile)
                 old, new, ratio = paired_medians(lambda: go(OLD[solver]), lambda: go("compiled"), args.repeat)
+                fixed = median_time(lambda: run(spec, system), args.repeat) - new
                 with LoopTimer() as loop:
                     go("compiled")
                 coeffs = coefficient_time(system, spec, args.repeat)
                 n = driver.count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
                 print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {ratio:6.1f}x"
-                      f" {coeffs:7.3f}s {loop.total:7.3f}s {1e6 * old / n:9.1f}us {1e6 * new / n:12.1f}us", flush=True)
+                      f" {(old + fixed) / (new + fixed):6.1f}x {fixed:7.3f}s {coeffs:7.3f}s {loop.total:7.3f}s"
+                      f" {1e6 * old / n:9.1f}us {1e6 * new / n:12.1f}us", flush=True)
 
 
 if __name__ == "__main__":

@@ -92,11 +92,8 @@ class FemSystem(ArmSystem):
         outer[:, 0] = (points.slope_to(mesh, kin.s, cells) + correction).reshape(nt, 16)
         for p, (test, trial) in enumerate(pairs[1:], 1):     # shapes[order]: the Hermite functions' derivative
             outer[:, p] = (shapes[test][:, :, None] * shapes[trial][:, None, :]).reshape(nt, 16)
-        weights = np.zeros((nt, 3, len(pairs), 4))
-        weights[:, 2, 0] = wf.axial_to_s[:, None] * np.ravel(BOTH)
-        for term in wf.point:
-            p = pairs.index((term.test, term.trial))
-            weights[:, "MCK".index(term.op), p] += term.coef[:, None] * np.ravel(term.pattern)
+        weights = _summed([("K", 0, BOTH, wf.axial_to_s)] + [
+            (term.op, pairs.index((term.test, term.trial)), term.pattern, term.coef) for term in wf.point], len(pairs))
         elements = ElementTerms(outer, weights, cells, lambda width: layout.local_index(mesh.n_elements, width))
         F = (np.column_stack([load.coef for load in wf.loads])
              @ np.stack([self._loads[load.form, load.direction] for load in wf.loads]))
@@ -108,11 +105,8 @@ class FemSystem(ArmSystem):
         # for the compiled kernels: the same terms by form, the prefix as slope_product on the
         # columns up to node c (per direction 2 c + 2 of them)
         names = tuple(dict.fromkeys(term.form for term in wf.distributed)) + ("slope_product",)
-        coef = np.zeros((nt, 3, len(names), 2, 2))
-        for term in wf.distributed:
-            f = names.index(term.form)
-            coef[:, "MCK".index(term.op), f] += term.coef[:, None, None] * np.asarray(term.pattern, float)
-        coef[:, 2, -1] = wf.axial_to_s[:, None, None] * np.asarray(BOTH, float)
+        coef = _summed([(term.op, names.index(term.form), term.pattern, term.coef) for term in wf.distributed]
+                       + [("K", len(names) - 1, BOTH, wf.axial_to_s)], len(names)).reshape(nt, 3, len(names), 2, 2)
         limit = np.full((nt, len(names)), mesh.n_dir, np.int64)
         limit[:, -1] = columns // 2 + 2
         forms = Forms(self._forms(names), coef, limit)
@@ -142,9 +136,20 @@ class FemSystem(ArmSystem):
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass for displacements X (nt, n_dof): (nt, 4)."""
-        s = self.case.motion.evaluate(t, left).s
+        s = self.kinematics(t, left).s
         cells, N, _, _ = points.at_mass(self.mesh, s)
         idx = layout.element_rows(cells)                     # the element's v DOFs
         rows = np.arange(len(s))[:, None]
         under = [np.sum(N * np.where(idx >= 0, X[rows, np.maximum(idx + d, 0)], 0.0), 1) for d in (0, 1)]
         return np.column_stack([X[:, -4], X[:, -3]] + under)
+
+
+def _summed(terms, n_slots):
+    """Each operator's terms summed by slot: ``out[t, op, slot] = sum coef[t] pattern`` over the terms
+    ``(op, slot, pattern, coef)`` (op 'M', 'C' or 'K'; pattern 2 x 2; coef (nt,)), (nt, 3, n_slots, 4),
+    as one product of the coefficients (nt, T) with the patterns placed (T, 3 n_slots 4)."""
+    placed = np.zeros((len(terms), 3, n_slots, 4))
+    for i, (op, slot, pattern, _) in enumerate(terms):
+        placed[i, "MCK".index(op), slot] = np.ravel(pattern)
+    coefs = np.column_stack([coef for *_, coef in terms])
+    return (coefs @ placed.reshape(len(terms), -1)).reshape(len(coefs), 3, n_slots, 4)

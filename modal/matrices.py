@@ -37,13 +37,15 @@ def outer(a, b):
     return a[:, :, None] * b[:, None, :]
 
 
-def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=True, axial_inertia=False):
+def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=True, axial_inertia=False,
+           at_mass=None):
     """The :class:`Blocks` for kinematics ``kin`` (arrays (nt,)).
 
     basis, integrals: a basis and its :func:`~flexarm.modal.basis.integrals`; arm: the Arm;
     formulation: a :class:`flexarm.arm.Formulation`; moving: "mass", or "load" (the mass's
     weight without its inertia, docs/theory.md 3.4); beam_weight: False drops every rho A g
-    term (3.5); axial_inertia: term A (8.2), the mass's axial inertia m s'' compresses [0, s].
+    term (3.5); axial_inertia: term A (8.2), the mass's axial inertia m s'' compresses [0, s];
+    at_mass: ``basis.evaluate(kin.s)`` if already evaluated.
     """
     col = lambda a: np.asarray(a, float)[:, None, None]          # (nt,) -> (nt, 1, 1)
     vec = lambda a: np.asarray(a, float)[:, None]                 # (nt,) -> (nt, 1)
@@ -55,7 +57,7 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
     m_g = arm.m                                   # the mass's weight (kept by a moving load)
     g_b = g if beam_weight else 0.0               # the beam's weight
 
-    f, f1, f2 = basis.evaluate(s)
+    f, f1, f2 = basis.evaluate(s) if at_mass is None else at_mass
     ff, ff1 = outer(f, f), outer(f, f1)
     Mb = rA * integrals.Phi0
     Mm = m_i * ff

@@ -33,7 +33,19 @@ class ModalSystem(ArmSystem):
     def blocks(self, kin):
         """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``."""
         return blocks(self.basis, self.integrals, self.case.arm, kin, self.formulation,
-                      self.moving, self.case.beam_weight, self.axial_inertia)
+                      self.moving, self.case.beam_weight, self.axial_inertia, self.at_mass(kin.s))
+
+    def at_mass(self, s):
+        """The basis at the mass's positions s (nt,): (phi, phi', phi'') (nt, n) each; the last
+        call's kept (the observations follow the coefficients at the same kinematics)."""
+        last = self._last_at_mass
+        if last is not None and last[0] is s:      # held here, so no other array takes its id
+            return last[1]
+        rows = self.basis.evaluate(s)
+        self._last_at_mass = (s, rows)
+        return rows
+
+    _last_at_mass = None
 
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns)."""
@@ -63,5 +75,5 @@ class ModalSystem(ArmSystem):
         """Tip v, tip w, v and w under the mass for displacements X (nt, 2n): (nt, 4)."""
         n = self.basis.n
         p, q = X[:, :n], X[:, n:]
-        f = self.basis.evaluate(self.case.motion.evaluate(t, left).s)[0]
+        f = self.at_mass(self.kinematics(t, left).s)[0]
         return np.column_stack([p @ self._tip, q @ self._tip, np.sum(f * p, 1), np.sum(f * q, 1)])

@@ -71,23 +71,39 @@ def test_fem_spinning_arm_splits_its_frequencies_by_the_spin():
     assert np.allclose(fem.frequencies(case, 0.5, 16)[:4], expected, rtol=1e-5)   # measured 5.3e-6
 
 
-@pytest.mark.parametrize("grading", [1.0, 3.0])
-def test_basis_at_the_mass_at_nodes_inside_and_at_the_tip(grading):
-    mesh = Mesh(2.0, 5, grading)
-    c = np.array([0.3, -1.1, 0.7, 0.45])                 # a cubic is reproduced exactly
+@pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (5, 3.0), (512, 5.0)])
+def test_basis_at_the_mass_at_nodes_inside_and_at_the_tip(n_elements, grading):
+    """A cubic is reproduced to round-off: eps of its size over h^k for the k-th derivative
+    (skfem's own gbasis, through a power basis in the global x, is 1e-7 off on the graded 512)."""
+    mesh = Mesh(2.0, n_elements, grading)
+    c = np.array([0.3, -1.1, 0.7, 0.45])
     u = lambda x: c[0] + c[1] * x + c[2] * x**2 + c[3] * x**3
     du = lambda x: c[1] + 2 * c[2] * x + 3 * c[3] * x**2
     ddu = lambda x: 2 * c[2] + 6 * c[3] * x
     dofs = np.zeros(mesh.n_dir)
     dofs[0::2], dofs[1::2] = u(mesh.nodes), du(mesh.nodes)
-    s = np.concatenate([mesh.nodes, [0.1234, 0.9, 1.61, 1.999999]])
+    s = np.concatenate([mesh.nodes, [0.1234, 0.9, 1.61, 1.999999], np.random.default_rng(0).uniform(0, 2, 500)])
     cells, N, N1, N2 = points.at_mass(mesh, s)
     local = dofs[mesh.basis.element_dofs[:, cells].T]
-    assert np.allclose(np.sum(N * local, 1), u(s), atol=1e-13)
-    assert np.allclose(np.sum(N1 * local, 1), du(s), atol=1e-12)
-    assert np.allclose(np.sum(N2 * local, 1), ddu(s), atol=1e-10)
-    assert cells[-5] == mesh.n_elements - 1               # the tip belongs to the last element
+    tol = 16 * np.finfo(float).eps * np.max(np.abs(u(mesh.nodes))) / np.min(np.diff(mesh.nodes)) ** np.arange(3)
+    for k, (shape, exact) in enumerate(((N, u), (N1, du), (N2, ddu))):      # measured: 1/7 to 1/30 of tol
+        assert np.max(np.abs(np.sum(shape * local, 1) - exact(s))) < tol[k]
+    assert cells[mesh.n_elements] == mesh.n_elements - 1        # the tip belongs to the last element
     assert list(cells[:mesh.n_elements]) == list(range(mesh.n_elements))   # a node: the element to its right
+
+
+def test_shape_functions_are_skfems_where_its_evaluation_is_accurate():
+    """The closed-form shapes (fem.points.shape) are skfem's ElementLineHermite: the same DOF
+    order and scaling, on 4 graded elements, where its gbasis is accurate to 1e-13."""
+    mesh = Mesh(2.0, 4, grading=2.0)
+    x = np.concatenate([mesh.nodes, np.random.default_rng(1).uniform(0, 2, 200)])
+    cells = points.elements_at(mesh, x)
+    X = mesh.basis.mapping.invF(x[None, :, None], tind=cells)
+    ref = [mesh.element.gbasis(mesh.basis.mapping, X, i, tind=cells)[0] for i in range(4)]
+    ref = (np.stack([np.asarray(f)[:, 0] for f in ref], -1), np.stack([f.grad[0, :, 0] for f in ref], -1),
+           np.stack([f.hess[0, 0, :, 0] for f in ref], -1))
+    for got, want in zip(points.shape(mesh, x, cells), ref):
+        assert np.max(np.abs(got - want)) < 1e-12 * np.max(np.abs(want))
 
 
 def test_partial_axial_integral_against_a_refined_skfem_quadrature():

@@ -181,6 +181,42 @@ def test_threshold_pivoting_on_the_fems_step_matrices(integrator, n_elements):
     assert error(x) <= error(lapack.dgbtrs(lu, 7, 7, b, lapack_piv)[0])
 
 
+@pytest.mark.parametrize("n_elements, formulation, moving, times",
+                         [(8, f, m, (0.3, 1.7, 3.1)) for f in ("paper", "consistent") for m in ("mass", "load")]
+                         + [(32, "consistent", "mass", (1.7,))])        # the heavy mass on small elements
+def test_central_difference_solves_with_the_inertia_forms_factors(n_elements, formulation, moving, times):
+    """Central difference's step matrix 2 M + h C on the FEM is the inertia form (x) a 2 x 2
+    coefficient plus the mass's element block: kernels.kron_form finds it (and refuses Newmark's,
+    whose K holds every form), and kron_solve (Woodbury, refined) solves with it at least as
+    accurately as LAPACK dgbtrf, both against an exact solve in 40-digit arithmetic, at times of
+    case 3 (the mass in different elements). Measured, 8 and 32 elements: 2.6e-15 to 1.3e-13 of
+    the solution, dgbtrf 7.2e-14 to 1.3e-12 (the band LU's threshold pivoting 3.3e-15 to 5.8e-14);
+    without the refinement, 2.6e-12 at 32 elements."""
+    system = fem_system(RunSpec(cases.get("case3"), "fem", dt=1e-3, n_elements=n_elements,
+                                formulation=formulation, moving=moving))
+    h = 0.5 * 2.0 / system.highest_frequency(1e-3)
+    t = np.array(times)
+    ops = system.operators(t, np.zeros(len(t), bool))
+    terms = ops.terms(0, len(t))
+    part, w = tuple(terms[:-1]), np.array([2.0, h, 0.0])
+    f = kernels.kron_form(part, w)
+    assert f >= 0 and kernels.kron_form(part, np.array(schemes.get("newmark").weights(1e-3))) == -1
+    WA, pivA, info = kernels.kron_factor(terms.forms, f, terms.skip)
+    kw = kernels.kron_work(part, WA.shape[0])
+    assert info == -1
+    mpmath.mp.dps = 40
+    for j in range(len(t)):
+        M, C = (dense_from_band(B[j:j + 1], 7)[0] for B in (ops.M, ops.C))
+        S = 2.0 * M + h * C
+        b = S @ np.random.default_rng(j).normal(size=len(S))
+        exact = np.array(mpmath.lu_solve(mpmath.matrix(S.tolist()), mpmath.matrix(b.tolist())).tolist(), float).ravel()
+        x = b.copy()
+        assert kernels.kron_solve(j, part, f, w, WA, pivA, kw, x)
+        lu, piv, _ = lapack.dgbtrf(lu_layout(S, 7).T.copy(), 7, 7)
+        error = lambda y: np.max(np.abs(y - exact)) / np.max(np.abs(exact))
+        assert error(x) <= error(lapack.dgbtrs(lu, 7, 7, b, piv)[0])
+
+
 def test_band_lu_reports_a_zero_pivot(rng):
     A = band_matrix(rng, 10, 2, pivoting=False)
     A[:, 4] = 0.0

@@ -2,7 +2,8 @@
 
 A kernel executes a scheme family's :meth:`~flexarm.timestep.schemes.Scheme.step` with the
 family's ``constants`` and the same elementwise update functions as the numpy step
-(:mod:`flexarm.timestep.schemes`), on the coefficients of a block of nt times as
+(:mod:`flexarm.timestep.schemes`; central difference's right-hand side is one product of M, C,
+K with the states scaled first, Eq. 27 reassociated), on the coefficients of a block of nt times as
 :class:`~flexarm.timestep.operators.Terms`: band stacks (the modal solver's paired blocks, a dense
 matrix as the band u = n - 1), or the FEM's forms, per-direction matrices with a 2 x 2
 coefficient each, and the element matrices at the mass. Each step forms what it needs from them
@@ -11,7 +12,10 @@ layout), factorizes by a banded LU with threshold partial pivoting on the symmet
 matrix (:data:`PIVOT_THRESHOLD`; dgbtf2's operations, its partial pivoting the case of unit
 weights and threshold 1) and solves as dgbtrs; a step whose matrix is the step before's, bit for
 bit (:func:`unchanged`: the mass at rest and the rates held, half the steps of the paper's cases
-1-4), keeps its factors. The state is updated in place.
+1-4), keeps its factors. Central difference's matrix 2 M + h C on the FEM is one form (the
+inertia) times a 2 x 2 coefficient plus the mass's element block (:func:`kron_form`): it is
+solved with that form's factors, computed once a block, by the Woodbury identity
+(:func:`kron_solve`). The state is updated in place.
 
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
@@ -48,8 +52,11 @@ def _inline(f):
 #: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
 #: faster); others run the same code with variable bounds.
 FIXED_BAND = 7
+#: The per-direction half-bandwidth of the forms (the FEM's Hermite elements: 4 DOFs a direction),
+#: a constant in :func:`kron_solve`'s loops where it is theirs.
+DIRECTION_BAND = 3
 
-cd_combination, cd_rhs = _jit(schemes.cd_combination), _jit(schemes.cd_rhs)
+cd_combination = _jit(schemes.cd_combination)
 newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alpha_predict)
 newmark_correct = _jit(schemes.newmark_correct)
 
@@ -407,6 +414,260 @@ def _step_solve(t, terms, weights, W, u, piv, m, g, scratch, y):
 
 
 @_jit
+def kron_form(terms, w):
+    """The form f of the step's matrix S = w . (M, C, K) at every time of a block, or -1.
+
+    Where S holds one form of the :class:`~flexarm.timestep.operators.Terms` (on all its
+    columns, no bands; the FEM's inertia in central difference's 2 M + h C) and the clamped
+    entries are the same in both directions, S = A_f (x) G(t) + the local block at the mass,
+    G (2, 2) its coefficient: :func:`kron_solve` then solves with the factors of A_f alone."""
+    bands, forms, coef, limit, local, offset, skip = terms
+    if bands.shape[0] > 0 or forms.shape[0] == 0 or skip % 2 != 0:
+        return -1
+    found = -1
+    for f in range(forms.shape[0]):
+        used = False
+        for t in range(coef.shape[0]):
+            for op in range(3):
+                for de in range(4):
+                    used = used or (w[op] != 0.0 and coef[t, op, f, de // 2, de % 2] != 0.0)
+        if used:
+            if found >= 0:
+                return -1
+            found = f
+    if found < 0:
+        return -1
+    G = np.zeros((2, 2))
+    for t in range(coef.shape[0]):
+        for de in range(4):
+            G[de // 2, de % 2] = 0.0
+            for op in range(3):
+                if w[op] != 0.0:
+                    G[de // 2, de % 2] += w[op] * coef[t, op, found, de // 2, de % 2]
+        if limit[t, found] != forms.shape[2] or G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0] == 0.0:
+            return -1
+    return found
+
+
+@_jit
+def kron_factor(forms, f, skip):
+    """Form f's per-direction matrix without its first skip / 2 (clamped) entries, factorized by
+    :func:`band_lu` (its threshold pivoting) in its layout: (W (nd, 3p + 1), pivots, -1 or the
+    first zero pivot), nd = n_dir - skip / 2."""
+    p, c = forms.shape[1] // 2, skip // 2
+    nd = forms.shape[2] - c
+    W, piv, g = np.zeros((nd, 3 * p + 1)), np.empty(nd, np.int64), np.empty(nd)
+    for J in range(nd):                 # A[J + k - p, J] = forms[f, k, J + c], rows inside
+        for k in range(2 * p + 1):
+            if 0 <= J + k - p < nd:
+                W[J, p + k] = forms[f, k, J + c]
+    pivot_weights(W, 2 * p, g)
+    return W, piv, band_lu(W, p, p, piv, np.empty(p), g, PIVOT_THRESHOLD)
+
+
+@_jit
+def kron_work(terms, nd):
+    """The work arrays of :func:`kron_solve` for a block's terms, nd = A's order: G, G^-1 (2, 2),
+    the two directions (2, nd), A^-1's columns (q, nd), the first's entry (1,), B, U^T Z and
+    I + B U^T Z (m, m), the latter's pivots (m,), and vectors (m,), (q, 2), (2, n)."""
+    m, n = terms[4].shape[2], 2 * nd
+    q = (m + 3) // 2
+    return (np.empty((2, 2)), np.empty((2, 2)), np.empty((2, nd)), np.empty((q, nd)), np.full(1, -1),
+            np.empty((m, m)), np.empty((m, m)), np.empty((m, m)), np.empty(m, np.int64), np.empty(m),
+            np.empty((q, 2)), np.empty((2, n)))
+
+
+@_jit
+def kron_solve(t, terms, f, w, WA, pivA, kw, y):
+    """y (n,) <- S^-1 y for S = A (x) G(t) + B, A of :func:`kron_factor` (WA, pivA), G of
+    :func:`kron_form`'s form f, B = w . local[t] at rows and columns offset[t] + (0..m-1), by the
+    Woodbury identity and one step of iterative refinement. With S0 = A (x) G, S0^-1 = A^-1 (x)
+    G^-1, and U the unit columns of B's unknowns, x = y0 - Z (I + B U^T Z)^-1 B U^T y0, y0 =
+    S0^-1 y, Z = S0^-1 U. Where the mass's block outweighs its element's own inertia (fine
+    meshes) x is a small difference of large terms and loses digits; x += S^-1 (y - S x) restores
+    them: the solve is then as accurate as the band LU's (tests/test_kernels.py). A^-1's columns
+    of the element's entries are kept in ``kw`` (:func:`kron_work`) while the mass stays in it.
+    Unknown i is direction i % 2's entry i // 2 (the clamped ones removed). Returns False where
+    I + B U^T Z is singular."""
+    bands, forms, coef, limit, local, offset, skip = terms
+    G, Gi, Y, columns, first, B, P, cap, cpiv, rhs, Cw, vectors = kw
+    n, nd, p = y.shape[0], WA.shape[0], forms.shape[1] // 2
+    for d in range(2):
+        for e in range(2):
+            G[d, e] = 0.0
+            for op in range(3):
+                if w[op] != 0.0:
+                    G[d, e] += w[op] * coef[t, op, f, d, e]
+    det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+    Gi[0, 0], Gi[0, 1], Gi[1, 0], Gi[1, 1] = G[1, 1] / det, -G[0, 1] / det, -G[1, 0] / det, G[0, 0] / det
+    m, o = local.shape[2], offset[t]
+    lo = max(0, o)
+    k, J0 = min(n, o + m) - lo, lo >> 1         # B's unknowns inside the matrix
+    if k > 0:
+        if first[0] != J0:                      # A^-1's columns of the element's entries
+            first[0] = J0
+            for q in range(columns.shape[0]):
+                col = columns[q]
+                for J in range(nd):
+                    col[J] = 0.0
+                if J0 + q < nd:
+                    col[J0 + q] = 1.0
+                    band_solve(WA, p, p, pivA, col)
+        for r in range(k):
+            for q in range(k):
+                B[r, q] = 0.0
+                for op in range(3):
+                    if w[op] != 0.0:
+                        B[r, q] += w[op] * local[t, op, lo - o + r, lo - o + q]
+        for c in range(k):                      # U^T Z: [c, q] = G^-1[d_c, d_q] A^-1[J_c, J_q]
+            i = lo + c
+            for q in range(k):
+                j = lo + q
+                P[c, q] = Gi[i & 1, j & 1] * columns[(j >> 1) - J0, i >> 1]
+        for r in range(k):                      # I + B U^T Z
+            for q in range(k):
+                acc = 1.0 if r == q else 0.0
+                for c in range(k):
+                    acc += B[r, c] * P[c, q]
+                cap[r, q] = acc
+        if not _dense_lu(cap, cpiv, k):
+            return False
+    b, res = vectors[0], vectors[1]
+    for i in range(n):
+        b[i] = y[i]
+    _kron_update(WA, pivA, p, Gi, columns, J0, B, cap, cpiv, rhs, Cw, Y, lo, k, y)
+    for J in range(nd):                         # res = b - S x: (A (x) G) x by A's diagonals, then B
+        for d in range(2):
+            Y[d, J] = G[d, 0] * y[2 * J] + G[d, 1] * y[2 * J + 1]
+    for i in range(n):
+        res[i] = b[i]
+    if p == DIRECTION_BAND:
+        _forms_product_pair(forms[f], DIRECTION_BAND, skip // 2, Y, res)
+    else:
+        _forms_product_pair(forms[f], p, skip // 2, Y, res)
+    for r in range(k):
+        acc = 0.0
+        for q in range(k):
+            acc += B[r, q] * y[lo + q]
+        res[lo + r] -= acc
+    _kron_update(WA, pivA, p, Gi, columns, J0, B, cap, cpiv, rhs, Cw, Y, lo, k, res)
+    for i in range(n):
+        y[i] += res[i]
+    return True
+
+
+@_jit
+def _kron_update(WA, pivA, p, Gi, columns, J0, B, cap, cpiv, rhs, Cw, Y, lo, k, y):
+    """y <- S^-1 y by the Woodbury identity, with the factors of :func:`kron_solve`."""
+    nd = WA.shape[0]
+    for J in range(nd):                         # y0 = (A^-1 (x) G^-1) y
+        Y[0, J], Y[1, J] = y[2 * J], y[2 * J + 1]
+    if p == DIRECTION_BAND:                     # the FEM's: a constant in the loops
+        _band_solve_pair(WA, DIRECTION_BAND, pivA, Y)
+    else:
+        _band_solve_pair(WA, p, pivA, Y)
+    for J in range(nd):
+        y[2 * J] = Gi[0, 0] * Y[0, J] + Gi[0, 1] * Y[1, J]
+        y[2 * J + 1] = Gi[1, 0] * Y[0, J] + Gi[1, 1] * Y[1, J]
+    if k <= 0:
+        return
+    for r in range(k):                          # w = (I + B U^T Z)^-1 B U^T y0
+        acc = 0.0
+        for q in range(k):
+            acc += B[r, q] * y[lo + q]
+        rhs[r] = acc
+    _dense_lu_solve(cap, cpiv, k, rhs)
+    for q in range(Cw.shape[0]):                # y -= Z w = sum_q (A^-1 e_Jq) (x) (G^-1 e_dq) w_q
+        Cw[q, 0], Cw[q, 1] = 0.0, 0.0
+    for q in range(k):
+        j = lo + q
+        Cw[(j >> 1) - J0, 0] += Gi[0, j & 1] * rhs[q]
+        Cw[(j >> 1) - J0, 1] += Gi[1, j & 1] * rhs[q]
+    for q in range(Cw.shape[0]):
+        col, c0, c1 = columns[q], Cw[q, 0], Cw[q, 1]
+        for J in range(nd):
+            y[2 * J] -= col[J] * c0
+            y[2 * J + 1] -= col[J] * c1
+
+
+@_inline
+def _forms_product_pair(A, p, c, Y, res):
+    """res[2 J + d] -= (A Y_d)[J] for a form's diagonals A (2p + 1, n_dir) (``A[k, K] = A[K + k - p, K]``)
+    without its first c entries, and Y (2, n_dir - c)."""
+    nd = Y.shape[1]
+    for J in range(nd):                         # A[J, K], K = J - k + p
+        a0, a1 = 0.0, 0.0
+        for k in range(max(0, J + p - nd + 1), min(2 * p + 1, J + p + 1)):
+            K = J - k + p
+            a = A[k, K + c]
+            a0 += a * Y[0, K]
+            a1 += a * Y[1, K]
+        res[2 * J] -= a0
+        res[2 * J + 1] -= a1
+
+
+@_inline
+def _band_solve_pair(W, p, piv, Y):
+    """:func:`band_solve` (kl = ku = p) of the two right-hand sides Y (2, nd) at once, in place."""
+    n, kv = W.shape[0], 2 * p
+    for j in range(n - 1):
+        q = piv[j]
+        if q != j:
+            for r in range(2):
+                Y[r, j], Y[r, q] = Y[r, q], Y[r, j]
+        a, b = Y[0, j], Y[1, j]
+        for i in range(1, min(p, n - 1 - j) + 1):
+            l = W[j, kv + i]
+            Y[0, j + i] -= l * a
+            Y[1, j + i] -= l * b
+    for j in range(n - 1, -1, -1):
+        inv = 1.0 / W[j, kv]
+        Y[0, j] *= inv
+        Y[1, j] *= inv
+        a, b = Y[0, j], Y[1, j]
+        for i in range(max(0, j - kv), j):
+            u = W[j, kv + i - j]
+            Y[0, i] -= a * u
+            Y[1, i] -= b * u
+
+
+@_jit
+def _dense_lu(A, piv, k):
+    """Factorize A[:k, :k] in place (Gaussian elimination with partial pivoting, the row swapped
+    with j in piv[j]); False if it is singular."""
+    for j in range(k):
+        p = j
+        for i in range(j + 1, k):
+            if abs(A[i, j]) > abs(A[p, j]):
+                p = i
+        piv[j] = p
+        if A[p, j] == 0.0:
+            return False
+        if p != j:
+            for c in range(k):
+                A[j, c], A[p, c] = A[p, c], A[j, c]
+        for i in range(j + 1, k):
+            A[i, j] /= A[j, j]
+            for c in range(j + 1, k):
+                A[i, c] -= A[i, j] * A[j, c]
+    return True
+
+
+@_jit
+def _dense_lu_solve(A, piv, k, b):
+    """b[:k] <- A^-1 b with the factors of :func:`_dense_lu`."""
+    for j in range(k):                          # the swaps (whole rows were swapped), then L
+        b[j], b[piv[j]] = b[piv[j]], b[j]
+    for j in range(k):
+        for i in range(j + 1, k):
+            b[i] -= A[i, j] * b[j]
+    for j in range(k - 1, -1, -1):
+        for c in range(j + 1, k):
+            b[j] -= A[j, c] * b[c]
+        b[j] /= A[j, j]
+
+
+@_jit
 def central_difference(bands, forms, coef, limit, local, offset, skip, F, k, x, x_prev, X):
     """Central difference (:class:`~flexarm.timestep.schemes.CentralDifference`) over the nt
     times of a block's :class:`~flexarm.timestep.operators.Terms` (its fields in order, F
@@ -439,18 +700,24 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
     h = k[0]
     scratch = work(terms, n)
     W, piv, m, d = np.empty((n, 3 * u + 1)), np.empty(n, np.int64), np.empty(u), np.empty(n)
-    xs, Mz, Cx, Kx, weights = np.empty((3, n)), np.empty(n), np.empty(n), np.empty(n), np.array([2.0, h, 0.0])
+    xs, weights, c = np.empty((3, n)), np.array([2.0, h, 0.0]), -2.0 * h * h
     y = np.empty(n)
+    f = kron_form(terms, weights)               # S = A_f (x) G + the mass's block: A_f's factors alone
+    WA, pivA, info = np.zeros((0, 1)), np.zeros(0, np.int64), -1
+    if f >= 0:
+        WA, pivA, info = kron_factor(terms[1], f, terms[6])
+    if info >= 0:
+        f = -1
+    kw = kron_work(terms, WA.shape[0])
     for t in range(nt):
-        for i in range(n):
-            xs[0, i], xs[1, i], xs[2, i] = cd_combination(x[i], x_prev[i]), x_prev[i], x[i]
-            Mz[i], Cx[i], Kx[i] = 0.0, 0.0, 0.0
-        apply(t, terms, xs, Mz, 0, 0, scratch)
-        apply(t, terms, xs, Cx, 1, 1, scratch)
-        apply(t, terms, xs, Kx, 2, 2, scratch)
-        for i in range(n):
-            y[i] = cd_rhs(Mz[i], Cx[i], Kx[i], F[t, i], h)
-        if not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, y):
+        for i in range(n):      # Eq. 27's right-hand side, M (4 x_n - 2 x_n-1) + C h x_n-1 - 2 h^2 (K x_n + F), in one pass
+            xs[0, i], xs[1, i], xs[2, i] = cd_combination(x[i], x_prev[i]), h * x_prev[i], c * x[i]
+            y[i] = c * F[t, i]
+        apply(t, terms, xs, y, 0, 2, scratch)
+        if f >= 0:
+            if not kron_solve(t, terms, f, weights, WA, pivA, kw, y):
+                return -(1 + t)
+        elif not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, y):
             return -(1 + t)
         for i in range(n):
             x_prev[i] = x[i]
