@@ -28,9 +28,10 @@ from test_integrators import LinearSystem
 #: a reordered sum: how far today's two kernels (transition and direct) differ on the same runs,
 #: and for the FEM also how far today's kernel moves when its weak form's terms are summed in
 #: the reverse order (the compiled kernel forms M, C, K from the forms in its own order, and
-#: pivots less, :data:`~flexarm.timestep.kernels.PIVOT_THRESHOLD`). Measured, compiled / today's
-#: round-off: fem central difference 3.2e-12 / 1.2e-11, Newmark 1.6e-12 / 2.4e-12,
-#: generalized-alpha 1.3e-12 / 2.6e-12; modal 2.7e-14 / 2.1e-14, 3.2e-15 / 3.2e-15, 4.3e-15 /
+#: pivots less, :data:`~flexarm.timestep.kernels.PIVOT_THRESHOLD`; central difference solves by the
+#: inertia form's factors, :func:`~flexarm.timestep.kernels.kron_solve`). Measured, compiled /
+#: today's round-off: fem central difference 2.7e-12 / 1.2e-11, Newmark 1.5e-12 / 2.4e-12,
+#: generalized-alpha 1.5e-12 / 2.6e-12; modal 2.6e-14 / 2.1e-14, 3.2e-15 / 3.2e-15, 4.3e-15 /
 #: 4.3e-15. (The FEM's Hermite mass matrix is ill-conditioned, so any reordering of its sums
 #: moves the run by ~1e-12.)
 AGREEMENT, REORDERED = 1e-12, 2.0
