@@ -94,7 +94,8 @@ def test_basis_at_the_mass_at_nodes_inside_and_at_the_tip(n_elements, grading):
 
 def test_shape_functions_are_skfems_where_its_evaluation_is_accurate():
     """The closed-form shapes (fem.points.shape) are skfem's ElementLineHermite: the same DOF
-    order and scaling, on 4 graded elements, where its gbasis is accurate to 1e-13."""
+    order and scaling, on 4 graded elements, where its gbasis is accurate (they differ by at most
+    2.8e-14 of the functions' size, measured; the bound is about twice that)."""
     mesh = Mesh(2.0, 4, grading=2.0)
     x = np.concatenate([mesh.nodes, np.random.default_rng(1).uniform(0, 2, 200)])
     cells = points.elements_at(mesh, x)
@@ -103,7 +104,7 @@ def test_shape_functions_are_skfems_where_its_evaluation_is_accurate():
     ref = (np.stack([np.asarray(f)[:, 0] for f in ref], -1), np.stack([f.grad[0, :, 0] for f in ref], -1),
            np.stack([f.hess[0, 0, :, 0] for f in ref], -1))
     for got, want in zip(points.shape(mesh, x, cells), ref):
-        assert np.max(np.abs(got - want)) < 1e-12 * np.max(np.abs(want))
+        assert np.max(np.abs(got - want)) < 6e-14 * np.max(np.abs(want))
 
 
 def test_partial_axial_integral_against_a_refined_skfem_quadrature():

@@ -437,16 +437,23 @@ def kron_form(terms, w):
             found = f
     if found < 0:
         return -1
-    G = np.zeros((2, 2))
+    G = np.empty((2, 2))
     for t in range(coef.shape[0]):
-        for de in range(4):
-            G[de // 2, de % 2] = 0.0
-            for op in range(3):
-                if w[op] != 0.0:
-                    G[de // 2, de % 2] += w[op] * coef[t, op, found, de // 2, de % 2]
-        if limit[t, found] != forms.shape[2] or G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0] == 0.0:
+        if limit[t, found] != forms.shape[2] or _kron_coefficient(coef, t, found, w, G) == 0.0:
             return -1
     return found
+
+
+@_jit
+def _kron_coefficient(coef, t, f, w, G):
+    """G (2, 2) <- sum_op w[op] coef[t, op, f]; returns its determinant."""
+    for d in range(2):
+        for e in range(2):
+            G[d, e] = 0.0
+            for op in range(3):
+                if w[op] != 0.0:
+                    G[d, e] += w[op] * coef[t, op, f, d, e]
+    return G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
 
 
 @_jit
@@ -469,12 +476,12 @@ def kron_factor(forms, f, skip):
 def kron_work(terms, nd):
     """The work arrays of :func:`kron_solve` for a block's terms, nd = A's order: G, G^-1 (2, 2),
     the two directions (2, nd), A^-1's columns (q, nd), the first's entry (1,), B, U^T Z and
-    I + B U^T Z (m, m), the latter's pivots (m,), and vectors (m,), (q, 2), (2, n)."""
+    I + B U^T Z (m, m), the latter's pivots (m,), and vectors (m,), (q, 2), (n,)."""
     m, n = terms[4].shape[2], 2 * nd
     q = (m + 3) // 2
     return (np.empty((2, 2)), np.empty((2, 2)), np.empty((2, nd)), np.empty((q, nd)), np.full(1, -1),
             np.empty((m, m)), np.empty((m, m)), np.empty((m, m)), np.empty(m, np.int64), np.empty(m),
-            np.empty((q, 2)), np.empty((2, n)))
+            np.empty((q, 2)), np.empty(n))
 
 
 @_jit
@@ -490,15 +497,9 @@ def kron_solve(t, terms, f, w, WA, pivA, kw, y):
     Unknown i is direction i % 2's entry i // 2 (the clamped ones removed). Returns False where
     I + B U^T Z is singular."""
     bands, forms, coef, limit, local, offset, skip = terms
-    G, Gi, Y, columns, first, B, P, cap, cpiv, rhs, Cw, vectors = kw
+    G, Gi, Y, columns, first, B, P, cap, cpiv, rhs, Cw, res = kw
     n, nd, p = y.shape[0], WA.shape[0], forms.shape[1] // 2
-    for d in range(2):
-        for e in range(2):
-            G[d, e] = 0.0
-            for op in range(3):
-                if w[op] != 0.0:
-                    G[d, e] += w[op] * coef[t, op, f, d, e]
-    det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+    det = _kron_coefficient(coef, t, f, w, G)
     Gi[0, 0], Gi[0, 1], Gi[1, 0], Gi[1, 1] = G[1, 1] / det, -G[0, 1] / det, -G[1, 0] / det, G[0, 0] / det
     m, o = local.shape[2], offset[t]
     lo = max(0, o)
@@ -532,15 +533,12 @@ def kron_solve(t, terms, f, w, WA, pivA, kw, y):
                 cap[r, q] = acc
         if not _dense_lu(cap, cpiv, k):
             return False
-    b, res = vectors[0], vectors[1]
     for i in range(n):
-        b[i] = y[i]
+        res[i] = y[i]
     _kron_update(WA, pivA, p, Gi, columns, J0, B, cap, cpiv, rhs, Cw, Y, lo, k, y)
-    for J in range(nd):                         # res = b - S x: (A (x) G) x by A's diagonals, then B
+    for J in range(nd):                         # res = y - S x: (A (x) G) x by A's diagonals, then B
         for d in range(2):
             Y[d, J] = G[d, 0] * y[2 * J] + G[d, 1] * y[2 * J + 1]
-    for i in range(n):
-        res[i] = b[i]
     if p == DIRECTION_BAND:
         _forms_product_pair(forms[f], DIRECTION_BAND, skip // 2, Y, res)
     else:
