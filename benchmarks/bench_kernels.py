@@ -12,7 +12,9 @@ same grid (numpy, chunk by chunk as the driver does: the part no kernel removes)
 compiled kernel the time spent in its compiled loop itself. The two kernels run in turn; the ratio is the median of the pairs'.
 
 "today", "compiled" and "ratio" time the stepping (:func:`flexarm.timestep.driver.integrate`,
-coefficients and observations included). "fixed" is what a whole run (:func:`flexarm.arm.run.run`)
+coefficients and observations included). Today's modal run evaluates its coefficients in numpy
+(:func:`flexarm.modal.matrices.blocks`), the compiled one compiled (:mod:`flexarm.modal.compiled`);
+"loops" is the ratio with the compiled coefficients in both, the time loops' share alone. "fixed" is what a whole run (:func:`flexarm.arm.run.run`)
 adds to it, once per run whatever its length: central difference's stability check, 36
 eigenproblems, is 0.04 s at 32 elements and 0.4 s at 128, where a 10 000-step window takes 0.2 s
 and 0.8 s but a whole case 1e7 steps or more. "run" is the ratio of whole runs of this window.
@@ -22,6 +24,7 @@ import argparse
 import statistics
 import time
 import warnings
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -68,6 +71,19 @@ def spec_of(solver, size, integrator, steps):
     case = replace(case, t_end=steps * dt)
     spec = replace(spec, case=case, dt=dt)
     return spec, (modal_system if solver == "modal" else fem_system)(spec)
+
+
+@contextmanager
+def numpy_coefficients(system):
+    """The modal system's coefficients evaluated in numpy, as before they were compiled."""
+    if not hasattr(system, "_compiled"):
+        yield
+        return
+    system._compiled = lambda: None
+    try:
+        yield
+    finally:
+        del system._compiled
 
 
 def coefficient_time(system, spec, repeat):
@@ -119,7 +135,7 @@ def main():
     print(f"case3; {args.steps} steps ({args.steps // 5} at 40 modes and 512 elements); medians of {args.repeat}; "
           f"BLAS threads {blas} (the compiled kernel's run uses 1; OPENBLAS_NUM_THREADS=1 gives both 1)")
     print(f"{'solver':6s} {'integrator':19s} {'size':>5s} {'steps':>6s} {'today':>9s} {'compiled':>9s} {'ratio':>7s}"
-          f" {'run':>7s} {'fixed':>8s} {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
+          f" {'loops':>7s} {'run':>7s} {'fixed':>8s} {'coeffs':>8s} {'loop':>8s} {'today/step':>11s} {'compiled/step':>14s}")
     for solver in args.solver:
         for integrator in args.integrator:
             for size in args.sizes or SIZES[solver]:
@@ -129,13 +145,18 @@ def main():
                 go = lambda kernel: driver.integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, system.observe,
                                                      kernel)
                 go("compiled")                                      # warm up (and compile)
-                old, new, ratio = paired_medians(lambda: go(OLD[solver]), lambda: go("compiled"), args.repeat)
+                def today():
+                    with numpy_coefficients(system):
+                        go(OLD[solver])
+                old, new, ratio = paired_medians(today, lambda: go("compiled"), args.repeat)
+                loops = paired_medians(lambda: go(OLD[solver]), lambda: go("compiled"), args.repeat)[2] \
+                    if solver == "modal" else ratio
                 fixed = median_time(lambda: run(spec, system), args.repeat) - new
                 with LoopTimer() as loop:
                     go("compiled")
                 coeffs = coefficient_time(system, spec, args.repeat)
                 n = driver.count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
-                print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {ratio:6.1f}x"
+                print(f"{solver:6s} {integrator:19s} {size:5d} {n:6.0f} {old:8.3f}s {new:8.3f}s {ratio:6.1f}x {loops:6.1f}x"
                       f" {(old + fixed) / (new + fixed):6.1f}x {fixed:7.3f}s {coeffs:7.3f}s {loop.total:7.3f}s"
                       f" {1e6 * old / n:9.1f}us {1e6 * new / n:12.1f}us", flush=True)
 

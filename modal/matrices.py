@@ -101,6 +101,7 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
     return Blocks(full(M), full(Cv), full(Kp), full(Kq), full(C1), full(K1), full(K2), Fp, Fq)
 
 
-def paired_ops(b):
-    """The blocks as the integrators' ops (x = [p; q]), in the paper's block form."""
-    return PairedOps(b.M, b.Cv, b.C1, b.Kp, b.K1, b.K2, b.Kq, b.Fp, b.Fq)
+def paired_ops(b, pool=None):
+    """The blocks as the integrators' ops (x = [p; q]), in the paper's block form (``pool``:
+    where the blocks came from, :class:`~flexarm.timestep.operators.PairedOps`)."""
+    return PairedOps(b.M, b.Cv, b.C1, b.Kp, b.K1, b.K2, b.Kq, b.Fp, b.Fq, pool)

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..arm.spec import resolution
 from ..arm.system import ArmSystem
+from ..timestep.pool import Pool
 from . import higher_order
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
@@ -27,13 +28,18 @@ class ModalSystem(ArmSystem):
         self.basis = basis
         self.integrals = integrals(self.basis)
         self.n_dof = 2 * self.basis.n
+        self._pool = Pool(keep=12)      # the compiled blocks' memory: a batch's seven and Gs, (nt, n, n)
         self.resolution = f"{self.basis.n} modes"
         self._tip = self.basis.evaluate([case.arm.L])[0][0]
 
-    def blocks(self, kin):
-        """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``."""
-        return blocks(self.basis, self.integrals, self.case.arm, kin, self.formulation,
-                      self.moving, self.case.beam_weight, self.axial_inertia, self.at_mass(kin.s))
+    def blocks(self, kin, pool=None):
+        """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``:
+        compiled on cantilever modes (:func:`flexarm.modal.compiled.blocks`, the blocks taken
+        from ``pool`` if given), else :func:`flexarm.modal.matrices.blocks`."""
+        fast = self._compiled()
+        args = (self.basis, self.integrals, self.case.arm, kin, self.formulation, self.moving, self.case.beam_weight,
+                self.axial_inertia, self.at_mass(kin.s))
+        return fast.blocks(*args, pool) if fast else blocks(*args)
 
     def at_mass(self, s):
         """The basis at the mass's positions s (nt,): (phi, phi', phi'') (nt, n) each; the last
@@ -41,15 +47,25 @@ class ModalSystem(ArmSystem):
         last = self._last_at_mass
         if last is not None and last[0] is s:      # held here, so no other array takes its id
             return last[1]
-        rows = self.basis.evaluate(s)
+        fast = self._compiled()
+        rows = fast.rows(self.basis, s) if fast else self.basis.evaluate(s)
         self._last_at_mass = (s, rows)
         return rows
 
     _last_at_mass = None
 
+    def _compiled(self):
+        """:mod:`flexarm.modal.compiled` (numba, imported on first use) for cantilever modes, else None."""
+        if type(self.basis) is not CantileverModes:
+            return None
+        from . import compiled
+        return compiled
+
     def coefficients(self, kin):
-        """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns)."""
-        return paired_ops(self.blocks(kin))
+        """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns);
+        compiled, in memory reused from batch to batch (the ops's ``release`` hands it back)."""
+        pool = self._pool if self._compiled() else None
+        return paired_ops(self.blocks(kin, pool), pool)
 
     @cached_property
     def tables(self):

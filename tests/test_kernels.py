@@ -13,6 +13,7 @@ from scipy.linalg import lapack, solve_banded
 from flexarm import fem, modal
 from flexarm.fem import FemSystem
 from flexarm.fem.solver import system as fem_system
+from flexarm.modal import ModalSystem
 from flexarm.arm import RunSpec, cases
 from flexarm.arm.errors import ModelWarning
 from flexarm.timestep import NonFiniteError, ParameterError, driver, kernels, schemes
@@ -22,7 +23,8 @@ from flexarm.timestep.operators import PairedOps
 
 from test_integrators import LinearSystem
 
-#: Compiled vs today's kernel (modal: transition, fem: direct), max |difference| of the four
+#: Compiled vs today's kernel (modal: transition, with the coefficients in numpy as before they
+#: were compiled, flexarm.modal.compiled; fem: direct), max |difference| of the four
 #: observations over the tip's peak, on every registered case, both formulations, 2 modes / 4
 #: elements (band storage): it must be under the issue's 1e-12, or under twice the round-off of
 #: a reordered sum: how far today's two kernels (transition and direct) differ on the same runs,
@@ -76,7 +78,10 @@ def test_compiled_kernel_agrees_with_todays_on_every_case(solver, integrator, mo
             case = short(name, t_end)
             for formulation in ("paper", "consistent"):
                 run = dict(dt=dt, formulation=formulation, integrator=integrator, **resolution)
-                a, b, c = (solve(case, kernel=kernel, **run) for kernel in ("compiled", old, other))
+                a = solve(case, kernel="compiled", **run)
+                with monkeypatch.context() as m:         # today's: the modal coefficients in numpy too
+                    m.setattr(ModalSystem, "_compiled", lambda self: None)
+                    b, c = (solve(case, kernel=kernel, **run) for kernel in (old, other))
                 assert np.array_equal(a.t, b.t)
                 scale = np.max(np.hypot(b.tip_v, b.tip_w))
                 worst = max(worst, np.max(np.abs(observations(a) - observations(b))) / scale)
@@ -229,10 +234,23 @@ def test_band_stacks_of_dense_and_paired_matrices(rng):
     assert np.array_equal(dense_from_band(band_from_dense(A), 5), A)
     assert band_from_dense(A).shape == (3, 6, 11)
     ops = PairedOps(*rng.normal(size=(7, 4, 3, 3)), *rng.normal(size=(2, 4, 3)))
-    terms = ops.terms(1, 3)
-    for band, dense in zip(np.moveaxis(terms.bands, 1, 0), ops[1:3].dense()):
-        assert np.array_equal(dense_from_band(band, 5), dense)
-    assert np.array_equal(terms.F, ops.F[1:3])
+    for a, b in [(1, 3), (0, 4), (2, 3)]:          # one buffer, reused from call to call
+        terms = ops.terms(a, b)
+        for band, dense in zip(np.moveaxis(terms.bands, 1, 0), ops[a:b].dense()):
+            assert np.array_equal(dense_from_band(band, 5), dense)
+        assert np.array_equal(terms.F, ops.F[a:b])
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "transition"])
+def test_an_observation_of_the_displacements_themselves_outlives_their_chunk(kernel):
+    """The compiled kernels' displacements reuse one buffer from chunk to chunk; an observation
+    that is that buffer (or a view of it) is copied before the next chunk overwrites it."""
+    system = modal.ModalSystem(cases.get("case3"), 3)
+    run = lambda observe: integrate(system, 1.0, 1e-4, *system.initial_state(), schemes.newmark(), observe, kernel)
+    t, X = run(lambda t, left, X: X)                        # 10 000 steps: 3 chunks
+    _, copied = run(lambda t, left, X: X.copy())
+    _, tip = run(lambda t, left, X: X[:, :3])
+    assert len(t) > 2 * 4096 and np.array_equal(X, copied) and np.array_equal(X[:, :3], tip)
 
 
 #: The compiled forming against today's matrices, over their largest entry: measured 6.0e-16

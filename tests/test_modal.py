@@ -120,6 +120,44 @@ def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, 
     assert np.max(np.abs(mass.Cv - load.Cv)) > 0 and np.max(np.abs(mass.M - load.M)) > 0
 
 
+# The compiled blocks (flexarm.modal.compiled: what ModalSystem evaluates on cantilever modes)
+# against the numpy reference, flexarm.modal.matrices.blocks, for every switch. Measured: the
+# rows at s and every block but Kp, Kq equal bit for bit; Kp, Kq 6.6e-20 of their largest entry
+# (the compiled partial Gram matrix takes each interval's own Gauss order: 1e-16 to 8.4e-16 of
+# the whole arm's, 1 to 40 modes). Bound: 4 eps, the round-off of a reordered sum, as numpy's
+# exp, sin, cos may differ from the compiled ones by an ulp on another machine.
+COMPILED_BLOCKS_RTOL = 4 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("n_modes", [1, 5, 40])
+def test_the_compiled_blocks_are_the_reference_blocks(rng, n_modes):
+    import itertools
+    from flexarm.modal import compiled
+    from flexarm.modal.basis import partial_gram
+    system = ModalSystem(cases.get("case3"), n_modes)
+    basis, L = system.basis, system.basis.L
+    s = np.r_[0.7, 0.0, 1e-4, rng.uniform(0, L, 12), L, 0.7, 0.0, 0.3 + 2.5e-4, 0.3]    # unsorted, repeated
+    kin = random_kinematics(rng, s)
+    for bits in itertools.product([False, True], repeat=5):
+        for moving, beam_weight, axial in itertools.product(["mass", "load"], [True, False], [False, True]):
+            args = (basis, system.integrals, PAPER_ARM, kin, Formulation(*bits), moving, beam_weight, axial)
+            ref, new = blocks(*args), compiled.blocks(*args)
+            for name in ref.__dataclass_fields__:
+                A, B = getattr(ref, name), getattr(new, name)
+                scale = np.max(np.abs(A), axis=tuple(range(1, A.ndim)), keepdims=True)
+                assert np.all(np.abs(B - A) <= COMPILED_BLOCKS_RTOL * scale), (bits, moving, beam_weight, axial, name)
+    for x, y in zip(compiled.rows(basis, s), basis.evaluate(s)):
+        assert np.all(np.abs(x - y) <= COMPILED_BLOCKS_RTOL * np.max(np.abs(y), axis=1, keepdims=True))
+    G = np.empty((len(s), n_modes, n_modes))
+    compiled.partial_gram(*compiled._modes_of(basis), s, np.argsort(s), *compiled._rules(basis), G)
+    whole = np.max(np.abs(partial_gram(basis, [L])[0]))
+    assert np.max(np.abs(G - partial_gram(basis, s))) <= 2e-15 * whole     # measured up to 8.4e-16
+    assert np.all(G[s == 0.0] == 0.0)
+    # and ModalSystem takes it: its blocks are the compiled ones
+    assert np.array_equal(system.blocks(kin).Kp, compiled.blocks(basis, system.integrals, system.case.arm, kin,
+                                                                  system.formulation).Kp)
+
+
 def test_moving_load_and_moving_mass_responses_differ():
     mass = modal.solve("case5", n_modes=5, dt=1e-3, integrator="newmark")
     load = modal.solve("case5", n_modes=5, dt=1e-3, integrator="newmark", moving="load")

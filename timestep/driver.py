@@ -160,7 +160,9 @@ def integrate(system, t_end, dt, x0, v0, scheme, observe, kernel="auto", progres
     scheme : Scheme
     observe : callable
         ``observe(t, left, X) -> (nt, k)``: what to keep of the displacements X (nt, n_dof)
-        at times t (nt,); ``left`` (nt,) flags the one-sided limits at segment ends.
+        at times t (nt,); ``left`` (nt,) flags the one-sided limits at segment ends. X's memory
+        serves the next chunk: an observation that shares it (X itself, say) is copied, but
+        ``observe`` must not keep views of X.
     kernel : {'auto', 'compiled', 'transition', 'direct'}
         'auto': 'compiled', or the numpy kernel chosen by size when the environment variable
         :data:`KERNEL_VARIABLE` is "numpy".
@@ -261,18 +263,20 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         chunk = int(np.clip(4_000_000 // (d + 1) ** 2, 64, 8192))
     else:                                   # about CHUNK_BYTES of coefficients at a time
         chunk = int(np.clip(CHUNK_BYTES // system.step_bytes, 16, 4096))
+    displacements = np.empty((min(chunk, n_steps), n))     # a chunk's, the compiled kernels': reused
     for i0 in range(0, n_steps, chunk):
         i1 = min(i0 + chunk, n_steps)
         k = np.arange(i0, i1) + scheme.offset
         ops = system.operators(t[k], left[k])
+        X = displacements[:i1 - i0]
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled" and system.lagged:
                 state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], system.extra(t[k], left[k]),
-                                                system.fixed_point, system.extra_stiffness(t[k], left[k]))
+                                                system.fixed_point, system.extra_stiffness(t[k], left[k]), X)
             elif kernel == "compiled":
-                state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1])
+                state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1], X)
             elif system.lagged:
                 force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
                 state, X = _run_direct(scheme, ops, h, state, step=lambda o, h, state, i: lagged_step(
@@ -285,10 +289,11 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
             raise NonFiniteError(t[i0 + 1 + bad], "the displacements overflowed; the time step may "
                                  "be unstable for this integrator, or the system diverges")
         if kept is None:
-            out.append(observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X))
+            seen = observe(t[i0 + 1:i1 + 1], left[i0 + 1:i1 + 1], X)
         else:
             keep = kept[i0:i1]
-            out.append(observe(t[i0 + 1:i1 + 1][keep], left[i0 + 1:i1 + 1][keep], X[keep]))
+            seen = observe(t[i0 + 1:i1 + 1][keep], left[i0 + 1:i1 + 1][keep], X[keep])
+        out.append(np.array(seen) if np.may_share_memory(seen, displacements) else seen)
         ops.release()                       # its memory serves the next chunk
         del ops
         if progress is not None:
@@ -391,16 +396,16 @@ def _check_family(scheme):
                              "beyond first order (their force is lagged on the implicit step's predictor)")
 
 
-def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness=None, check=64):
+def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness, X, check=64):
     """:func:`lagged_step` in the compiled Newmark kernel, one step a call: each step's Q is
     evaluated in Python at :func:`_lagged_guess` and added to its F (and with ``stiffness``, its
-    stiff part's tangent to K). Returns the final state and the displacements (nt, n), NaN after
-    a non-finite one (checked every ``check`` steps)."""
+    stiff part's tangent to K). Returns the final state and the displacements X (nt, n, filled
+    here), NaN after a non-finite one (checked every ``check`` steps)."""
     from .kernels import kernel as compiled             # imported (numba, its cache) on first use
 
     _check_family(scheme)
     k, nt = scheme.constants(h), len(ops)
-    X = np.full((nt, ops.n), np.nan)
+    X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
     block = ops.block or nt
@@ -474,14 +479,15 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffne
                          f"(last correction {change:.3g})")
 
 
-def _run_compiled(scheme, ops, h, state, t):
+def _run_compiled(scheme, ops, h, state, t, X):
     """The compiled kernel of the scheme's family on a chunk of nt steps (at times t, (nt,)),
-    :attr:`Operators.block` times a call. Returns the final state and the displacements (nt, n),
+    :attr:`Operators.block` times a call. Returns the final state and the displacements X (nt, n,
+    filled here: memory reused from chunk to chunk, where fresh pages cost more than filling them),
     NaN after a non-finite one."""
     from .kernels import kernel                         # imported (numba, its cache) on first use
 
     k, nt = scheme.constants(h), len(ops)
-    X = np.full((nt, ops.n), np.nan)
+    X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     args = flat + [np.empty(0)] * (scheme.family == "newmark" and scheme.n_state == 3)     # Newmark: no A
     block = ops.block or nt

@@ -163,15 +163,19 @@ class PairedOps(Operators):
         M q'' + Cv q' + Kq q - C1 p' + K2 p + Fq = 0
 
     The coupled 2n x 2n matrices are never formed except to solve with a K term (the
-    implicit schemes) or when :meth:`dense` is asked for.
+    implicit schemes) or when :meth:`dense` is asked for. ``pool``: a
+    :class:`~flexarm.timestep.pool.Pool` the blocks came from, to which :meth:`release` hands
+    them back.
     """
 
     paired = True
     block = 128             # times of band stacks formed at once for the compiled kernels: in cache
+    _bands = None
 
-    def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq):
+    def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq, pool=None):
         self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq = M, Cv, C1, Kp, K1, K2, Kq
         self.F = np.concatenate([Fp, Fq], axis=-1)
+        self._pool = pool
 
     def __len__(self):
         return self.M.shape[0]
@@ -199,13 +203,21 @@ class PairedOps(Operators):
 
     def terms(self, a, b):
         """The coupled M, C, K as :class:`Terms` of band stacks (b - a, 2n, 4n - 1), formed from
-        the blocks by :func:`~flexarm.timestep.kernels.paired_bands`."""
+        the blocks by :func:`~flexarm.timestep.kernels.paired_bands`: in one buffer, valid until
+        the next call (zeroed once; paired_bands writes the same entries at every call)."""
         from .kernels import paired_bands
         n = self.M.shape[-1]
-        bands = np.zeros((b - a, 3, 2 * n, 4 * n - 1))
+        if self._bands is None or len(self._bands) < b - a:
+            self._bands = np.zeros((max(b - a, self.block), 3, 2 * n, 4 * n - 1))
+        bands = self._bands[:b - a]
         blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
         paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), bands)
         return Terms.of_bands(bands, self.F[a:b])
+
+    def release(self):
+        """Hand the blocks back to their pool, if they came from one (the ops is unusable after)."""
+        if self._pool is not None:
+            self._pool.give([self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq])
 
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
