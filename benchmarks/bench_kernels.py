@@ -7,17 +7,18 @@ measured in the same run, per solver, integrator and size (case 3).
 modal at 5, 10, 40 modes (today's kernel: transition), fem at 8, 32, 128, 512 elements (today's:
 direct). The implicit integrators step at dt = 1e-3 s; central difference at 0.8 of its
 stability limit. A run takes ``--steps`` steps (a fifth of them at 40 modes and 512 elements,
-whose old runs take minutes). Also printed: the time to evaluate the coefficients over the
-same grid (numpy, chunk by chunk as the driver does: the part no kernel removes), and for the
-compiled kernel the time spent in its compiled loop itself. The two kernels run in turn; the ratio is the median of the pairs'.
+whose old runs take minutes). The two kernels run in turn; the ratio is the median of the pairs'.
 
 "today", "compiled" and "ratio" time the stepping (:func:`flexarm.timestep.driver.integrate`,
 coefficients and observations included). Today's modal run evaluates its coefficients in numpy
 (:func:`flexarm.modal.matrices.blocks`), the compiled one compiled (:mod:`flexarm.modal.compiled`);
-"loops" is the ratio with the compiled coefficients in both, the time loops' share alone. "fixed" is what a whole run (:func:`flexarm.arm.run.run`)
-adds to it, once per run whatever its length: central difference's stability check, 36
-eigenproblems, is 0.04 s at 32 elements and 0.4 s at 128, where a 10 000-step window takes 0.2 s
-and 0.8 s but a whole case 1e7 steps or more. "run" is the ratio of whole runs of this window.
+"loops" is the ratio with the compiled coefficients in both, the time loops' share alone.
+"fixed" is what a whole run (:func:`flexarm.arm.run.run`) adds to it, once per run whatever its
+length: central difference's stability check, 36 eigenproblems, is 0.04 s at 32 elements and
+0.4 s at 128, where a 10 000-step window takes 0.2 s and 0.8 s but a whole case 1e7 steps or
+more. "run" is the ratio of whole runs of this window. "coeffs" is the compiled run's time to
+evaluate the coefficients over the same grid, chunk by chunk as the driver does (the FEM's in
+numpy), and "loop" its time in the compiled loop itself.
 """
 
 import argparse
