@@ -4,9 +4,10 @@
 tests check it to round-off for every switch) for :class:`~flexarm.modal.basis.CantileverModes`,
 with the modes evaluated in the same closed form and the partial Gram matrix by the same
 cumulative Gauss rule (:func:`~flexarm.modal.basis.partial_gram`); only the order of the sums
-differs. numpy spends about 3 us a time on these small (n, n) products at 5 modes, more than a
-compiled step itself; here they take about a tenth of that. Compiled once per machine and cached
-on disk as the time loops of :mod:`flexarm.timestep.kernels`; imported on first use.
+differs, and the partial Gram matrix takes each interval's own Gauss order. numpy spends 2-3 us
+a time on these small (n, n) products at 5 modes, more than a compiled step itself; here they
+take 0.7-1.3 us. Compiled once per machine and cached on disk as the time loops of
+:mod:`flexarm.timestep.kernels`; imported on first use.
 """
 
 import math
@@ -38,10 +39,10 @@ def _mode(lam, sigma, c_a, c_b, L, x):
 @_jit
 def partial_gram(lam, sigma, c_a, c_b, L, s, order, longest, U, W, G):
     """int_0^s phi'^T phi' dx into G (nt, n, n) for s (nt,) >= 0, ``order = np.argsort(s)``: the
-    sorted s cut [0, max s] into intervals, summed in order, each by the Gauss rule of the lowest order that integrates
-    it to round-off (basis.partial_gram, which takes the longest interval's order for all): row
-    k of U, W (nk, order) the points on [-1, 1] and weights of order k + 2 (zero-padded), enough
-    for intervals up to longest[k] (m)."""
+    sorted s cut [0, max s] into intervals, summed in order, each by the Gauss rule of the lowest
+    order that integrates it to round-off (basis.partial_gram takes the longest one's for all):
+    row k of U, W (nk, nk + 1) the points on [-1, 1] and weights of order k + 2 (zero-padded),
+    enough for intervals up to longest[k] (m)."""
     n = lam.shape[0]
     acc, piece, slope = np.zeros((n, n)), np.empty((n, n)), np.empty(n)
     a = 0.0
@@ -87,8 +88,9 @@ def _rules(basis):
 
 @_jit
 def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, M, Cv, Kp, Kq, C1, K1, K2, Fp, Fq):
-    """The blocks at every time of R (nt, 9; :data:`MOTION`) into M ... Fq, from the rows
-    phi, phi', phi'' (nt, n each) and Gs (nt, n, n) at s; c the :data:`CONSTANTS`; on = E1..E5, axial inertia (int64)."""
+    """The blocks of Eqs. 23-24 at every time of R (nt, 9; :data:`MOTION`) into M ... Fq, from
+    the rows phi, phi', phi'' (nt, n each) and Gs (nt, n, n) at s; c the :data:`CONSTANTS`;
+    on: E1..E5 and the axial inertia, 1 or 0 (int64). matrices.blocks's terms in its order."""
     rA, g, EIy, EIz, m_i, m_g, g_b = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
     E1, E2, E3, E4, E5, axial = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0, on[5] != 0
     n = Phi0.shape[0]
@@ -115,7 +117,7 @@ def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, M, Cv, Kp, K
                 else:        # as printed
                     cv = m_i * ds * (f1[i] * f[j] - ff1)
                     ks = m_i * (dds * ff1 - ds**2 * (f1[i] * f1[j]))
-                gfx = a2 * G2[i, j] + a1 * G1[i, j] + a_s * Gs[t, i, j]
+                gfx = a2 * G2[i, j] + a1 * G1[i, j] + a_s * Gs[t, i, j]           # the axial force's G_Fx
                 M[t, i, j], Cv[t, i, j], C1[t, i, j] = Mij, cv, c1 * Mij
                 Kp[t, i, j] = EIz * Phi2[i, j] + gfx - w_v * Mb + ks - m_i * w_v * ff
                 Kq[t, i, j] = EIy * Phi2[i, j] + gfx - w_w * Mb + ks - m_i * w_w * ff
@@ -134,6 +136,7 @@ def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, M, Cv, Kp, K
 
 @_jit
 def _rows(lam, sigma, c_a, c_b, L, s, F):
+    """phi, phi', phi'' at each s (nt,) into F (3, nt, n)."""
     for t in range(s.shape[0]):
         for i in range(lam.shape[0]):
             F[0, t, i], F[1, t, i], F[2, t, i] = _mode(lam[i], sigma[i], c_a[i], c_b[i], L, s[t])
