@@ -1,5 +1,6 @@
 """The modal discretization against closed forms and published values, and its run-level behaviour."""
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -14,6 +15,8 @@ from flexarm.arm.cases import Case
 from flexarm.arm.run import run
 from flexarm.timestep.driver import integrate
 from flexarm.arm.motion import segments
+from flexarm.modal import compiled
+from flexarm.modal.basis import partial_gram
 from flexarm.modal.matrices import blocks
 from flexarm.modal.system import ModalSystem
 
@@ -114,7 +117,6 @@ def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, 
     weightless = b(replace(arm, m=0.0), "load")
     f_s = system.basis.evaluate(kin.s)[0]
     assert np.allclose(load.Fq - weightless.Fq, (arm.m * arm.g * np.cos(kin.theta))[:, None] * f_s, rtol=1e-12)
-    from flexarm.modal.basis import partial_gram
     axial = -(arm.m * arm.g * np.sin(kin.theta))[:, None, None] * partial_gram(system.basis, kin.s)
     assert np.allclose(load.Kp - weightless.Kp, axial, rtol=1e-12, atol=1e-9)
     assert np.max(np.abs(mass.Cv - load.Cv)) > 0 and np.max(np.abs(mass.M - load.M)) > 0
@@ -131,9 +133,6 @@ COMPILED_BLOCKS_RTOL = 4 * np.finfo(float).eps
 
 @pytest.mark.parametrize("n_modes", [1, 5, 40])
 def test_the_compiled_blocks_are_the_reference_blocks(rng, n_modes):
-    import itertools
-    from flexarm.modal import compiled
-    from flexarm.modal.basis import partial_gram
     system = ModalSystem(cases.get("case3"), n_modes)
     basis, L = system.basis, system.basis.L
     s = np.r_[0.7, 0.0, 1e-4, rng.uniform(0, L, 12), L, 0.7, 0.0, 0.3 + 2.5e-4, 0.3]    # unsorted, repeated
