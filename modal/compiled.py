@@ -37,7 +37,7 @@ def _mode(lam, sigma, c_a, c_b, L, x):
 
 
 @_jit
-def partial_gram(lam, sigma, c_a, c_b, L, s, order, longest, U, W, G):
+def _partial_gram(lam, sigma, c_a, c_b, L, s, order, longest, U, W, G):
     """int_0^s phi'^T phi' dx into G (nt, n, n) for s (nt,) >= 0, ``order = np.argsort(s)``: the
     sorted s cut [0, max s] into intervals, summed in order, each by the Gauss rule of the lowest
     order that integrates it to round-off (basis.partial_gram takes the longest one's for all):
@@ -146,6 +146,15 @@ def _modes_of(basis):
     return basis.lam, basis.sigma, basis.c_a, basis.c_b, basis.L
 
 
+def partial_gram(basis, s, out=None):
+    """:func:`flexarm.modal.basis.partial_gram` for cantilever modes, compiled (each interval its
+    own Gauss order): int_0^s phi'^T phi' dx for s (nt,) >= 0, (nt, n, n), into ``out`` if given."""
+    s = np.ascontiguousarray(s, float)
+    G = np.empty((len(s), basis.n, basis.n)) if out is None else out
+    _partial_gram(*_modes_of(basis), s, np.argsort(s), *_rules(basis), G)
+    return G
+
+
 def rows(basis, s):
     """``basis.evaluate(s)`` for cantilever modes, compiled: phi, phi', phi'' at s (nt,), (nt, n) each."""
     s = np.ascontiguousarray(s, float)
@@ -163,10 +172,9 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
     nt, n = len(s), basis.n
     take = np.empty if pool is None else pool.take
     f, f1, f2 = rows(basis, s) if at_mass is None else (np.ascontiguousarray(a, float) for a in at_mass)
-    Gs = take((nt, n, n))
-    partial_gram(*_modes_of(basis), s, np.argsort(s), *_rules(basis), Gs)
+    Gs = partial_gram(basis, s, take((nt, n, n)))
     R = np.column_stack([s, kin.ds, kin.dds, kin.dalpha, kin.ddalpha, kin.dtheta, kin.ddtheta,
-                         np.sin(kin.theta), np.cos(kin.theta)]).astype(float)
+                         np.sin(kin.theta), np.cos(kin.theta)])
     m_i = arm.m if moving == "mass" else 0.0
     c = np.array([arm.rho_A, arm.g, arm.EI_y, arm.EI_z, m_i, arm.m, arm.g if beam_weight else 0.0])
     on = np.array([formulation.E1, formulation.E2, formulation.E3, formulation.E4, formulation.E5, axial_inertia],

@@ -4,6 +4,7 @@ import mpmath
 import numpy as np
 import pytest
 
+from flexarm.modal import compiled
 from flexarm.modal.basis import CantileverModes, cantilever_roots, gauss, integrals, partial_gram
 
 L = 2.0
@@ -67,15 +68,7 @@ def test_the_printed_formula_fails_in_double_precision():
     assert np.max(np.abs(printed - stable)) > 1e-3
 
 
-def _compiled_partial_gram(b, s):
-    from flexarm.modal import compiled
-    G = np.empty((len(s), b.n, b.n))
-    s = np.asarray(s, float)
-    compiled.partial_gram(*compiled._modes_of(b), s, np.argsort(s), *compiled._rules(b), G)
-    return G
-
-
-@pytest.mark.parametrize("gram", [partial_gram, _compiled_partial_gram], ids=["numpy", "compiled"])
+@pytest.mark.parametrize("gram", [partial_gram, compiled.partial_gram], ids=["numpy", "compiled"])
 def test_partial_gram_against_refined_quadrature(gram):
     b = CantileverModes(12, L)
     s = np.array([0.0, 1e-4, 0.3, 0.3 + 2.5e-4, 1.0, 1.999, L])

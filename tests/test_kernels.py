@@ -245,7 +245,7 @@ def test_band_stacks_of_dense_and_paired_matrices(rng):
 def test_an_observation_of_the_displacements_themselves_outlives_their_chunk(kernel):
     """The compiled kernels' displacements reuse one buffer from chunk to chunk; an observation
     that is that buffer (or a view of it) is copied before the next chunk overwrites it."""
-    system = modal.ModalSystem(cases.get("case3"), 3)
+    system = ModalSystem(cases.get("case3"), 3)
     run = lambda observe: integrate(system, 1.0, 1e-4, *system.initial_state(), schemes.newmark(), observe, kernel)
     t, X = run(lambda t, left, X: X)                        # 10 000 steps: 3 chunks
     _, copied = run(lambda t, left, X: X.copy())

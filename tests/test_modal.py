@@ -147,8 +147,7 @@ def test_the_compiled_blocks_are_the_reference_blocks(rng, n_modes):
                 assert np.all(np.abs(B - A) <= COMPILED_BLOCKS_RTOL * scale), (bits, moving, beam_weight, axial, name)
     for x, y in zip(compiled.rows(basis, s), basis.evaluate(s)):
         assert np.all(np.abs(x - y) <= COMPILED_BLOCKS_RTOL * np.max(np.abs(y), axis=1, keepdims=True))
-    G = np.empty((len(s), n_modes, n_modes))
-    compiled.partial_gram(*compiled._modes_of(basis), s, np.argsort(s), *compiled._rules(basis), G)
+    G = compiled.partial_gram(basis, s)
     whole = np.max(np.abs(partial_gram(basis, [L])[0]))
     assert np.max(np.abs(G - partial_gram(basis, s))) <= 2e-15 * whole     # measured up to 8.4e-16
     assert np.all(G[s == 0.0] == 0.0)
