@@ -223,6 +223,23 @@ def test_central_difference_solves_with_the_inertia_forms_factors(n_elements, fo
         assert error(x) <= error(lapack.dgbtrs(lu, 7, 7, b, piv)[0])
 
 
+def test_the_fixed_bands_lu_is_the_general_loops_bit_for_bit(rng):
+    """At kl = ku = FIXED_BAND the LU holds its multipliers in registers (a tuple); the same matrix
+    with one more, zero, superdiagonal (ku = FIXED_BAND + 1) takes the general loop: the same
+    factors and pivots, bit for bit, on the FEM's kind of matrix (no swap) and past a swap."""
+    n, u = 60, kernels.FIXED_BAND
+    for pivoting in (False, True):
+        A = band_matrix(rng, n, u, pivoting)
+        W, piv, g = lu_layout(A, u), np.empty(n, np.int64), np.ones(n)
+        assert kernels.band_lu(W, u, u, piv, np.empty(u), g, kernels.PIVOT_THRESHOLD) == -1
+        wide = np.zeros((n, 3 * u + 2))                 # kl = u, ku = u + 1: the diagonal one column on
+        wide[:, 1:] = lu_layout(A, u)
+        wide_piv, g = np.empty(n, np.int64), np.ones(n)
+        assert kernels.band_lu(wide, u, u + 1, wide_piv, np.empty(u), g, kernels.PIVOT_THRESHOLD) == -1
+        assert np.array_equal(piv, wide_piv) and np.any(piv != np.arange(n)) == pivoting
+        assert np.array_equal(W, wide[:, 1:]) and not np.any(wide[:, 0])
+
+
 def test_band_lu_reports_a_zero_pivot(rng):
     A = band_matrix(rng, 10, 2, pivoting=False)
     A[:, 4] = 0.0

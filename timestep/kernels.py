@@ -25,7 +25,8 @@ sweep worker imports numba and loads the kernels in 0.5 s.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64 as _u
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import schemes
 
@@ -50,10 +51,11 @@ def _inline(f):
 
 #: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
 #: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
-#: faster); others run the same code with variable bounds.
+#: faster; the LU's multipliers held in registers, 1.2x more on the FEM's 512 unknowns); others
+#: run the same code with variable bounds.
 FIXED_BAND = 7
 #: The per-direction half-bandwidth of the forms (the FEM's Hermite elements: 4 DOFs a direction),
-#: a constant in :func:`kron_solve`'s loops where it is theirs.
+#: a constant in :func:`kron_solve`'s and :func:`combine`'s loops where it is theirs.
 DIRECTION_BAND = 3
 
 cd_combination = _jit(schemes.cd_combination)
@@ -113,11 +115,19 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
         inv = 1.0 / col_j[kv]
         for i in range(kl):
             col_j[kv + 1 + i] *= inv
-        for c in range(1, ku + 1):
-            col = W[j + c]
-            y = col[kv - c]
-            for i in range(kl):
-                col[kv - c + 1 + i] -= col_j[kv + 1 + i] * y
+        if kl == FIXED_BAND and ku == FIXED_BAND:   # the multipliers a tuple: in registers, not
+            l = to_fixed_tuple(col_j[kv + 1:kv + 1 + FIXED_BAND], FIXED_BAND)   # reloaded after each store
+            for c in range(1, FIXED_BAND + 1):
+                col = W[j + c]
+                y = col[kv - c]
+                for i in range(FIXED_BAND):
+                    col[kv - c + 1 + i] -= l[i] * y
+        else:
+            for c in range(1, ku + 1):
+                col = W[j + c]
+                y = col[kv - c]
+                for i in range(kl):
+                    col[kv - c + 1 + i] -= col_j[kv + 1 + i] * y
         j += 1
     singular, ju = -1, min(j - 1 + ku, n - 1) if j > 0 else 0
     for j in range(j, n):
@@ -194,6 +204,13 @@ def _axpy(y, a, x, m):
         y[i] += a[i] * x[i]
 
 
+def _axpy_pair(y0, y1, a, x0, x1, m):
+    """y0[:m] += a[:m] x0[:m] and y1[:m] += a[:m] x1[:m], for m > 0."""
+    for i in range(m):
+        y0[i] += a[i] * x0[i]
+        y1[i] += a[i] * x1[i]
+
+
 def _scaled_add(y, a, c, m):
     """y[:m] += c a[:m], for m > 0."""
     for i in range(m):
@@ -218,32 +235,30 @@ def _apply(t, terms, xs, y, first, last, scratch):
             for J in range(skip // 2 + 1):
                 X[op, 0, J], X[op, 1, J] = 0.0, 0.0
             for i in range(n):
-                X[op, (i + skip) & 1, (i + skip) >> 1] = xs[op, i]
+                X[op, _u((i + skip) & 1), _u((i + skip) >> 1)] = xs[op, i]
         for d in range(2):
             for J in range(nd):
                 Y[d, J] = 0.0
         for f in range(nf):
             L = limit[t, f]
-            for d in range(2):                  # equation d: sum_op,e coef[d, e] (A_f x_op,e)
-                used = False
-                for op in range(first, last + 1):
-                    used = used or coef[t, op, f, d, 0] != 0.0 or coef[t, op, f, d, 1] != 0.0
-                if not used:
-                    continue
-                for J in range(L):
-                    Z[J] = 0.0
-                for op in range(first, last + 1):
-                    for e in range(2):
-                        if coef[t, op, f, d, e] != 0.0:
-                            _scaled_add(Z, X[op, e], coef[t, op, f, d, e], L)
-                for k in range(2 * p + 1):      # Y_d[J + o] += A_f[J + o, J] Z[J], o = k - p
-                    o = k - p
-                    if o >= 0:                  # (views, so that every index is >= 0: vectorized)
-                        _axpy(Y[d, o:], forms[f, k], Z, min(L, nd - o))
+            used = (_form_input(t, coef, f, 0, first, last, X, Z[0], L),
+                    _form_input(t, coef, f, 1, first, last, X, Z[1], L))
+            for k in range(2 * p + 1):          # Y_d[J + o] += A_f[J + o, J] Z_d[J], o = k - p
+                o = k - p                       # (views, so that every index is >= 0: vectorized)
+                if used[0] and used[1]:         # both at once: A_f read once
+                    if o >= 0:
+                        _axpy_pair(Y[0, o:], Y[1, o:], forms[f, k], Z[0], Z[1], min(L, nd - o))
                     else:
-                        _axpy(Y[d], forms[f, k, -o:], Z[-o:], L + o)
+                        _axpy_pair(Y[0], Y[1], forms[f, k, -o:], Z[0, -o:], Z[1, -o:], L + o)
+                else:
+                    for d in range(2):
+                        if used[d]:
+                            if o >= 0:
+                                _axpy(Y[d, o:], forms[f, k], Z[d], min(L, nd - o))
+                            else:
+                                _axpy(Y[d], forms[f, k, -o:], Z[d, -o:], L + o)
         for i in range(n):
-            y[i] += Y[(i + skip) & 1, (i + skip) >> 1]
+            y[i] += Y[_u((i + skip) & 1), _u((i + skip) >> 1)]
     m, o = local.shape[2], offset[t]
     for op in range(first, last + 1):
         for r in range(m):
@@ -252,6 +267,22 @@ def _apply(t, terms, xs, y, first, last, scratch):
                 for q in range(max(0, -o), min(m, n - o)):
                     acc += local[t, op, r, q] * xs[op, o + q]
                 y[o + r] += acc
+
+
+def _form_input(t, coef, f, d, first, last, X, z, L):
+    """z[:L] <- sum over op = first..last, e of coef[t, op, f, d, e] X[op, e] (:func:`_apply`: what
+    form f takes in equation d); False, z untouched, where every such coefficient is zero."""
+    used = False
+    for op in range(first, last + 1):
+        used = used or coef[t, op, f, d, 0] != 0.0 or coef[t, op, f, d, 1] != 0.0
+    if used:
+        for J in range(L):
+            z[J] = 0.0
+        for op in range(first, last + 1):
+            for e in range(2):
+                if coef[t, op, f, d, e] != 0.0:
+                    _scaled_add(z, X[op, e], coef[t, op, f, d, e], L)
+    return used
 
 
 def _combine_bands(W, M, C, K, am, ac, ak, u):
@@ -280,42 +311,12 @@ def _combine(t, terms, w, W, u, scratch):
         flat = W.reshape(-1)
         for i in range(flat.shape[0]):
             flat[i] = 0.0
-    nf = forms.shape[0]
-    if nf > 0:
-        _, _, _, B = scratch
-        p, nd = forms.shape[1] // 2, forms.shape[2]
-        for d in range(2):                      # block (d, e): sum_f (sum_op w coef[d, e]) A_f
-            for e in range(2):
-                Bde = B[d, e]
-                for k in range(2 * p + 1):
-                    for J in range(nd):
-                        Bde[k, J] = 0.0
-                for f in range(nf):
-                    c = 0.0
-                    for op in range(3):
-                        if w[op] != 0.0:
-                            c += w[op] * coef[t, op, f, d, e]
-                    if c != 0.0:
-                        L = limit[t, f]
-                        for k in range(2 * p + 1):
-                            _scaled_add(Bde[k], forms[f, k], c, L)
-        for J in range(nd):                     # entry (2 (J + k - p) + d, 2 J + e) - skip of S
-            for e in range(2):
-                col = 2 * J + e - skip
-                if col < 0 or col >= n:
-                    continue
-                Wc = W[col]
-                if col - 2 * p - e >= 0 and col + 2 * p + 1 - e < n:      # every row inside: no checks
-                    for d in range(2):
-                        Bd = B[d, e]
-                        for k in range(2 * p + 1):
-                            Wc[2 * (u + k - p) + d - e] += Bd[k, J]
-                else:
-                    for d in range(2):
-                        for k in range(2 * p + 1):
-                            row = col + 2 * (k - p) + d - e
-                            if 0 <= row < n:
-                                Wc[2 * u + row - col] += B[d, e, k, J]
+    if forms.shape[0] > 0:
+        p = forms.shape[1] // 2
+        if p == DIRECTION_BAND and u == FIXED_BAND:         # the FEM's: constants in the loops
+            _combine_forms(t, forms, coef, limit, skip, w, W, FIXED_BAND, DIRECTION_BAND, scratch[3])
+        else:
+            _combine_forms(t, forms, coef, limit, skip, w, W, u, p, scratch[3])
     m, o = local.shape[2], offset[t]
     for r in range(m):
         row = o + r
@@ -325,6 +326,47 @@ def _combine(t, terms, w, W, u, scratch):
                 if 0 <= col < n:
                     W[col, 2 * u + row - col] += (w[0] * local[t, 0, r, q] + w[1] * local[t, 1, r, q]
                                                   + w[2] * local[t, 2, r, q])
+
+
+def _combine_forms(t, forms, coef, limit, skip, w, W, u, p, B):
+    """W += the forms' share of w[0] M + w[1] C + w[2] K at time t (:func:`_combine`), B (2, 2,
+    2p + 1, nd) work."""
+    n, nf, nd = W.shape[0], forms.shape[0], forms.shape[2]
+    for d in range(2):                      # block (d, e): sum_f (sum_op w coef[d, e]) A_f
+        for e in range(2):
+            Bde = B[d, e]
+            for k in range(2 * p + 1):
+                for J in range(nd):
+                    Bde[k, J] = 0.0
+            for f in range(nf):
+                c = 0.0
+                for op in range(3):
+                    if w[op] != 0.0:
+                        c += w[op] * coef[t, op, f, d, e]
+                if c != 0.0:
+                    L = limit[t, f]
+                    for k in range(2 * p + 1):
+                        _scaled_add(Bde[k], forms[f, k], c, L)
+    # entry (2 (J + k - p) + d, 2 J + e) - skip of S; J0 <= J < J1: every row and column inside
+    J0, J1 = (skip + 2 * p + 1) // 2, (n + skip - 2 * p) // 2
+    for J in range(J0, J1):                 # (unsigned indices: numba checks no wraparound, 2x faster)
+        for e in range(2):
+            Wc = W[_u(2 * J + e - skip)]
+            for d in range(2):
+                Bd = B[d, e]
+                for k in range(2 * p + 1):
+                    Wc[_u(2 * (u + k - p) + d - e)] += Bd[_u(k), _u(J)]
+    for J in range(nd):                     # the others
+        if J0 <= J < J1:
+            continue
+        for e in range(2):
+            col = 2 * J + e - skip
+            if 0 <= col < n:
+                for d in range(2):
+                    for k in range(2 * p + 1):
+                        row = col + 2 * (k - p) + d - e
+                        if 0 <= row < n:
+                            W[col, 2 * u + row - col] += B[d, e, k, J]
 
 
 def _unchanged(t, terms, w):
@@ -359,7 +401,7 @@ def _work(terms, n):
     """The work arrays of :func:`_apply` and :func:`_combine` for a block's Terms."""
     forms = terms[1]
     nd, w = forms.shape[2], forms.shape[1]
-    return np.empty((3, 2, nd)), np.empty(nd), np.empty((2, nd)), np.empty((2, 2, w, nd))
+    return np.empty((3, 2, nd)), np.empty((2, nd)), np.empty((2, nd)), np.empty((2, 2, w, nd))
 
 
 # The LU, the solve and the products with a band are compiled alone (for the tests and other
@@ -368,7 +410,8 @@ def _work(terms, n):
 band_lu, _band_lu_inline = _jit(_band_lu), _inline(_band_lu)
 band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
 _mv_add_inline = _inline(_mv_add)
-_axpy, _scaled_add, _combine_bands = _inline(_axpy), _inline(_scaled_add), _inline(_combine_bands)
+_axpy, _axpy_pair, _scaled_add = _inline(_axpy), _inline(_axpy_pair), _inline(_scaled_add)
+_form_input, _combine_bands, _combine_forms = _inline(_form_input), _inline(_combine_bands), _inline(_combine_forms)
 apply, combine = _jit(_apply), _jit(_combine)
 unchanged, _unchanged_inline = _jit(_unchanged), _inline(_unchanged)
 work = _jit(_work)
