@@ -11,17 +11,21 @@ Each entry is an ``.npz`` file written whole or not at all (a temporary name, th
 so an interrupted sweep leaves finished entries complete and no half-written one.
 """
 
+import errno
 import hashlib
 import importlib
 import json
 import os
+import tempfile
 import zipfile
+import zlib
 from functools import cache as _memo, lru_cache
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
+from ..arm.errors import ParameterError
 from ..arm.files import atomic_path
 from ..arm.response import Response
 from ..arm.spec import RunSpec
@@ -106,20 +110,42 @@ class Cache:
                     return None                          # a hash collision, or a foreign file
                 arrays = [data[name] for name in FIELDS]
                 wall_time = float(data["wall_time"]) if "wall_time" in data else None
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile):
-            return None                                  # unreadable: recompute and replace it
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error):
+            return None                                  # unreadable (empty, truncated, foreign): recompute, replace
         self.hits += 1
         return Response(*arrays, params=spec, wall_time=wall_time)
 
+    def check_writable(self):
+        """Refuse, before any work, a cache whose entries cannot be written: a ParameterError
+        naming the folder, or None. Made here if it does not exist."""
+        folder = self.root / fingerprint()
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=folder):
+                pass
+        except OSError as e:
+            raise ParameterError("cache", str(self.root), f"a folder where runs can be stored ({folder}: "
+                                 f"{e.strerror or e}), or no cache (cache=False, --no-cache)") from None
+
     def put(self, response):
-        """Store a Response (its ``params`` is the key); returns the path, or None if not cacheable."""
+        """Store a Response (its ``params`` is the key); returns the path, or None if not cacheable.
+
+        Raises
+        ------
+        OSError
+            If the entry cannot be written (a full disk, say), with the entry's path as its
+            ``filename``; no half-written entry is left.
+        """
         path = self.path(response.params)
         if path is None:
             return None
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path) as tmp:
-            extra = {} if response.wall_time is None else {"wall_time": response.wall_time}
-            np.savez(tmp, spec=json.dumps(response.params.to_dict()), **extra,
-                     **{name: getattr(response, name) for name in FIELDS})
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(path) as tmp:
+                extra = {} if response.wall_time is None else {"wall_time": response.wall_time}
+                np.savez(tmp, spec=json.dumps(response.params.to_dict()), **extra,
+                         **{name: getattr(response, name) for name in FIELDS})
+        except OSError as e:
+            raise OSError(e.errno or errno.EIO, e.strerror or str(e), str(path)) from e
         self.stores += 1
         return path

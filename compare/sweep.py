@@ -150,6 +150,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     hits = {s: store.get(s) for s in counts} if store is not None else {}
     done = {s: r for s, r in hits.items() if r is not None}
     todo = [s for s in counts if s not in done]
+    if store is not None and todo:
+        store.check_writable()                       # before the work, not after it
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline
     pool = local_executor(min(workers or os.cpu_count(), len(todo))) if own else executor
@@ -165,7 +167,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
                     warnings.warn(f"{spec.case.name} ({spec.solver} {spec.resolution}, {spec.formulation}, "
                                   f"dt = {spec.dt:g} s): {message}", category, stacklevel=2)
                 if store is not None:
-                    store.put(response)
+                    store = _stored(store, response)
                 done[spec] = response
                 bar.update(counts[spec])
     except KeyboardInterrupt:
@@ -179,6 +181,23 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
+
+
+def _stored(store, response):
+    """Put ``response`` in ``store``; returns the store, or None once a write failed: the sweep
+    keeps its results and goes on uncached, with one warning that names the file."""
+    try:
+        store.put(response)
+    except OSError as e:
+        warnings.warn(f"could not store a run in the cache ({e.filename}: {e.strerror}); the sweep goes on "
+                      "without it and keeps its results (cache=False or --no-cache to run without a cache)",
+                      CacheWarning, stacklevel=3)
+        return None
+    return store
+
+
+class CacheWarning(UserWarning):
+    """The cache could not store a run; the sweep's results are kept."""
 
 
 def _failed(error, spec):

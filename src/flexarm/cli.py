@@ -181,7 +181,7 @@ def _sweep_options(args):
         try:
             Path(args.cache).mkdir(parents=True, exist_ok=True)
         except OSError:
-            raise ParameterError("--cache", args.cache, "a directory that exists or can be made") from None
+            raise ParameterError("--cache", args.cache, "a directory that exists or can be made, or --no-cache") from None
     cache = False if args.no_cache else Cache(args.cache)
     return dict(executor=executor, cache=cache, workers=args.workers, progress=True)
 
@@ -466,7 +466,8 @@ def parser():
 #: The API's parameter names as the command line spells them, for error messages.
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
-         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers"}
+         "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers",
+         "cache": "--cache"}
 
 
 def main(argv=None):

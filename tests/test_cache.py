@@ -1,0 +1,79 @@
+"""The run cache never costs a result: a broken entry is recomputed, an unwritable cache is refused
+before any work, and a write that fails during a sweep keeps the sweep's results."""
+
+import errno
+import importlib
+import warnings
+
+import numpy as np
+import pytest
+
+from flexarm.arm import ParameterError, RunSpec
+from flexarm.cli import main
+from flexarm.compare import sweep
+from flexarm.compare.cache import Cache
+from flexarm.compare.sweep import CacheWarning
+
+sweep_mod = importlib.import_module("flexarm.compare.sweep")     # the module; flexarm.compare.sweep is its function
+
+SPEC = RunSpec("case5", "modal", n_modes=2, dt=0.01)
+
+
+def _counting(monkeypatch):
+    """Count the runs computed in this process (a sweep of workers=1 computes inline)."""
+    calls = []
+    compute = sweep_mod._compute
+    monkeypatch.setattr(sweep_mod, "_compute", lambda payload: calls.append(payload) or compute(payload))
+    return calls
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04 truncated", b"not an npz at all"])
+def test_a_broken_entry_is_recomputed_and_replaced(tmp_path, content):
+    store = Cache(tmp_path)
+    (first,) = sweep([SPEC], cache=store, workers=1, progress=False)
+    store.path(SPEC).write_bytes(content)
+    (again,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
+    np.testing.assert_array_equal(again.tip_w, first.tip_w)
+    assert Cache(tmp_path).get(SPEC) is not None            # replaced by a whole entry
+
+
+def test_an_unwritable_cache_is_refused_before_any_work(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")                                  # a folder cannot be made under a file, even by root
+    calls = _counting(monkeypatch)
+    with pytest.raises(ParameterError, match="no cache") as e:
+        sweep([SPEC], cache=Cache(blocker / "cache"), workers=1, progress=False)
+    assert e.value.name == "cache" and str(blocker / "cache") in str(e.value)
+    assert calls == []
+
+
+def test_an_unwritable_cache_that_holds_every_run_still_serves_them(tmp_path, monkeypatch):
+    (first,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
+    monkeypatch.setattr(Cache, "check_writable", lambda self: pytest.fail("checked with nothing to compute"))
+    (again,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
+    np.testing.assert_array_equal(again.tip_w, first.tip_w)
+
+
+def test_a_failed_write_keeps_every_result_and_names_the_file(tmp_path, monkeypatch):
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(np, "savez", full)
+    specs = [SPEC, RunSpec("case5", "modal", n_modes=3, dt=0.01)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = sweep(specs, cache=Cache(tmp_path), workers=1, progress=False)
+    assert [r.params for r in out] == specs and all(np.isfinite(r.tip_w).all() for r in out)
+    messages = [str(w.message) for w in caught if issubclass(w.category, CacheWarning)]
+    assert len(messages) == 1                               # once, not once a run
+    assert str(Cache(tmp_path).path(SPEC)) in messages[0] and "No space left" in messages[0]
+    assert "--no-cache" in messages[0]
+    assert not list(tmp_path.rglob("*.npz"))                # nothing half-written
+
+
+def test_the_command_line_refuses_an_unwritable_cache_in_one_line(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code = main(["converge", "case5", "--study", "modes", "--values", "1,2", "--dt", "0.01",
+                 "--workers", "1", "--cache", str(blocker)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--cache" in err and "--no-cache" in err
