@@ -209,6 +209,18 @@ def get(name, ramp=None, start=None, beam_weight=None):
     return case.with_options(ramp=ramp, start=start, beam_weight=beam_weight)
 
 
+def registered(case):
+    """Whether ``case`` is a registered case by its content (the registered case of its name
+    with its options: arm, motion, end time; its description aside), not merely by its name."""
+    if case.name not in _REGISTRY:
+        return False
+    try:
+        known = _registered(case.name, case.ramp, case.start, case.beam_weight)
+        return replace(case, description=known.description) == known
+    except ParameterError:                # options the registered case cannot take (a ramp without rate steps)
+        return False
+
+
 def to_dict(case):
     """The case as JSON-ready data that :func:`from_dict` turns back into an equal Case.
 

@@ -8,6 +8,7 @@ file's ``[run]`` settings, for one case x formulation x moving x start (x ramp).
 
 import itertools
 import math
+import warnings
 from importlib import resources
 
 import pandas as pd
@@ -53,17 +54,41 @@ def thresholds(path=None):
 
 def variants(names=None, formulations=("paper", "consistent"), movings=("mass", "load"),
              starts=("straight", "static"), ramps=(None, 0.5)):
-    """Every (case, ramp, formulation, moving, start) of the given names (default: all
-    registered); a ramp applies to the cases with rate steps only."""
+    """Every (case, ramp, formulation, moving, start) of the given cases (default: all
+    registered); a ramp applies to the cases with rate steps only.
+
+    ``names`` may hold registered names, TOML case files and Cases. A case that is not a
+    registered one by its content (:func:`~flexarm.arm.cases.registered`) is carried whole, as
+    the variant's ``definition``, and no registered case's threshold applies to it, whatever its
+    name; one named like a registered case is labelled so (:func:`label`) and warned about.
+    """
     out = []
-    for name in cases.names() if names is None else names:
-        case_ramps = [r for r in ramps if r is None or cases.get(name).motion.rate_steps]
-        out += [dict(zip(KEYS, (name, *v))) for v in itertools.product(case_ramps, formulations, movings, starts)]
+    for item in cases.names() if names is None else names:
+        case = cases.get(item)
+        own = {} if cases.registered(case) else {"definition": case}
+        case_ramps = [r for r in ramps if r is None or case.motion.rate_steps]
+        out += [dict(zip(KEYS, (label(case), *v)), **own)
+                for v in itertools.product(case_ramps, formulations, movings, starts)]
     return out
 
 
+def label(case):
+    """The name a case goes by in a table: its own, or, for a case named like a registered one
+    that defines another problem, that name marked as not the registered case (with a warning)."""
+    if case.name in cases.names() and not cases.registered(case):
+        warnings.warn(f"case {case.name!r} is not the registered {case.name} (its arm, motion or options differ): "
+                      f"it runs as defined, as '{case.name} (user case)', and no registered threshold applies",
+                      UserCaseWarning, stacklevel=3)
+        return f"{case.name} (user case)"
+    return case.name
+
+
+class UserCaseWarning(UserWarning):
+    """A user's case is named like a registered one but defines another problem."""
+
+
 def _spec(variant, solver, run):
-    case = cases.get(variant["case"], ramp=variant.get("ramp"), start=variant["start"])
+    case = cases.get(variant.get("definition", variant["case"]), ramp=variant.get("ramp"), start=variant["start"])
     resolution = {"n_modes": run.get("n_modes")} if solver == "modal" else {"n_elements": run.get("n_elements")}
     return RunSpec(case, solver, dt=run.get("dt", 1e-3), formulation=variant["formulation"],
                    integrator=run.get("integrator", "newmark"), moving=variant["moving"], **resolution)
@@ -99,10 +124,10 @@ def agreement(variants_=None, run=None, limits=None, **sweep_options):
     table = {_key(e): e for e in limits}
     rows = []
     for v, modal, fem in zip(variants_, done[0::2], done[1::2]):
-        row = dict(v, ramp=v.get("ramp"), **measures.errors(modal, fem), free=measures.errors(modal, fem, "free")["tip"])
+        row = dict({k: v[k] for k in KEYS if k in v}, ramp=v.get("ramp"), **measures.errors(modal, fem), free=measures.errors(modal, fem, "free")["tip"])
         for label, r in (("modal", modal), ("fem", fem)):
             row.update({f"{label}_{k}": x for k, x in measures.peaks(r).items()})
-        entry = table.get(_key(v))
+        entry = None if "definition" in v else table.get(_key(v))      # a threshold is of a registered case
         row["measured"], row["limit"] = (entry["measured"], entry["limit"]) if entry else (math.nan, math.nan)
         row["ok"] = bool(row["tip"] <= entry["limit"]) if entry else None
         rows.append(row)

@@ -38,8 +38,10 @@ def impact(names=None, starts=("straight", "static"), ramps=(None, 0.5), moving=
 
     Parameters
     ----------
-    names : sequence of str, optional
-        Cases (default: every registered one); a ramp applies to the cases with rate steps.
+    names : sequence of str, path or Case, optional
+        Cases (default: every registered one): names, TOML case files or Cases, each run as
+        defined (a user's case named like a registered one is labelled so); a ramp applies to
+        the cases with rate steps.
     starts, ramps : sequences
         The variants of each case.
     run : dict, optional
@@ -54,20 +56,21 @@ def impact(names=None, starts=("straight", "static"), ramps=(None, 0.5), moving=
         (``d_peak_tip``, ``d_peak_v``, ``d_peak_w``, ``d_free_v``, ``d_free_w``; +0.1 is 10 % larger) and
         ``tip``, the primary measure of the response against the base's.
     """
-    names = cases.names() if names is None else names
-    variants = [(n, r, s) for n in names for r in ramps if r is None or cases.get(n).motion.rate_steps
-                for s in starts]
+    from .agreement import label
+    given = [cases.get(n) for n in (cases.names() if names is None else names)]        # by content, not by name
+    given = [(c.name if cases.registered(c) else c, label(c), c.motion.rate_steps) for c in given]
+    variants = [(c, name, r, s) for c, name, steps in given for r in ramps if r is None or steps for s in starts]
     plan = flips()
-    specs = [_spec(n, f, r, s, moving, run) for n, r, s in variants for f, _, _ in plan]
+    specs = [_spec(c, f, r, s, moving, run) for c, _, r, s in variants for f, _, _ in plan]
     done = iter(sweep(specs, **sweep_options))
     rows = []
-    for n, r, s in variants:
+    for _, name, r, s in variants:
         results = {f: next(done) for f, _, _ in plan}
         for f, base, switch in plan:
             if switch is None:
                 continue
             p, b = measures.peaks(results[f]), measures.peaks(results[base])
-            row = dict(case=n, ramp=r, start=s, switch=switch, base=base, formulation=f, **p)
+            row = dict(case=name, ramp=r, start=s, switch=switch, base=base, formulation=f, **p)
             row.update({f"d_{k}": p[k] / b[k] - 1.0 if b[k] > 0 else float("nan")
                         for k in ("peak_tip", "peak_v", "peak_w", "free_v", "free_w")})
             row["tip"] = measures.errors(results[f], results[base])["tip"]

@@ -208,7 +208,7 @@ def cmd_compare(args):
     write = output("--write-thresholds", args.write_thresholds, ("toml",))
     if write and args.check:
         raise ParameterError("--write-thresholds", write, "unset with --check (a new file is measured, not checked)")
-    names = [cases.get(c).name for c in args.case] if args.case else None
+    names = [cases.get(c) for c in args.case] if args.case else None     # each as defined, never by its name alone
     file_run, limits = agreement.thresholds(args.thresholds)
     given = {k: v for k, v in (("n_modes", args.modes), ("n_elements", args.elements), ("dt", args.dt)) if v is not None}
     if args.check and any(given[k] != file_run.get(k) for k in given):
@@ -278,7 +278,7 @@ def cmd_converge(args):
 def cmd_errata(args):
     from .compare import errata, plots
     out, plot = output("--out", args.out, ("csv",)), output("--plot", args.plot, PLOT_FORMATS)
-    names = [cases.get(c).name for c in args.case] if args.case else None
+    names = [cases.get(c) for c in args.case] if args.case else None     # each as defined, never by its name alone
     given = {k: v for k, v in (("n_modes", args.modes), ("dt", args.dt)) if v is not None}
     run = dict(errata.RUN, **given)
     from .arm import RunSpec
