@@ -40,16 +40,61 @@ def thresholds(path=None):
         data = tomllib.loads(text)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise ParameterError("thresholds file", str(where), f"a readable TOML file ({e})") from None
+    unknown = sorted(set(data) - {"run", "agreement"})
+    if unknown:
+        raise ParameterError(f"{where}: {unknown[0]}", data[unknown[0]], "a [run] table and [[agreement]] entries only")
     run, entries = data.get("run", {}), data.get("agreement", [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ParameterError(f"{where}: agreement", entries, "[[agreement]] tables (an array of tables)")
     for i, e in enumerate(entries):
-        missing = [k for k in ("case", "formulation", "moving", "start", "measured", "limit") if k not in e]
-        if missing:
-            raise ParameterError(f"{where}: agreement[{i}]", e, "an entry with " + ", ".join(missing))
-        if not e["measured"] <= e["limit"] <= MAX_MARGIN * e["measured"]:
-            raise ParameterError(f"{where}: agreement[{i}].limit", e["limit"],
-                                 f"from measured = {e['measured']:g} to {MAX_MARGIN:g} x measured")
-        e.setdefault("ramp", None)
+        _entry(e, f"{where}: agreement[{i}]")
+    _run(run, f"{where}: run")
     return run, entries
+
+
+#: The [run] keys of a thresholds file: the discretization both solvers run at.
+RUN_KEYS = ("n_modes", "n_elements", "dt", "integrator")
+ENTRY_KEYS = ("case", "formulation", "moving", "start", "measured", "limit")
+
+
+def _number(where, value, ok, valid):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+        raise ParameterError(where, value, valid)
+    return float(value)
+
+
+def _entry(e, where):
+    """One [[agreement]] entry checked in place (ParameterError naming it and the key)."""
+    missing = [k for k in ENTRY_KEYS if k not in e]
+    if missing:
+        raise ParameterError(where, e, "an entry with " + ", ".join(missing))
+    unknown = sorted(set(e) - set(ENTRY_KEYS) - {"ramp"})
+    if unknown:
+        raise ParameterError(f"{where}.{unknown[0]}", e[unknown[0]], "one of the keys " + ", ".join(ENTRY_KEYS + ("ramp",)))
+    for key in ("case", "formulation", "moving", "start"):
+        if not isinstance(e[key], str):
+            raise ParameterError(f"{where}.{key}", e[key], "a string")
+    measured = _number(f"{where}.measured", e["measured"], lambda v: v > 0, "a number > 0")
+    _number(f"{where}.limit", e["limit"], lambda v: measured <= v <= MAX_MARGIN * measured,
+            f"from measured = {measured:g} to {MAX_MARGIN:g} x measured")
+    e.setdefault("ramp", None)
+    if e["ramp"] is not None:
+        _number(f"{where}.ramp", e["ramp"], lambda v: v > 0, "a duration > 0 (s)")
+
+
+def _run(run, where):
+    """The [run] table checked: every key of :data:`RUN_KEYS`, each valid for both solvers."""
+    if not isinstance(run, dict):
+        raise ParameterError(where, run, "a table [run] with " + ", ".join(RUN_KEYS))
+    missing, unknown = [k for k in RUN_KEYS if k not in run], sorted(set(run) - set(RUN_KEYS))
+    if missing or unknown:
+        raise ParameterError(f"{where}.{(missing or unknown)[0]}", run.get((missing or unknown)[0], "absent"),
+                             "a [run] table of exactly " + ", ".join(RUN_KEYS))
+    try:
+        for solver, resolution in (("modal", "n_modes"), ("fem", "n_elements")):
+            RunSpec("case5", solver, dt=run["dt"], integrator=run["integrator"], **{resolution: run[resolution]})
+    except ParameterError as e:
+        raise ParameterError(f"{where}.{e.name}", e.value, e.valid) from None
 
 
 def variants(names=None, formulations=("paper", "consistent"), movings=("mass", "load"),

@@ -230,6 +230,10 @@ def cmd_compare(args):
     if args.check:
         failed = agreement.check(df)
         missing = int(df["ok"].isna().sum())
+        if missing == len(df):
+            sys.stderr.write(f"{PROG}: nothing was checked: no threshold of {args.thresholds or 'thresholds.toml'} "
+                             "applies to these variants\n")
+            return 1
         for line in failed:
             sys.stderr.write(f"{PROG}: threshold exceeded: {line}\n")
         print(f"{len(df) - len(failed) - missing} within their thresholds, {len(failed)} past them"
