@@ -10,11 +10,14 @@ beside it, never instead of it.
 """
 
 import math
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
 
+from ..arm.errors import ParameterError
 from ..arm.motion import FunctionProfile
+from ..arm.response import Response
 
 #: Relative tolerance below which a rate or acceleration of the prescribed motion counts as zero.
 REST_TOL = 1e-12
@@ -95,12 +98,13 @@ def errors(response, reference, phase="all"):
         |d_ref|), ``v_abs``, ``w_abs`` (max |difference|, m), ``v_rel``, ``w_rel`` (each over
         its own component's peak).
     """
+    _same_problem(response, reference)
     t, d, ref = on_common_grid(response, reference)
     if phase == "free":
         keep = t >= rest_time(reference)
         t, d, ref = t[keep], d[keep], ref[keep]
     elif phase != "all":
-        raise ValueError(f"phase = {phase!r}: 'all' or 'free'")
+        raise ParameterError("phase", phase, "'all' or 'free'")
     if t.size == 0:
         return dict.fromkeys(("tip", "tip_rms", "v_abs", "w_abs", "v_rel", "w_rel"), math.nan)
     diff = d - ref
@@ -111,6 +115,26 @@ def errors(response, reference, phase="all"):
         out[f"{name}_abs"] = float(np.abs(diff[:, k]).max())
         out[f"{name}_rel"] = _relative(out[f"{name}_abs"], np.abs(ref[:, k]).max())
     return out
+
+
+def _same_problem(response, reference):
+    """Refuse to measure one Response against another of a different problem: not Responses,
+    or (where both record their RunSpec) of different cases or end times."""
+    for name, r in (("response", response), ("reference", reference)):
+        if not isinstance(r, Response):
+            raise ParameterError(name, type(r).__name__, "a flexarm.arm.Response")
+    a, b = response.params, reference.params
+    if a is None or b is None:
+        return
+    ca, cb = a.case, b.case
+    if replace(ca, description="") != replace(cb, description=""):
+        raise ParameterError("reference", f"a run of {cb.name!r} ({_options(cb)})",
+                             f"a run of the response's own case, {ca.name!r} ({_options(ca)}): errors between "
+                             "different problems measure nothing")
+
+
+def _options(case):
+    return f"start {case.start}, ramp {case.ramp}, beam weight {case.beam_weight}, t_end {case.t_end:g} s"
 
 
 def peaks(response):

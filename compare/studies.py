@@ -108,8 +108,9 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
     reference = default_reference(values, high) if reference is None else reference
-    specs = [replace(base, **{name: v}) for v in values]
+    specs = [replace(base, **{name: v}) for v in values]                  # each value checked by RunSpec
     ref = replace(base, **{name: reference})
+    _refining(study, [getattr(s, name) for s in specs], getattr(ref, name))
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []
     done = sweep(specs + [ref] + extra, **sweep_options)
     responses, ref_response = done[:len(specs)], done[len(specs)]
@@ -134,6 +135,19 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
     df.attrs.update(study=study, base=repr(base), reference=repr(ref), reference_error=float(reference_error),
                     time_error=float(time_error), dt_sensitivity=float(sensitivity))
     return df
+
+
+def _refining(study, values, reference):
+    """Refuse values that are not distinct and coarse to fine, or a reference not finer than all
+    of them: their observed orders and errors would mean nothing."""
+    finer = (lambda a, b: a < b) if study == "dt" else (lambda a, b: a > b)     # a finer than b
+    way = "decreasing" if study == "dt" else "increasing"
+    if not all(finer(b, a) for a, b in zip(values[:-1], values[1:])):
+        raise ParameterError("values", values, f"distinct values, coarse to fine ({way}): an observed order "
+                             "needs each run finer than the one before")
+    if not finer(reference, values[-1]):
+        raise ParameterError("reference", reference, f"finer than the finest value, {values[-1]:g} "
+                             f"({'smaller' if study == 'dt' else 'larger'}): every error is measured against it")
 
 
 def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_options):

@@ -471,7 +471,9 @@ def parser():
 FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_inf": "--rho-inf",
          "formulation": "--formulation", "integrator": "--integrator", "moving": "--moving", "ramp": "--ramp",
          "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers",
-         "cache": "--cache"}
+         "cache": "--cache", "values": "--values", "reference": "--reference", "order": "--order",
+         "axial_inertia": "--axial-inertia", "fixed_point": "--fixed-point", "solver": "--solver",
+         "beam_weight": "--beam-weight", "study": "--study", "scheduler": "--scheduler"}
 
 
 def main(argv=None):

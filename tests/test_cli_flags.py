@@ -1,0 +1,35 @@
+"""A refusal names the parameter as the command line spells it, for every flag that sets an API
+parameter."""
+
+from dataclasses import fields
+
+import pytest
+
+from flexarm.arm import RunSpec
+from flexarm.cli import FLAGS, main, parser
+
+
+def _options():
+    """Every option string of every subcommand."""
+    sub = next(a for a in parser()._actions if a.dest == "command" or hasattr(a, "choices") and isinstance(a.choices, dict))
+    return {o for p in sub.choices.values() for a in p._actions for o in a.option_strings}
+
+
+def test_every_runspec_field_with_a_flag_is_named_by_its_flag():
+    options = _options()
+    for f in fields(RunSpec):
+        flag = "--" + f.name.replace("_", "-")
+        if flag in options:
+            assert FLAGS.get(f.name) == flag, f.name
+    assert all(flag in options for flag in FLAGS.values())
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["run", "case5", "--order", "4"], "--order = 4"),
+    (["run", "case5", "--order", "2", "--formulation", "paper"], "--order = 2"),
+    (["run", "case5", "--fixed-point"], "--fixed-point"),
+])
+def test_run_refuses_naming_the_flag(argv, named, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err and "order = 4" not in err.replace("--order = 4", "")
