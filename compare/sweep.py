@@ -16,6 +16,7 @@ stopped when it is run again.
 import importlib
 import multiprocessing
 import os
+import signal
 import sys
 import warnings
 from collections import Counter
@@ -70,9 +71,16 @@ def local_executor(workers=None):
 
 
 def _one_blas_thread():
-    """A worker's BLAS runs on one thread: the workers fill the cores, and threads of their own
-    would contend for them (measured: 2 workers were no faster than 1 with OpenBLAS's default)."""
+    """A worker's set-up. Its BLAS runs on one thread: the workers fill the cores, and threads of
+    their own would contend for them (2 workers were no faster than 1 with OpenBLAS's default).
+    It leaves Ctrl-C to the sweep, which stops the workers: each would print its own traceback."""
     threadpool_limits(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class WorkerDied(RuntimeError):
+    """A worker process died during a sweep (killed, out of memory); the runs finished before it
+    are cached."""
 
 
 class _Planned(Exception):
@@ -134,8 +142,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     ------
     ParameterError
         Before any work, if an item is not a RunSpec.
-    RuntimeError
-        If a worker process died; the runs finished before it are cached.
+    WorkerDied
+        A RuntimeError: a worker process died; the runs finished before it are cached.
     """
     specs = list(specs)
     for i, spec in enumerate(specs):
@@ -229,8 +237,8 @@ def _completed(futures):
             try:
                 result = future.result()
             except BrokenProcessPool:
-                raise RuntimeError(f"a worker process died while running {spec!r}; the runs finished "
-                                   "before it are cached: run the sweep again to resume") from None
+                raise WorkerDied(f"a worker process died while running {spec!r}; the runs finished "
+                                 "before it are cached: run the sweep again to resume") from None
             except Exception as e:
                 raise _failed(e, spec)
             yield spec, result

@@ -14,10 +14,13 @@ from . import __version__
 from .arm import NonFiniteError, ParameterError, cases
 from .arm.errors import checked
 from .arm.spec import DEFAULT_DT
+from .compare.sweep import WorkerDied
 from .timestep.frozen import STABILITY_MARGIN
 from .timestep.schemes import INTEGRATORS
 
 PROG = "flexarm"
+#: Seconds to wait for a Dask scheduler to answer, and for its first worker to join.
+SCHEDULER_WAIT = 10.0
 PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
 
 
@@ -174,9 +177,16 @@ def _sweep_options(args):
         except ImportError:
             raise ImportError("--scheduler needs Dask: pip install 'flexarm[dask]'") from None
         try:
-            executor = Client(args.scheduler, timeout=10).get_executor()
+            client = Client(args.scheduler, timeout=SCHEDULER_WAIT)
         except (OSError, TimeoutError, ValueError) as e:
             raise ParameterError("--scheduler", args.scheduler, f"the address of a running Dask scheduler ({e})")
+        try:                                    # a cluster without workers would wait forever, in silence
+            client.wait_for_workers(1, timeout=SCHEDULER_WAIT)
+        except (OSError, TimeoutError):
+            client.close()
+            raise ParameterError("--scheduler", args.scheduler, f"a Dask scheduler with workers (none joined in "
+                                 f"{SCHEDULER_WAIT:g} s: start some with dask worker {args.scheduler})") from None
+        executor = client.get_executor()
     if args.cache is not None and not Path(args.cache).is_dir():
         try:
             Path(args.cache).mkdir(parents=True, exist_ok=True)
@@ -502,6 +512,9 @@ def guarded(prog, command, failed=1):
         return 2
     except NonFiniteError as e:
         sys.stderr.write(f"{prog}: {e}\n")
+        return failed
+    except WorkerDied as e:
+        sys.stderr.write(f"{prog}: error: {e}\n")
         return failed
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted; files already written are complete, none is half-written\n")
