@@ -34,11 +34,12 @@ class _Balanced(HTMLParser):
 
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory):
-    """The quick report written twice with one cache: (folder, first result, second result)."""
+    """The quick report written twice with one cache, cold into ``out`` and warm (served from the
+    cache) into ``warm``: (folder, first result, second result, cache)."""
     root = tmp_path_factory.mktemp("report")
     cache = Cache(root / "cache")
     first = report.reproduce(root / "out", quick=True, cache=cache, progress=False)
-    second = report.reproduce(root / "out", quick=True, cache=Cache(root / "cache"), progress=False)
+    second = report.reproduce(root / "warm", quick=True, cache=Cache(root / "cache"), progress=False)
     return root / "out", first, second, cache
 
 
@@ -82,6 +83,26 @@ def test_a_second_run_is_served_from_the_cache(reports):
     _, first, second, _ = reports
     assert first["computed"] > 0
     assert second["computed"] == 0
+
+
+#: The columns of the report's tables that are wall times, the only numbers a warm report may change.
+TIMINGS = {"seconds", "exact_ms", "linear_ms"}
+
+
+def test_a_report_served_from_the_cache_is_the_same_but_for_its_timings(reports):
+    cold, first, second, _ = reports
+    warm = second["folder"]
+    assert sorted(p.name for p in cold.iterdir()) == sorted(p.name for p in warm.iterdir())
+    for csv in cold.glob("*.csv"):
+        a, b = pd.read_csv(csv), pd.read_csv(warm / csv.name)
+        keep = [c for c in a.columns if c not in TIMINGS]
+        assert list(a.columns) == list(b.columns) and a[keep].equals(b[keep]), csv.name
+    def untimed(folder):
+        """index.md's sentences but those that quote a wall time or a cost (its tables are the CSVs)."""
+        lines = [line for line in (folder / "index.md").read_text().splitlines() if not line.startswith("|")]
+        return [s for line in lines for s in line.split(". ") if not re.search(r"Wall time|Per stage|cost", s)]
+
+    assert untimed(cold) == untimed(warm)
 
 
 def test_the_findings_are_the_ones_computed_here(reports):
