@@ -328,3 +328,21 @@ def test_the_full_plans_exact_sections_read_every_study_by_name():
     assert "g^2.00" in seven and "grows like g and like the turning" not in seven
     assert "case4a, case4b and case4c have none" in seven
     assert "moves these runs by up to 0.2 % (section 6), so at order 3 the gaps (at most 0.19 %) are within" in seven
+
+
+def test_the_packages_docstring_example_runs():
+    import doctest
+    from flexarm.compare import report
+    result = doctest.testmod(report, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and result.attempted > 0
+
+
+def test_the_header_names_the_run_cache_only_where_there_is_one():
+    from dataclasses import replace
+    from flexarm.compare.report.stages import Timing
+    spec = RunSpec("case5", "modal")
+    results = Results(figures={spec: None}, agreement=pd.DataFrame(dict(case=["case5"])), convergence={},
+                      errata=pd.DataFrame(dict(case=["case5"])), timing=Timing(3, 1.0, {"figures": 1.0}, "/cache"))
+    assert "the rest read from the run cache `/cache`" in written(header, results)
+    uncached = written(header, replace(results, timing=Timing(3, 1.0, {"figures": 1.0}, None)))
+    assert "run cache `" not in uncached and "3 runs computed, none kept (no run cache)" in uncached

@@ -72,7 +72,8 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     start = time.perf_counter()
     plan = PLANS["quick" if quick else "full"]
     with tempfile.TemporaryDirectory() as scratch:
-        store = _cache(cache) or Cache(scratch)
+        kept = _cache(cache)
+        store = kept or Cache(scratch)
         stores = store.stores
         stage = Stages(store, executor, workers, progress)
         with warnings.catch_warnings(record=True) as caught:
@@ -85,6 +86,6 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
                 warnings.warn(w.message, w.category)
         computed = store.stores - stores
         timing = Timing(computed=computed, seconds=time.perf_counter() - start, stages=stage.times,
-                        cache=str(store.root))
+                        cache=None if kept is None else str(store.root))
         folder = write(plan, replace(results, timing=timing), out)
     return dict(folder=folder, plan=plan, computed=computed, seconds=time.perf_counter() - start, stages=stage.times)

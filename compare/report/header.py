@@ -72,8 +72,10 @@ def write(doc, plan, results):
                              for k, v in asdict(plan).items()])
     table = pd.DataFrame([dict(package=k, version=v) for k, v in versions().items()])
     t = results.timing
+    where = (f"{t.computed} runs computed, the rest read from the run cache `{t.cache}`" if t.cache is not None
+             else f"{t.computed} runs computed, none kept (no run cache)")
     doc.text(f"Wall time of the runs {t.seconds:.1f} s on {os.cpu_count()} cores ({platform.machine()}, "
-             f"{platform.system()}); {t.computed} runs computed, the rest read from the run cache "
-             f"`{t.cache}`. Per stage: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.stages.items()) + ".")
+             f"{platform.system()}); {where}. Per stage: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.stages.items())
+             + ".")
     doc.table("settings", settings)
     doc.table("versions", table)

@@ -252,13 +252,14 @@ class ExactResults:
 
 @dataclass(frozen=True)
 class Timing:
-    """How the report ran: ``computed`` runs (the rest read from the cache at ``cache``),
-    ``seconds`` of wall time, and the seconds of each stage."""
+    """How the report ran: ``computed`` runs (the rest read from the cache at ``cache``; None:
+    no cache, every run computed and none kept), ``seconds`` of wall time, and the seconds of
+    each stage."""
 
     computed: int
     seconds: float
     stages: dict
-    cache: str
+    cache: str | None
 
 
 @dataclass(frozen=True)
