@@ -2,7 +2,9 @@
 bound or a trend says what the numbers beside it say, and the other thing when they say otherwise.
 No solver runs: the tables are made here, small."""
 
+import doctest
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -14,7 +16,7 @@ from flexarm.compare.cache import Cache
 from flexarm.compare.document import Document
 from flexarm.compare.report import PLANS, Results
 from flexarm.compare.report import agreement, convergence, exact, figures, header, limits
-from flexarm.compare.report.stages import ExactResults, Stages, cheapest, cost, model_warnings
+from flexarm.compare.report.stages import ExactResults, Stages, Timing, cheapest, cost, model_warnings
 from flexarm.compare.sweep import sweep
 
 QUICK = PLANS["quick"]
@@ -118,21 +120,15 @@ def test_the_cheapest_setting_is_chosen_by_cost_not_by_a_compile_polluted_wall_t
     assert list(best.tolerance) == [1e-2, 1e-3]
     assert (best.n_modes[0], best.dt[0]) == (4, 2e-3) and best.seconds[0] == 52.0
     assert (best.n_modes[1], best.dt[1]) == (8, 1e-3)
-    assert cost(replace_spec(reference, 4, 2e-3)) < cost(replace_spec(reference, 4, 1e-3))
+    assert cost(replace(reference, n_modes=4, dt=2e-3)) < cost(replace(reference, n_modes=4, dt=1e-3))
     none = cheapest(tried.assign(tip=1.0), reference)
     assert none.n_modes.isna().all()
     assert "not by the measured wall time" in convergence.settings_text(QUICK, reference)
 
 
-def replace_spec(spec, n_modes, dt):
-    from dataclasses import replace
-    return replace(spec, n_modes=n_modes, dt=dt)
-
-
 # -- section 1: the figures --------------------------------------------------------------------
 
 def test_the_figures_runs_are_called_converged_only_where_section_3_measured_them():
-    from dataclasses import replace
     coarse = figures.describe(QUICK, _defaults())
     assert "converged" not in coarse and "coarser than flexarm's defaults" in coarse
     assert "its central difference at dt = 0.001 s with 5 modes" in coarse
@@ -331,15 +327,12 @@ def test_the_full_plans_exact_sections_read_every_study_by_name():
 
 
 def test_the_packages_docstring_example_runs():
-    import doctest
     from flexarm.compare import report
     result = doctest.testmod(report, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0 and result.attempted > 0
 
 
 def test_the_header_names_the_run_cache_only_where_there_is_one():
-    from dataclasses import replace
-    from flexarm.compare.report.stages import Timing
     spec = RunSpec("case5", "modal")
     results = Results(figures={spec: None}, agreement=pd.DataFrame(dict(case=["case5"])), convergence={},
                       errata=pd.DataFrame(dict(case=["case5"])), timing=Timing(3, 1.0, {"figures": 1.0}, "/cache"))
