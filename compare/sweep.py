@@ -18,6 +18,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import time
 import warnings
 from collections import Counter
 from dataclasses import replace
@@ -129,7 +130,8 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
         Local processes (default: all cores); only without ``executor``.
     progress : bool, optional
         A progress bar of runs done / total and the time left, on stderr if it is a terminal
-        (default); False: none.
+        (default); True: where stderr is not a terminal (a CI log, a file), a line every
+        :data:`LOG_EVERY` seconds and one when the sweep ends instead; False: none.
     desc : str
         The progress bar's label.
 
@@ -165,6 +167,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     pool = local_executor(min(workers or os.cpu_count(), len(todo))) if own else executor
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
     futures = {} if inline else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
+    log = _Log(desc, len(specs), len(specs) - sum(counts[s] for s in todo)) if progress is True and not _terminal() else None
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc=desc,
                   disable=None if progress in (None, True) else True, leave=False) as bar:
@@ -178,6 +181,10 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
                     store = _stored(store, response)
                 done[spec] = response
                 bar.update(counts[spec])
+                if log is not None:
+                    log.update(counts[spec])
+        if log is not None:
+            log.end()
     except KeyboardInterrupt:
         if own:                                  # stop the workers now: waiting for them can hang
             for process in list((getattr(pool, "_processes", None) or {}).values()):
@@ -206,6 +213,37 @@ def _stored(store, response):
 
 class CacheWarning(UserWarning):
     """The cache could not store a run; the sweep's results are kept."""
+
+
+#: Seconds between the progress lines of a sweep whose stderr is not a terminal.
+LOG_EVERY = 30.0
+
+
+def _terminal():
+    return hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
+
+
+class _Log:
+    """A sweep's progress as lines on stderr, for a log that a progress bar would garble."""
+
+    def __init__(self, desc, total, cached):
+        self.desc, self.total, self.done, self.cached = desc, total, cached, cached
+        self.start = self.last = time.monotonic()
+        self._line(f"{total} runs, {cached} from the cache" if cached else f"{total} runs")
+
+    def _line(self, text):
+        sys.stderr.write(f"flexarm: {self.desc}: {text}\n")
+        sys.stderr.flush()
+
+    def update(self, n):
+        self.done += n
+        now = time.monotonic()
+        if now - self.last >= LOG_EVERY and self.done < self.total:
+            self.last = now
+            self._line(f"{self.done}/{self.total} runs done, {now - self.start:.0f} s")
+
+    def end(self):
+        self._line(f"{self.total}/{self.total} runs done in {time.monotonic() - self.start:.0f} s")
 
 
 def _failed(error, spec):

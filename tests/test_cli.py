@@ -58,7 +58,7 @@ def test_stability_prints_the_critical_dt_and_draws_fig2(tmp_path, capsys):
     (["run", "case5", "--order", "4"], "order"),
     (["run", "case5", "--order", "2", "--integrator", "central-difference"], "integrator"),
     (["run", "case5", "--solver", "exudyn", "--order", "2"], "order"),
-    (["run", "case5", "--fixed-point"], "fixed_point"),
+    (["run", "case5", "--fixed-point"], "--fixed-point"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, named):
     p = subprocess.run([sys.executable, "-m", "flexarm", *argv], capture_output=True, text=True)

@@ -13,12 +13,15 @@ each writing its part of the document from the :class:`~.stages.Results` it read
     ['full', 'quick']
 """
 
+import os
+import shutil
 import tempfile
 import time
 import warnings
 from dataclasses import replace
+from pathlib import Path
 
-from ...arm.errors import ModelWarning
+from ...arm.errors import ModelWarning, ParameterError
 from ..cache import Cache
 from ..document import Document
 from ..sweep import _cache
@@ -38,13 +41,66 @@ _Stages, _convergence_studies, _defaults_and_settings = Stages, convergence_stud
 _references, _figure_runs, _studied = references, figure_runs, studied
 
 
+TITLE = "flexarm: the paper reproduced and cross-checked"
+
+
 def write(plan, results, out):
     """Write the report of ``plan`` from its ``results`` (:class:`~.stages.Results`) to the folder
-    ``out``; returns the folder."""
-    doc = Document("flexarm: the paper reproduced and cross-checked")
+    ``out``, whole: into a new folder beside it, then moved into its place (a previous report
+    there is replaced with all its files, and is kept if the writing fails). Returns the folder."""
+    out = target(out)
+    doc = Document(TITLE)
     for section in SECTIONS:
         section.write(doc, plan, results)
-    return doc.write(out)
+    new = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}-new-"))
+    try:
+        doc.write(new)
+        umask = os.umask(0)
+        os.umask(umask)
+        new.chmod(0o777 & ~umask)                    # mkdtemp's 0700 is not what a user expects
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}-old-"))
+            os.replace(out, old / out.name)
+            try:
+                os.replace(new, out)
+            except OSError:
+                os.replace(old / out.name, out)      # the previous report back in its place
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(new, out)
+    finally:
+        shutil.rmtree(new, ignore_errors=True)
+    return out
+
+
+def target(out):
+    """The report folder ``out`` checked before any work: a new folder, an empty one or a previous
+    report's (which is replaced whole); its parent must be writable. Returns it as a Path."""
+    out = Path(os.path.abspath(out))
+    if out.exists() and not out.is_dir():
+        raise ParameterError("out", str(out), "a folder (this is a file)")
+    if out.is_dir():
+        entries = sorted(p.name for p in out.iterdir())
+        if entries and not _is_report(out):
+            raise ParameterError("out", str(out), f"a new or empty folder, or a previous report's: this one holds "
+                                 f"other files ({', '.join(entries[:3])}{', ...' if len(entries) > 3 else ''}), "
+                                 "and the report replaces its folder whole")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryDirectory(dir=out.parent).cleanup()
+    except OSError as e:
+        raise ParameterError("out", str(out), f"a folder in a writable place ({out.parent}: {e.strerror or e})") from None
+    return out
+
+
+def _is_report(folder):
+    """Whether ``folder`` holds a report that this function writes (its index.md's title)."""
+    try:
+        with open(folder / "index.md", encoding="utf-8") as f:
+            return f.readline().rstrip("\n") == f"# {TITLE}"
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, workers=None, progress=True):
@@ -53,7 +109,8 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     Parameters
     ----------
     out : path
-        The folder (made if needed); existing files of the report's names are replaced whole.
+        The folder: a new one, an empty one or a previous report's, replaced whole (:func:`write`);
+        refused before any work if it holds other files.
     quick : bool
         The reduced plan (:data:`PLANS` ``quick``: coarse settings, case 5 in every section but
         the paper's findings).
@@ -71,6 +128,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     """
     start = time.perf_counter()
     plan = PLANS["quick" if quick else "full"]
+    target(out)                                     # before any work
     with tempfile.TemporaryDirectory() as scratch:
         kept = _cache(cache)
         store = kept or Cache(scratch)

@@ -312,16 +312,7 @@ def cmd_errata(args):
 
 def cmd_reproduce(args):
     from .compare import report
-    out = Path(args.out)
-    try:
-        if out.exists() and not out.is_dir():
-            raise ParameterError("--out", args.out, "a directory (this is a file)")
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):
-            pass
-    except OSError as e:
-        raise ParameterError("--out", args.out, f"a directory that exists or can be made, and is writable "
-                             f"({e.strerror or e})") from None
+    out = report.target(args.out)               # a new, empty or previous report's folder, before any work
     options = _sweep_options(args)
     done = report.reproduce(out, quick=args.quick, **options)
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in done["stages"].items())
@@ -483,7 +474,7 @@ FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_in
          "start": "--start", "snapshots": "--snapshots", "every": "--out-every", "workers": "--workers",
          "cache": "--cache", "values": "--values", "reference": "--reference", "order": "--order",
          "axial_inertia": "--axial-inertia", "fixed_point": "--fixed-point", "solver": "--solver",
-         "beam_weight": "--beam-weight", "study": "--study", "scheduler": "--scheduler"}
+         "beam_weight": "--beam-weight", "study": "--study", "scheduler": "--scheduler", "out": "--out"}
 
 
 def main(argv=None):
