@@ -9,6 +9,7 @@ from tqdm.auto import tqdm
 
 from ..timestep.driver import KERNELS, count_steps, integrate
 from ..timestep.frozen import check_central_difference
+from . import solvers
 from .errors import ModelWarning, ParameterError, integer_in
 from .response import Response
 
@@ -51,14 +52,15 @@ def lowest_period(arm):
 
 
 def check_model(spec, response):
-    """Warn (:class:`ModelWarning`) when a run is outside the model (a linear solver's deflection
-    past :data:`SMALL_DEFLECTION` of L) or under-resolved in time."""
+    """Warn (:class:`ModelWarning`) when a run is outside the model (a small-deflection
+    solver's deflection past :data:`SMALL_DEFLECTION` of L, its record's ``small_deflection``)
+    or under-resolved in time."""
     arm, period = spec.case.arm, lowest_period(spec.case.arm)
     if spec.dt > period / STEPS_PER_PERIOD:
         warnings.warn(f"dt = {spec.dt:g} s is more than 1/{STEPS_PER_PERIOD} of the period of the arm's lowest "
                       f"mode (about {period:.3g} s): the response is not resolved in time", ModelWarning, stacklevel=3)
     tip = float(np.max(np.hypot(response.tip_v, response.tip_w)))
-    if tip > SMALL_DEFLECTION * arm.L and spec.solver != "exudyn":      # the exact model has no such limit
+    if tip > SMALL_DEFLECTION * arm.L and solvers.get(spec.solver).small_deflection:
         warnings.warn(f"the tip deflects by {tip:.3g} m, {100 * tip / arm.L:.3g} % of the arm's length: past "
                       f"{100 * SMALL_DEFLECTION:g} % the small-deflection model does not describe it", ModelWarning,
                       stacklevel=3)

@@ -3,19 +3,16 @@ the run, recorded with its Response, and enough to recompute it."""
 
 from dataclasses import dataclass, fields
 
-from ..timestep.schemes import INTEGRATORS, generalized_alpha, get as get_scheme
-from . import cases
+from ..timestep.schemes import generalized_alpha, get as get_scheme
+from . import cases, solvers
 from .cases import Case
-from .errors import ParameterError, checked, integer_in, one_of
+from .errors import ParameterError, checked, one_of
 from .formulation import Formulation
+from .solvers import MAX_CABLES, MAX_ELEMENTS, MAX_MODES
 from .system import MOVING, check_order
 
-#: Mode shapes and their integrals are verified to round-off up to this many modes.
-MAX_MODES = 40
-#: The Hermite mesh's limit: skfem's Hermite basis is built from global monomials, whose
-#: round-off grows with the element count. Yau-Fung, dt = 0.01, tip deflection against 128
-#: elements: 4e-6 at 256 (the discretization error), 6e-6 at 512, 1.5e-4 at 1024, 1.3e-3 at 1536.
-MAX_ELEMENTS = 512
+__all__ = ["RunSpec", "DEFAULT_DT", "MAX_MODES", "MAX_ELEMENTS", "MAX_CABLES", "resolution", "option"]
+
 #: The default largest time step (s) and modal resolution. Measured on every registered case
 #: (consistent formulation, Newmark, against a Richardson extrapolation of 20 modes at dt =
 #: 2.5e-4 and 1.25e-4): 8 modes at this dt are within 0.48 % of the converged tip deflection
@@ -24,36 +21,21 @@ MAX_ELEMENTS = 512
 #: weight release excite every mode, and Newmark's phase error of the second mode (about
 #: 160 rad/s) accumulates over the 10-12 s of a run.
 DEFAULT_DT = 1.25e-4
-#: The geometrically exact model's limit: its cost grows with the elements (about 0.2 ms a step
-#: at 16 in Exudyn), and 32 already converge the tip deflection to 1e-5 of its peak on case 5.
-MAX_CABLES = 128
-#: Per solver: its resolution parameter, default, range and the reason for the range.
-SOLVERS = {"modal": ("n_modes", 8, MAX_MODES, "the modes are verified to round-off up to 40"),
-           "fem": ("n_elements", 32, MAX_ELEMENTS, "past 512 elements the round-off of skfem's global-monomial "
-                   "Hermite basis exceeds 1e-5 of the tip deflection"),
-           "exudyn": ("n_elements", 16, MAX_CABLES, "ANCF cable elements; past 128 a run costs minutes for "
-                      "nothing measurable")}
-#: Per solver: its own options, their defaults and ranges.
-SOLVER_OPTIONS = {"modal": {}, "fem": {"grading": (1.0, 1e-3, 1e3, "the last/first element length; 1 is uniform")},
-                  "exudyn": {"tolerance": (1e-10, 1e-14, 1e-8, "Newton's tolerance on the increment, relative; "
-                                           "a looser one moves case 5's tip by more than 1e-5 of its peak")}}
-#: Per solver: its default integrator and the others it runs. Exudyn's is its own
-#: generalized-alpha (index-3 constraints); it models the consistent physics only.
-SOLVER_INTEGRATORS = {"modal": ("newmark",) + INTEGRATORS, "fem": ("newmark",) + INTEGRATORS,
-                      "exudyn": ("generalized-alpha", "generalized-alpha")}
+#: flexarm's own solvers' resolutions as (name, default, high, why), read from their records
+#: (:mod:`flexarm.arm.solvers`, which has every solver's whole record).
+SOLVERS = {s.name: (s.resolution.name, s.resolution.default, s.resolution.high, s.resolution.why)
+           for s in solvers.BUILTIN}
 
 
 def resolution(solver, value):
     """``value`` checked as the solver's resolution (n_modes or n_elements): the int, or ParameterError."""
-    name, _, high, why = SOLVERS[solver]
-    return integer_in(name, value, 1, high, why)
+    return solvers.get(solver).resolution.check(value)
 
 
 def option(solver, name, value):
-    """``value`` checked as the solver's option ``name`` (:data:`SOLVER_OPTIONS`): the float, or
+    """``value`` checked as the solver's option ``name`` (its record's options): the float, or
     ParameterError."""
-    _, low, high, why = SOLVER_OPTIONS[solver][name]
-    return checked(name, value, lambda v: low <= v <= high, f"a number from {low:g} to {high:g} ({why})")
+    return next(p for p in solvers.get(solver).options if p.name == name).check(value)
 
 
 @dataclass(frozen=True)
@@ -65,9 +47,11 @@ class RunSpec:
     case : str, path or Case
         A registered case, a TOML case file or a Case (:func:`flexarm.arm.cases.get`); its
         options (ramp, start, beam_weight) are the case's.
-    solver : {'modal', 'fem', 'exudyn'}
-        'exudyn' is the geometrically exact multibody model (:mod:`flexarm.multibody`, the
-        ``flexarm[exudyn]`` extra): consistent formulation and generalized-alpha only.
+    solver : {'modal', 'fem', 'exudyn'} or another registered solver's name
+        Its record (:func:`flexarm.arm.solvers.get`) says which of the fields below it takes
+        and which values: 'exudyn' is the geometrically exact multibody model
+        (:mod:`flexarm.multibody`, the ``flexarm[exudyn]`` extra): consistent formulation and
+        generalized-alpha only.
     n_modes : int, optional
         Modes per direction, 1 to :data:`MAX_MODES` (modal only; default 8).
     n_elements : int, optional
@@ -109,7 +93,7 @@ class RunSpec:
     """
 
     case: Case
-    solver: str = "modal"
+    solver: str = solvers.DEFAULT
     n_modes: int | None = None
     n_elements: int | None = None
     grading: float | None = None
@@ -126,47 +110,56 @@ class RunSpec:
     def __post_init__(self):
         set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("case", cases.get(self.case))
-        one_of("solver", self.solver, tuple(SOLVERS))
-        name, default, *_ = SOLVERS[self.solver]
-        self._own(name, default, lambda v: resolution(self.solver, v))
-        for name, (default, *_) in SOLVER_OPTIONS[self.solver].items():
-            self._own(name, default, lambda v, n=name: option(self.solver, n, v))
-        for solver in SOLVERS:                              # the other solvers' own fields stay unset
-            for name in {SOLVERS[solver][0], *SOLVER_OPTIONS[solver]} - {SOLVERS[self.solver][0],
-                                                                         *SOLVER_OPTIONS[self.solver]}:
-                if getattr(self, name) is not None:
-                    raise ParameterError(name, getattr(self, name), f"unset with solver {self.solver} (a {solver} option)")
+        solver = solvers.get(self.solver)
+        for p in solver.parameters:
+            self._own(p.name, p.default, p.check)
+        own = {p.name for p in solver.parameters}
+        for name in solvers.FIELDS:                         # the other solvers' own fields stay unset
+            if name not in own and getattr(self, name) is not None:
+                other = solvers.owner(name)
+                raise ParameterError(name, getattr(self, name), f"unset with solver {self.solver}"
+                                     + (f" (a {other.name} option)" if other is not None else ""))
         t_end = self.case.t_end
         set_("dt", checked("dt", self.dt, lambda v: 0.0 < v <= t_end, f"0 < dt <= t_end = {t_end:g} s"))
         set_("formulation", Formulation.parse(self.formulation))
-        default, *integrators = SOLVER_INTEGRATORS[self.solver]
-        set_("integrator", default if self.integrator is None else self.integrator)
-        one_of("integrator", self.integrator, tuple(integrators))
-        if self.solver == "exudyn" and self.formulation != Formulation():
-            raise ParameterError("formulation", str(self.formulation), "consistent with solver exudyn (a geometrically "
-                                 "exact model of the physics; it has no paper variant)")
+        set_("integrator", solver.integrators[0] if self.integrator is None else self.integrator)
+        one_of("integrator", self.integrator, solver.integrators)
+        if solver.formulations is not None and self.formulation not in map(Formulation.parse, solver.formulations):
+            raise ParameterError("formulation", str(self.formulation), f"{' or '.join(solver.formulations)} with "
+                                 f"solver {self.solver} ({solver.formulations_why})")
         arm = self.case.arm
-        if self.solver == "exudyn" and arm.EI_y != arm.EI_z:
-            raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", "I_y = I_z with solver exudyn "
-                                 "(its ANCF cable has one bending stiffness)")
+        if solver.one_stiffness and arm.EI_y != arm.EI_z:
+            raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", f"I_y = I_z with solver "
+                                 f"{self.solver} ({solver.one_stiffness})")
         if self.integrator == "generalized-alpha":        # checked by the scheme itself
             set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:
             raise ParameterError("rho_inf", self.rho_inf, "unset unless integrator is generalized-alpha")
         one_of("moving", self.moving, MOVING)
-        self._order()
+        if self.moving not in solver.movings:
+            raise ParameterError("moving", self.moving, f"{' or '.join(solver.movings)} with solver {self.solver}")
+        self._order(solver)
 
-    def _order(self):
-        """The order and its options: checked and resolved (linear solvers), or unset (exudyn)."""
+    def _order(self, solver):
+        """The order and its options: checked and resolved, or unset (a solver without orders:
+        the exact model has every order in it)."""
         set_ = lambda name, value: object.__setattr__(self, name, value)
-        if self.solver == "exudyn":
-            for name in ("order", "axial_inertia", "fixed_point"):
-                if getattr(self, name) is not None:
-                    raise ParameterError(name, getattr(self, name), "unset with solver exudyn (a geometrically "
-                                         "exact model: every order is in it)")
+        unsupported = ("order",) + solvers.ORDER_OPTIONS if not solver.orders else \
+            tuple(n for n in solvers.ORDER_OPTIONS if n not in solver.order_options)
+        for name in unsupported:
+            if getattr(self, name) is not None:
+                raise ParameterError(name, getattr(self, name), f"unset with solver {self.solver}"
+                                     + (f" ({solver.orders_why})" if solver.orders_why else ""))
+        if not solver.orders:
             return
-        set_("order", check_order(1 if self.order is None else self.order, self.formulation, self.case.arm))
+        set_("order", check_order(solver.orders[0] if self.order is None else self.order, self.formulation,
+                                  self.case.arm))
+        if self.order not in solver.orders:
+            raise ParameterError("order", self.order, f"one of {', '.join(map(str, solver.orders))} with solver "
+                                 f"{self.solver}" + (f" ({solver.orders_why})" if solver.orders_why else ""))
         for name, default in (("axial_inertia", self.order >= 2), ("fixed_point", False)):
+            if name not in solver.order_options:
+                continue
             value = default if getattr(self, name) is None else getattr(self, name)
             if not isinstance(value, bool):
                 raise ParameterError(name, value, "True or False")
@@ -190,8 +183,10 @@ class RunSpec:
 
     @property
     def resolution(self):
-        """The solver's resolution: n_modes (modal) or n_elements (fem)."""
-        return getattr(self, SOLVERS[self.solver][0])
+        """The solver's resolution (its record's: n_modes for modal, n_elements for fem and
+        exudyn), or None for a solver without one."""
+        resolution = solvers.get(self.solver).resolution
+        return None if resolution is None else getattr(self, resolution.name)
 
     def scheme(self):
         """The integrator as a :class:`~flexarm.timestep.schemes.Scheme`."""

@@ -12,7 +12,7 @@ from importlib import resources
 
 import pandas as pd
 
-from ..arm import cases
+from ..arm import cases, solvers
 from ..arm.cases import tomllib
 from ..arm.errors import ParameterError
 from ..arm.spec import RunSpec
@@ -23,6 +23,9 @@ from .sweep import sweep
 KEYS = ("case", "ramp", "formulation", "moving", "start")
 #: The largest margin a threshold may have over the error measured when it was set.
 MAX_MARGIN = 2.0
+#: The two solvers compared: the first's run against the second's, each at its resolution of the
+#: file's ``[run]`` (their records' resolution fields); the table's peaks are named after them.
+PAIR = ("modal", "fem")
 
 
 def thresholds(path=None):
@@ -64,7 +67,8 @@ def variants(names=None, formulations=("paper", "consistent"), movings=("mass", 
 
 def _spec(variant, solver, run):
     case = cases.get(variant["case"], ramp=variant.get("ramp"), start=variant["start"])
-    resolution = {"n_modes": run.get("n_modes")} if solver == "modal" else {"n_elements": run.get("n_elements")}
+    name = solvers.get(solver).resolution.name
+    resolution = {name: run.get(name)}
     return RunSpec(case, solver, dt=run.get("dt", 1e-3), formulation=variant["formulation"],
                    integrator=run.get("integrator", "newmark"), moving=variant["moving"], **resolution)
 
@@ -94,13 +98,14 @@ def agreement(variants_=None, run=None, limits=None, **sweep_options):
     run = default_run if run is None else run
     variants_ = variants() if variants_ is None else variants_
     limits = default_limits if limits is None else limits
-    pairs = [(_spec(v, "modal", run), _spec(v, "fem", run)) for v in variants_]
+    first, second = PAIR
+    pairs = [(_spec(v, first, run), _spec(v, second, run)) for v in variants_]
     done = sweep([s for pair in pairs for s in pair], **sweep_options)
     table = {_key(e): e for e in limits}
     rows = []
-    for v, modal, fem in zip(variants_, done[0::2], done[1::2]):
-        row = dict(v, ramp=v.get("ramp"), **measures.errors(modal, fem), free=measures.errors(modal, fem, "free")["tip"])
-        for label, r in (("modal", modal), ("fem", fem)):
+    for v, a, b in zip(variants_, done[0::2], done[1::2]):
+        row = dict(v, ramp=v.get("ramp"), **measures.errors(a, b), free=measures.errors(a, b, "free")["tip"])
+        for label, r in zip(PAIR, (a, b)):
             row.update({f"{label}_{k}": x for k, x in measures.peaks(r).items()})
         entry = table.get(_key(v))
         row["measured"], row["limit"] = (entry["measured"], entry["limit"]) if entry else (math.nan, math.nan)
@@ -120,7 +125,7 @@ def check(df):
     """The rows of an :func:`agreement` table past their threshold, as one line each."""
     bad = df[df["ok"] == False]                                    # noqa: E712 (None: no threshold)
     return [f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else f' ramp {r.ramp:g} s'} {r.formulation} "
-            f"{r.moving} {r.start}: modal vs fem {r.tip:.3g} > limit {r.limit:.3g}" for r in bad.itertuples()]
+            f"{r.moving} {r.start}: {' vs '.join(PAIR)} {r.tip:.3g} > limit {r.limit:.3g}" for r in bad.itertuples()]
 
 
 def entries_from(df, margin=1.5):

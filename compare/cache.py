@@ -2,9 +2,13 @@
 
 A run's numbers are a function of its :class:`~flexarm.arm.RunSpec` and of the code that
 computed them, so the key is both: the spec as JSON and a hash of every source file of the
-layers that compute a run (arm, timestep, modal, fem, multibody, the package's ``__init__``) with the
-versions of numpy, scipy, scikit-fem, numba (the compiled kernels) and exudyn. Editing a line of a solver therefore misses the cache, where the
-package version alone would not change while you develop. Entries live in one folder per
+layers that compute a run (arm, timestep, the package of each of flexarm's own solvers, the
+package's ``__init__``) with the versions of numpy, scipy, scikit-fem, numba (the compiled
+kernels) and exudyn. Editing a line of a solver therefore misses the cache, where the package
+version alone would not change while you develop. A solver from another package (an entry
+point, or :func:`~flexarm.arm.solvers.register`) adds its own identity to the hash
+(:func:`~flexarm.arm.solvers.identity`: its record, origin and version, and its run module's
+source), so two such solvers of one name never share entries. Entries live in one folder per
 fingerprint, so a folder of stale entries can be deleted whole.
 
 Each entry is an ``.npz`` file written whole or not at all (a temporary name, then a rename),
@@ -22,24 +26,47 @@ from pathlib import Path
 
 import numpy as np
 
+from ..arm import solvers
 from ..arm.files import atomic_path
 from ..arm.response import Response
 from ..arm.spec import RunSpec
 
-#: The subpackages whose code computes a run's numbers (compare and the CLI do not).
-COMPUTING = ("arm", "timestep", "modal", "fem", "multibody")
+#: The subpackages whose code computes a run's numbers besides the solvers' own packages
+#: (:func:`computing`; compare and the CLI do not).
+SHARED = ("arm", "timestep")
 #: Libraries whose version changes a run's numbers (exudyn's only if installed: the extra).
 LIBRARIES = ("numpy", "scipy", "scikit-fem", "numba", "exudyn")
 FIELDS = ("t", "tip_v", "tip_w", "mass_v", "mass_w")
 
 
+def computing():
+    """The subpackages whose code computes a run's numbers: :data:`SHARED` and the package of
+    each of flexarm's own solvers (their records', :data:`flexarm.arm.solvers.BUILTIN`)."""
+    package = __package__.rpartition(".")[0]
+    own = [s.package.removeprefix(package + ".") for s in solvers.BUILTIN]
+    return SHARED + tuple(dict.fromkeys(own))
+
+
+def folder(solver):
+    """The name of the folder of solver ``solver``'s entries: :func:`fingerprint` for flexarm's
+    own solvers, and for another that with its :func:`~flexarm.arm.solvers.identity`."""
+    record = solvers.get(solver)
+    own = fingerprint()
+    return own if record.builtin else _with_identity(own, record)
+
+
+@lru_cache(maxsize=256)
+def _with_identity(own, record):
+    return hashlib.sha256(f"{own}\0{solvers.identity(record)}".encode()).hexdigest()[:16]
+
+
 @_memo
 def fingerprint():
     """A hash (hex, 16 characters) of the code that computes a run: the source files of
-    :data:`COMPUTING` and the package root, and the versions of :data:`LIBRARIES`."""
+    :func:`computing` and the package root, and the versions of :data:`LIBRARIES`."""
     h = hashlib.sha256()
     package = __package__.rpartition(".")[0]
-    roots = [Path(p) for name in ("",) + COMPUTING
+    roots = [Path(p) for name in ("",) + computing()
              for p in importlib.import_module(f"{package}.{name}".rstrip(".")).__path__]
     for root in roots:
         for path in sorted(root.glob("*.py")) if root != roots[0] else [root / "__init__.py"]:
@@ -93,7 +120,7 @@ class Cache:
     def path(self, spec):
         """The entry's file for ``spec``, or None if the spec is not cacheable."""
         key = spec_key(spec)
-        return None if key is None else self.root / fingerprint() / f"{key}.npz"
+        return None if key is None else self.root / folder(spec.solver) / f"{key}.npz"
 
     def get(self, spec):
         """The cached Response of ``spec`` (its ``params`` is ``spec``), or None."""

@@ -14,7 +14,7 @@ from ..arm.spec import RunSpec
 from . import measures
 from .sweep import sweep
 
-#: The discretization of the errata studies (RunSpec keywords).
+#: The discretization of the errata studies (RunSpec keywords): the paper's method.
 RUN = dict(solver="modal", n_modes=8, dt=1e-3, integrator="newmark")
 
 

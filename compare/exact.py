@@ -22,6 +22,8 @@ from ..arm.spec import DEFAULT_DT, RunSpec
 from . import measures
 from .sweep import sweep
 
+#: The geometrically exact model, every study's reference here.
+EXACT_SOLVER = "exudyn"
 #: The exact model's settings. On case 5 with the arm's weight, static start, against 32 elements at
 #: dt = 6.25e-5 s (primary measure): 16 elements at dt = 2.5e-4 s are 5.0e-5 off (the time step's
 #: error: 1.0e-5 at 1.25e-4, 3.5e-6 at 6.25e-5; 32 elements at 2.5e-4 are 5.1e-5 off), 16x below
@@ -65,7 +67,7 @@ def scaled(case, gravity=1.0, motion=1.0):
 
 
 def _specs(case, exact, linear):
-    return [RunSpec(case, "exudyn", **exact)] + [RunSpec(case, s, **r) for s, r in linear.items()]
+    return [RunSpec(case, EXACT_SOLVER, **exact)] + [RunSpec(case, s, **r) for s, r in linear.items()]
 
 
 def _label(case):
@@ -98,7 +100,7 @@ def gaps(variants, exact=EXACT, linear=LINEAR, time_check=False, **sweep_options
     """
     per = 1 + len(linear) + time_check
     specs = [s for case in variants for s in _specs(case, exact, linear)
-             + ([RunSpec(case, "exudyn", **dict(exact, dt=exact["dt"] / 2))] if time_check else [])]
+             + ([RunSpec(case, EXACT_SOLVER, **dict(exact, dt=exact["dt"] / 2))] if time_check else [])]
     done = sweep(specs, **sweep_options)
     rows = []
     for i, case in enumerate(variants):
@@ -149,7 +151,7 @@ def orders(variants, orders=(1, 2, 3), gravities=(1.0, 2.0), exact=ORDER_EXACT, 
     runs = [[solver for solver in linear if solver not in only or (g == 1.0 and case in only[solver])]
             for case, g in pairs]
     specs = [s for (case, g), solvers in zip(pairs, runs) for s in
-             ([RunSpec(scaled(case, g), "exudyn", **exact)] if exact is not None else [])
+             ([RunSpec(scaled(case, g), EXACT_SOLVER, **exact)] if exact is not None else [])
              + [RunSpec(scaled(case, g), solver, order=o, **linear[solver]) for solver in solvers for o in orders]]
     done = iter(sweep(specs, **sweep_options))
     rows = []

@@ -12,30 +12,29 @@ Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep
     ([2, 4], True)
 """
 
-import importlib
 import math
 from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
-from ..arm import cases
+from ..arm import cases, solvers as registry
 from ..arm.errors import ParameterError
 from ..arm.response import Response
-from ..arm.spec import SOLVERS, RunSpec
+from ..arm.spec import RunSpec
 from ..timestep.frozen import STABILITY_MARGIN
 from . import measures
 from .sweep import sweep
 
-#: Per study: the spec field it varies, the solvers it suits (the first is the CLI's default),
-#: its default values, the length whose refinement it is (h) and its default reference (from
-#: the values, within the solver's range).
+#: Per study: the spec field it varies, its default values, the length whose refinement it is
+#: (h) and its default reference (from the values, within the solver's range). A study of a
+#: resolution suits the solvers whose resolution is that field (:func:`solvers`).
 STUDIES = {
-    "modes": ("n_modes", ("modal",), (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
+    "modes": ("n_modes", (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
               lambda spec, n: 1.0 / n, lambda values, high: min(2 * max(values), high)),
-    "mesh": ("n_elements", ("fem", "exudyn"), (2, 4, 8, 16, 32, 64, 128, 256),
+    "mesh": ("n_elements", (2, 4, 8, 16, 32, 64, 128, 256),
              lambda spec, n: spec.case.arm.L / n, lambda values, high: min(2 * max(values), high)),
-    "dt": ("dt", None, (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
+    "dt": ("dt", (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
            lambda spec, dt: dt, lambda values, high: min(values) / 2),
 }
 #: A mode or mesh study's errors count as free of time error when halving dt changes its finest
@@ -49,10 +48,19 @@ def _study(study):
     return STUDIES[study]
 
 
+def solvers(study):
+    """The solvers a study suits, in the registry's order (the first is the command line's
+    default): those whose resolution is the field it varies (modes: modal; mesh: fem, exudyn),
+    or None for dt (every solver)."""
+    name = _study(study)[0]
+    return None if name == "dt" else registry.with_resolution(name)
+
+
 def stable_dt(spec):
-    """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization."""
-    module = importlib.import_module(f"..{spec.solver}.solver", __package__)
-    return STABILITY_MARGIN * 2.0 / module.system(spec).highest_frequency(spec.dt)
+    """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization
+    (its solver's ``system``, :class:`~flexarm.arm.solvers.Solver`)."""
+    system = registry.get(spec.solver).load("system")
+    return STABILITY_MARGIN * 2.0 / system(spec).highest_frequency(spec.dt)
 
 
 def convergence(base, study, values=None, reference=None, time_check=True, **sweep_options):
@@ -91,11 +99,13 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
         primary error: Richardson from the last observed order, or the last refinement),
         ``time_error``, ``dt_sensitivity``.
     """
-    name, solvers, defaults, h_of, default_reference = _study(study)
+    name, defaults, h_of, default_reference = _study(study)
     given = values is not None
-    if solvers is not None and base.solver not in solvers:
-        raise ParameterError("base.solver", base.solver, f"{' or '.join(solvers)} for the {study} study")
-    high = SOLVERS[base.solver][2]
+    suited = solvers(study)
+    if suited is not None and base.solver not in suited:
+        raise ParameterError("base.solver", base.solver, f"{' or '.join(suited)} for the {study} study")
+    resolution = registry.get(base.solver).resolution
+    high = math.inf if resolution is None else resolution.high
     # the default counts within the solver's range, with room for the reference at twice the finest
     values = list([v for v in defaults if study == "dt" or 2 * v <= high] if values is None else values)
     if study == "dt" and base.scheme().explicit:
@@ -145,7 +155,7 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
         The converged run (fine resolution and dt), or its Response (a Richardson extrapolation,
         :func:`richardson_reference`, say); its solver is the study's.
     resolutions : sequence of int
-        n_modes (modal) or n_elements (fem) to try.
+        Values of the solver's resolution (n_modes for modal, n_elements for fem) to try.
     dts : sequence of float
         Time steps to try.
     tolerances : sequence of float
@@ -159,7 +169,7 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
     """
     given = reference if isinstance(reference, Response) else None
     reference = reference.params if given is not None else reference
-    name = "n_modes" if reference.solver == "modal" else "n_elements"
+    name = registry.get(reference.solver).resolution.name
     grid = [(n, dt) for n in resolutions for dt in dts]
     specs = [replace(reference, **{name: n, "dt": dt}) for n, dt in grid]
     *responses, ref = sweep(specs + ([] if given is not None else [reference]), **sweep_options) + \

@@ -13,7 +13,6 @@ finish, in this process: a sweep interrupted by Ctrl-C or a killed worker resume
 stopped when it is run again.
 """
 
-import importlib
 import multiprocessing
 import os
 import sys
@@ -27,6 +26,7 @@ from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .. import run
+from ..arm import solvers
 from ..arm.errors import ParameterError, integer_in
 from ..arm.spec import RunSpec
 from ..arm.response import Response
@@ -58,13 +58,20 @@ def _cache(cache):
 def local_executor(workers=None):
     """A process pool of ``workers`` processes (default: all cores).
 
-    On Linux its workers are forked, after the solvers are imported: they start at once and a
-    script needs no ``if __name__ == "__main__"`` guard. Elsewhere they are spawned (macOS's
-    libraries are not safe to fork), and a script that sweeps needs the guard.
+    On Linux its workers are forked, after every registered solver's run is imported (the
+    registry's, :func:`flexarm.arm.solvers.records`, the entry points' and those registered in
+    this session included): they start at once and a script needs no ``if __name__ ==
+    "__main__"`` guard. Elsewhere they are spawned (macOS's libraries are not safe to fork), and
+    a script that sweeps needs the guard; spawned workers know the entry points' solvers, not
+    those registered in the session.
     """
     workers = integer_in("workers", os.cpu_count() if workers is None else workers, 1, 4096)
     if sys.platform == "linux":
-        importlib.import_module("..modal", __package__), importlib.import_module("..fem", __package__)
+        for solver in solvers.records():
+            try:
+                solver.load("run")
+            except (ParameterError, ImportError):      # a missing extra: the run that needs it says so
+                pass
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_one_blas_thread)
 

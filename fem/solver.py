@@ -7,7 +7,8 @@ import numpy as np
 from ..arm.errors import ParameterError, checked
 from ..arm.response import Snapshots
 from ..arm.run import run as run_system
-from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
+from ..arm.solvers import FEM
+from ..arm.spec import DEFAULT_DT, RunSpec
 from ..timestep.driver import times
 from .system import FemSystem
 
@@ -53,8 +54,8 @@ def snapshot_times(system, dt, interval):
 def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     """Run a fem :class:`~flexarm.arm.RunSpec`; with ``snapshots`` (s), keep the deflected arm
     every this many seconds (``Response.snapshots``)."""
-    if spec.solver != "fem":
-        raise ParameterError("spec.solver", spec.solver, "fem (run it with flexarm.run)")
+    if spec.n_elements is None or spec.grading is None or spec.order is None:   # another solver's fields
+        raise ParameterError("spec.solver", spec.solver, f"{FEM.name} (run it with flexarm.run)")
     if snapshots is not None:
         if every != 1:
             raise ParameterError("every", every, "1 with snapshots (they are picked from every step)")
@@ -68,7 +69,7 @@ def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     return replace(response, snapshots=recorder.snapshots())
 
 
-def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
+def solve(case, n_elements=FEM.resolution.default, dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
           rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1, order=1,
           axial_inertia=None, fixed_point=False):
     """Run the Hermite-beam FEM on a case.
@@ -105,13 +106,13 @@ def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consis
     Response
         Tip and under-the-mass deflections (m) against t (s); ``params`` is the RunSpec.
     """
-    spec = RunSpec(case, "fem", n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
+    spec = RunSpec(case, FEM.name, n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
                    integrator=integrator, rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
                    fixed_point=fixed_point)
     return run(spec, snapshots, kernel, progress, every)
 
 
-def frequencies(case, t, n_elements=SOLVERS["fem"][1], formulation="consistent", moving="mass"):
+def frequencies(case, t, n_elements=FEM.resolution.default, formulation="consistent", moving="mass"):
     """Frozen-time natural frequencies of the FEM system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
@@ -132,5 +133,10 @@ def frequencies(case, t, n_elements=SOLVERS["fem"][1], formulation="consistent",
     ndarray, shape (4 n_elements,)
         One frequency (rad/s) per mode, ascending.
     """
-    spec = RunSpec(case, "fem", n_elements=n_elements, formulation=formulation, moving=moving)
+    return frequencies_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
+
+
+def frequencies_of(spec, t):
+    """The frozen-time natural frequencies of a fem RunSpec's system at t (s), as
+    :func:`frequencies`: ndarray (4 n_elements,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)

@@ -2,7 +2,8 @@
 
 from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
-from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
+from ..arm.solvers import MODAL
+from ..arm.spec import DEFAULT_DT, RunSpec
 from .system import ModalSystem
 
 
@@ -15,12 +16,12 @@ def system(spec):
 def run(spec, kernel="auto", progress=False, every=1):
     """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response (``progress``: a progress
     bar on stderr for a run that takes more than 2 s)."""
-    if spec.solver != "modal":
-        raise ParameterError("spec.solver", spec.solver, "modal (run it with flexarm.run)")
+    if spec.n_modes is None or spec.order is None:          # a spec of another solver's fields
+        raise ParameterError("spec.solver", spec.solver, f"{MODAL.name} (run it with flexarm.run)")
     return run_system(spec, system(spec), kernel=kernel, progress=progress, every=every)
 
 
-def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
+def solve(case, n_modes=MODAL.resolution.default, dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
           rho_inf=None, kernel="auto", progress=False, every=1, order=1, axial_inertia=None, fixed_point=False):
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
@@ -78,13 +79,13 @@ def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consist
     >>> r2.params.order, r2.params.axial_inertia
     (2, True)
     """
-    spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
+    spec = RunSpec(case, MODAL.name, n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
                    rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
                    fixed_point=fixed_point)
     return run(spec, kernel, progress, every)
 
 
-def frequencies(case, t, n_modes=SOLVERS["modal"][1], formulation="consistent", moving="mass"):
+def frequencies(case, t, n_modes=MODAL.resolution.default, formulation="consistent", moving="mass"):
     """Frozen-time natural frequencies of the assumed-mode system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
@@ -106,5 +107,10 @@ def frequencies(case, t, n_modes=SOLVERS["modal"][1], formulation="consistent", 
         One frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
         non-oscillating mode.
     """
-    spec = RunSpec(case, "modal", n_modes=n_modes, formulation=formulation, moving=moving)
+    return frequencies_of(RunSpec(case, MODAL.name, n_modes=n_modes, formulation=formulation, moving=moving), t)
+
+
+def frequencies_of(spec, t):
+    """The frozen-time natural frequencies of a modal RunSpec's system at t (s), as
+    :func:`frequencies`: ndarray (2 n_modes,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)

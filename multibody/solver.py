@@ -11,7 +11,8 @@ from tqdm.auto import tqdm
 from ..arm.errors import NonFiniteError, ParameterError, integer_in
 from ..arm.response import Response
 from ..arm.run import check_cost, check_model
-from ..arm.spec import DEFAULT_DT, SOLVER_OPTIONS, SOLVERS, RunSpec
+from ..arm.solvers import EXUDYN
+from ..arm.spec import DEFAULT_DT, RunSpec
 from ..arm.system import RAMP_STEPS
 from ..timestep.driver import grid
 from .model import axes, build, exudyn
@@ -84,8 +85,8 @@ def _interruptible(state):
 
 def run(spec, progress=False, every=1):
     """Run an exudyn :class:`~flexarm.arm.RunSpec` (see :func:`solve`)."""
-    if spec.solver != "exudyn":
-        raise ParameterError("spec.solver", spec.solver, "exudyn (run it with flexarm.run)")
+    if spec.n_elements is None or spec.tolerance is None:   # a spec of another solver's fields
+        raise ParameterError("spec.solver", spec.solver, f"{EXUDYN.name} (run it with flexarm.run)")
     every = integer_in("every", every, 1, 10**12)
     exu, case = exudyn(), spec.case
     motion = case.motion
@@ -164,8 +165,8 @@ def _solve(solver, mbs, ss, state):
                                 "within the model's range")
 
 
-def solve(case, n_elements=SOLVERS["exudyn"][1], dt=DEFAULT_DT, moving="mass", rho_inf=0.9,
-          tolerance=SOLVER_OPTIONS["exudyn"]["tolerance"][0], progress=False, every=1):
+def solve(case, n_elements=EXUDYN.resolution.default, dt=DEFAULT_DT, moving="mass", rho_inf=0.9,
+          tolerance=EXUDYN.options[0].default, progress=False, every=1):
     """Run a case in the geometrically exact multibody model (Exudyn, ``flexarm[exudyn]``).
 
     The arm is a chain of extensible ANCF cable elements (Euler-Bernoulli bending in both
@@ -200,6 +201,6 @@ def solve(case, n_elements=SOLVERS["exudyn"][1], dt=DEFAULT_DT, moving="mass", r
         Tip and under-the-mass deflections (m) in the frame turning with the root (the global
         positions projected on e_y(t) and e_z(t)) against t (s); ``params`` is the RunSpec.
     """
-    spec = RunSpec(case, "exudyn", n_elements=n_elements, dt=dt, integrator="generalized-alpha", rho_inf=rho_inf,
+    spec = RunSpec(case, EXUDYN.name, n_elements=n_elements, dt=dt, integrator="generalized-alpha", rho_inf=rho_inf,
                    moving=moving, tolerance=tolerance)
     return run(spec, progress, every)

@@ -5,7 +5,8 @@ import importlib
 
 import pytest
 
-MODULES = ["flexarm", "flexarm.arm.formulation", "flexarm.arm.cases", "flexarm.arm.spec", "flexarm.modal.solver",
+MODULES = ["flexarm", "flexarm.arm.formulation", "flexarm.arm.cases", "flexarm.arm.spec", "flexarm.arm.solvers",
+           "flexarm.modal.solver",
            "flexarm.compare.sweep", "flexarm.compare.studies"]
 
 

@@ -24,34 +24,52 @@ import time
 __version__ = "0.1.0"
 __all__ = ["arm", "timestep", "modal", "fem", "multibody", "compare", "run", "__version__"]
 _SUBPACKAGES = ("arm", "timestep", "modal", "fem", "multibody", "compare")
-#: The subpackage of each solver whose name is not its own.
-MODULES = {"exudyn": "multibody"}
 
 
 def run(spec, **options):
-    """Run a run specification with its solver.
+    """Run a run specification with its solver (its record, :mod:`flexarm.arm.solvers`).
 
     Parameters
     ----------
     spec : flexarm.arm.RunSpec
     **options
-        For the solver's ``run``: ``kernel``, ``progress``; for fem also ``snapshots``.
+        For the solver's ``run``: ``kernel``, ``progress``, ``every``; for fem also ``snapshots``.
 
     Returns
     -------
     flexarm.arm.Response
         Its ``params`` is ``spec``; its ``wall_time`` the seconds the run took, setting up included.
+
+    Raises
+    ------
+    ParameterError
+        Before any work: ``spec`` is not a RunSpec, or an option is not the solver's.
+    flexarm.arm.solvers.SolverError
+        A solver that is not flexarm's raised an error of its own, or any solver returned
+        something other than a Response of the run (the solver named).
     """
-    from .arm import ParameterError, RunSpec
+    from .arm import NonFiniteError, ParameterError, RunSpec, solvers
     if not isinstance(spec, RunSpec):
         raise ParameterError("spec", spec, "a flexarm.arm.RunSpec (e.g. RunSpec('case3', 'fem'))")
-    solver_run = importlib.import_module(f"{__name__}.{MODULES.get(spec.solver, spec.solver)}").run
-    known = [p for p in inspect.signature(solver_run).parameters if p != "spec"]
-    for name in options:
-        if name not in known:
-            raise ParameterError(name, options[name], f"unset with solver {spec.solver} (its options: {', '.join(known)})")
+    solver = solvers.get(spec.solver)
+    solver_run = solver.load("run")
+    parameters = inspect.signature(solver_run).parameters
+    known = [p for p in parameters if p != "spec"]
+    if not any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        for name in options:
+            if name not in known:
+                raise ParameterError(name, options[name], f"unset with solver {spec.solver} (its options: "
+                                     f"{', '.join(known)})")
     start = time.perf_counter()
-    response = solver_run(spec, **options)
+    try:
+        response = solver_run(spec, **options)
+    except (ParameterError, NonFiniteError, solvers.SolverError, MemoryError, OSError):
+        raise
+    except Exception as e:
+        if solver.builtin:
+            raise
+        raise solvers.SolverError(f"solver {solver.name} ({solver.origin}) failed: {type(e).__name__}: {e}") from e
+    solvers.check_response(solver, spec, response)
     return dataclasses.replace(response, wall_time=time.perf_counter() - start)
 
 

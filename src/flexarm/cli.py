@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .arm import NonFiniteError, ParameterError, cases
+from .arm import NonFiniteError, ParameterError, cases, solvers
 from .arm.errors import checked
 from .arm.spec import DEFAULT_DT
 from .timestep.frozen import STABILITY_MARGIN
@@ -63,16 +63,13 @@ def cmd_run(args):
     plot = output("--plot", args.plot, PLOT_FORMATS)
     xdmf = output("--xdmf", args.xdmf, ("xdmf",))
     case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
-    integrator = args.integrator or ("generalized-alpha" if args.solver == "exudyn" else "newmark")
-    if args.rho_inf is not None and integrator != "generalized-alpha":
-        raise ParameterError("--rho-inf", args.rho_inf, "unset unless --integrator generalized-alpha")
-    unset = {"modal": ("--elements", "--xdmf", "--xdmf-format", "--snapshots"), "fem": ("--modes",),
-             "exudyn": ("--modes", "--xdmf", "--xdmf-format", "--snapshots")}
-    for flag in unset[args.solver]:
-        value = getattr(args, flag[2:].replace("-", "_"))
-        if value is not None:
-            raise ParameterError(flag, value, f"unset with --solver {args.solver}"
-                                 + (" (use --elements)" if flag == "--modes" else " (a fem option)"))
+    solver = solvers.get(args.solver)
+    if not solver.snapshots:                        # the run's options; RunSpec checks the spec's fields
+        for flag in ("--xdmf", "--xdmf-format", "--snapshots"):
+            value = getattr(args, flag[2:].replace("-", "_"))
+            if value is not None:
+                having = " or ".join(s.name for s in solvers.records() if s.snapshots)
+                raise ParameterError(flag, value, f"unset with --solver {args.solver} (a {having} option)")
     if args.xdmf_format is not None and not xdmf:
         raise ParameterError("--xdmf-format", args.xdmf_format, "unset without --xdmf")
     if xdmf and args.xdmf_format != "xml":          # its .h5 checked too, whether or not auto picks HDF
@@ -82,11 +79,10 @@ def cmd_run(args):
         except ParameterError as e:
             raise ParameterError("--xdmf", e.value, f"{e.valid}, or --xdmf-format xml") from None
     from .arm import RunSpec
-    resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
-    spec = RunSpec(case, args.solver, dt=args.dt, formulation=args.formulation, integrator=integrator,
-                   moving=args.moving, rho_inf=args.rho_inf, **resolution, **_order(args))
+    spec = RunSpec(case, args.solver, dt=args.dt, formulation=args.formulation, integrator=args.integrator,
+                   moving=args.moving, rho_inf=args.rho_inf, **_resolution(args), **_order(args))
     options = dict(progress=True, every=args.out_every)
-    if args.solver == "fem" and (args.snapshots is not None or xdmf):
+    if solver.snapshots and (args.snapshots is not None or xdmf):
         options["snapshots"] = args.snapshots if args.snapshots is not None else 0.05
     from . import run
     response = run(spec, **options)
@@ -142,16 +138,11 @@ def cmd_stability(args):
 
 def _case_stability(args):
     """The central-difference limit of a case's discretization over its run."""
-    from . import fem, modal
     from .arm import RunSpec
-    for flag, value, other in (("--modes", args.modes, "fem"), ("--elements", args.elements, "modal")):
-        if value is not None and (args.solver or "modal") == other:
-            raise ParameterError(flag, value, f"unset with --solver {other}")
-    solver = args.solver or "modal"
-    resolution = dict(n_modes=args.modes) if solver == "modal" else dict(n_elements=args.elements)
-    spec = RunSpec(cases.get(args.case), solver, formulation=args.formulation or "consistent",
-                   moving=args.moving or "mass", integrator="central-difference", **resolution)
-    system = (modal if solver == "modal" else fem).solver.system(spec)
+    solver = solvers.get(args.solver or solvers.DEFAULT)
+    spec = RunSpec(cases.get(args.case), solver.name, formulation=args.formulation or "consistent",
+                   moving=args.moving or "mass", integrator="central-difference", **_resolution(args))
+    system = solver.load("system")(spec)
     omega = system.highest_frequency(spec.dt)
     print(f"{spec.case.name}, {system.resolution}, {spec.formulation}: omega_max = {omega:.6g} rad/s over the run, "
           f"critical dt of central difference 2/omega_max = {2 / omega:.5g} s; flexarm run accepts "
@@ -220,8 +211,10 @@ def cmd_compare(args):
                                   starts=[args.start] if args.start else ("straight", "static"),
                                   ramps=[None] if args.no_ramped else (None, 0.5))
     df = agreement.agreement(variants, run=run, limits=limits if run == file_run else [], **_sweep_options(args))
-    print(f"modal ({run['n_modes']} modes) vs fem ({run['n_elements']} elements), {run['integrator']}, "
-          f"dt = {run['dt']:g} s: tip = max |d_modal - d_fem| / max |d_fem|, d = (tip v, tip w)")
+    first, second = (solvers.get(name) for name in agreement.PAIR)
+    label = lambda s: f"{s.name} ({run[s.resolution.name]} {s.resolution.unit})"
+    print(f"{label(first)} vs {label(second)}, {run['integrator']}, dt = {run['dt']:g} s: tip = max |d_{first.name} - "
+          f"d_{second.name}| / max |d_{second.name}|, d = (tip v, tip w)")
     _table(df, ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel", "limit", "ok"], out)
     if write:
         agreement.write_thresholds(agreement.entries_from(df), run, write, note=f"Measured with flexarm {__version__}; "
@@ -241,10 +234,10 @@ def cmd_converge(args):
     from .arm import RunSpec
     from .compare import plots, studies
     out, plot = output("--out", args.out, ("csv",)), output("--plot", args.plot, PLOT_FORMATS)
-    name, solvers, *_ = studies.STUDIES[args.study]
-    solver = args.solver or (solvers or ("modal",))[0]
-    if solvers and solver not in solvers:
-        raise ParameterError("--solver", args.solver, f"{' or '.join(solvers)} for --study {args.study}")
+    name, suited = studies.STUDIES[args.study][0], studies.solvers(args.study)
+    solver = args.solver or (suited or (solvers.DEFAULT,))[0]
+    if suited is not None and solver not in suited:
+        raise ParameterError("--solver", args.solver, f"{' or '.join(suited)} for --study {args.study}")
     kind = int if args.study != "dt" else float
     try:
         values = None if args.values is None else [kind(v) for v in args.values.split(",")]
@@ -252,12 +245,8 @@ def cmd_converge(args):
     except ValueError:
         raise ParameterError("--values" if args.reference is None else "--reference", args.values,
                              f"comma-separated {'integers' if kind is int else 'numbers'}") from None
-    resolution = {"n_modes": args.modes} if solver == "modal" else {"n_elements": args.elements}
-    if args.modes is not None and solver != "modal" or args.elements is not None and solver == "modal":
-        raise ParameterError("--modes" if args.modes is not None else "--elements", args.modes or args.elements,
-                             f"unset with the {solver} solver")
     base = RunSpec(cases.get(args.case, args.ramp, args.start), solver, dt=args.dt, formulation=args.formulation,
-                   integrator=args.integrator, moving=args.moving, **resolution, **_order(args))
+                   integrator=args.integrator, moving=args.moving, **_resolution(args), **_order(args))
     for value in (values or []) + ([] if reference is None else [reference]):   # checked before any run
         try:
             replace(base, **{name: value})
@@ -287,8 +276,10 @@ def cmd_errata(args):
     df = errata.impact(names, starts=[args.start] if args.start else ("straight", "static"),
                        ramps=[None] if args.no_ramped else (None, 0.5), moving=args.moving, run=run,
                        **_sweep_options(args))
+    resolution = solvers.get(run["solver"]).resolution
     print(f"change of the peak tip deflection |(v, w)| and of each component by each erratum switch "
-          f"(modal, {run['n_modes']} modes, dt = {run['dt']:g} s, {run['integrator']}); +0.1 = 10 % larger")
+          f"({run['solver']}, {run[resolution.name]} {resolution.unit}, dt = {run['dt']:g} s, {run['integrator']}); "
+          "+0.1 = 10 % larger")
     _table(df, ["case", "ramp", "start", "base", "switch", "d_peak_tip", "d_peak_v", "d_peak_w", "d_free_v",
                 "d_free_w", "tip"], out)
     if plot:
@@ -313,6 +304,25 @@ def cmd_reproduce(args):
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in done["stages"].items())
     print(f"wrote {out / 'index.md'} and {out / 'index.html'} ({done['plan'].name} report; {done['computed']} runs "
           f"computed; {done['seconds']:.0f} s: {stages})")
+
+
+def _resolution(args):
+    """The RunSpec's resolution fields from --modes and --elements, as given: RunSpec refuses the
+    one its solver does not take (the error names the flag, :data:`FLAGS`)."""
+    return {name: value for name, value in (("n_modes", args.modes), ("n_elements", args.elements))
+            if value is not None}
+
+
+def _resolution_help(field, prefix=""):
+    """The help of the flag of resolution ``field``: each solver's, from its record."""
+    return prefix + ", or ".join(s.resolution.describe(s.name) for s in solvers.records()
+                                 if s.resolution is not None and s.resolution.name == field)
+
+
+def _integrator_help():
+    """Each solver's default integrator (the first of its record's), for --integrator's help."""
+    return ", ".join(f"{s.name} {s.integrators[0]}" + (" only" if len(s.integrators) == 1 else "")
+                     for s in solvers.records())
 
 
 def _order(args):
@@ -351,21 +361,21 @@ def parser():
 
     s = sub.add_parser("run", help="run one case and write its response")
     s.add_argument("case", help="a registered case (flexarm cases) or a .toml case file")
-    s.add_argument("--solver", choices=("modal", "fem", "exudyn"), default="modal",
-                   help="modal: the paper's assumed modes (default); fem: the independent Hermite-beam FEM; exudyn: "
-                   "the geometrically exact multibody model (the flexarm[exudyn] extra; consistent physics only)")
-    s.add_argument("--modes", type=int, help="modes per direction, 1 to 40 (modal, default 8)")
-    s.add_argument("--elements", type=int, help="Hermite elements, 1 to 512 (fem, default 32), or ANCF cables, "
-                   "1 to 128 (exudyn, default 16)")
+    every = solvers.records()
+    snapshots = " or ".join(x.name for x in every if x.snapshots)
+    s.add_argument("--solver", choices=[x.name for x in every], default=solvers.DEFAULT,
+                   help="; ".join(f"{x.name}: {x.summary}" for x in every))
+    s.add_argument("--modes", type=int, help=_resolution_help("n_modes"))
+    s.add_argument("--elements", type=int, help=_resolution_help("n_elements"))
     s.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="largest time step (s), 0 < dt <= the case's end time; default 1.25e-4 (within 1 %% of the "
                    "converged tip deflection on every registered case; 1e-3 is 8x cheaper and 1.5-6 %% off)")
     s.add_argument("--formulation", default="consistent",
                    help="paper, consistent, or a preset with switches: paper+E1+E4, consistent-E5")
     s.add_argument("--integrator", choices=INTEGRATORS,
-                   help="newmark (default, unconditionally stable), generalized-alpha (damps the highest "
-                   "frequencies; exudyn's only one) or central-difference (the paper's; refused past its stability "
-                   "limit)")
+                   help="newmark (unconditionally stable), generalized-alpha (damps the highest frequencies) or "
+                   "central-difference (the paper's; refused past its stability limit); default the solver's: "
+                   + _integrator_help())
     s.add_argument("--rho-inf", type=float, help="generalized-alpha's rho_inf in [0, 1] (default 0.9)")
     s.add_argument("--moving", choices=("mass", "load"), default="mass",
                    help="the moving mass (default), or its weight alone: a moving load")
@@ -380,12 +390,12 @@ def parser():
     s.add_argument("--out-every", type=int, default=1, metavar="K",
                    help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
     s.add_argument("--plot", help="draw tip v and w against t (" + ", ".join(PLOT_FORMATS[:3]) + ", ...)")
-    s.add_argument("--xdmf", help="write the deflected arm as an XDMF time series for ParaView (fem)")
+    s.add_argument("--xdmf", help=f"write the deflected arm as an XDMF time series for ParaView ({snapshots})")
     s.add_argument("--xdmf-format", choices=("auto", "xml", "hdf"),
                    help="its data inline (xml), or in an .h5 file of the same name beside it (hdf); "
                    "default auto: hdf past 1e5 snapshots x points")
     s.add_argument("--snapshots", type=float, metavar="DT",
-                   help="keep the deflected arm every DT s (fem; default 0.05 with --xdmf)")
+                   help=f"keep the deflected arm every DT s ({snapshots}; default 0.05 with --xdmf)")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("stability", help="critical dt of the paper's scheme (Fig. 2), or of a case's discretization",
@@ -393,9 +403,11 @@ def parser():
                        "--plot, its spectral radius against dt (paper Fig. 2). With a case: the critical dt of "
                        "central difference on that case's discretization over its run.")
     s.add_argument("case", nargs="?", help="a registered case or a .toml case file (optional)")
-    s.add_argument("--solver", choices=("modal", "fem"), help="with a case (default modal)")
-    s.add_argument("--modes", type=int, help="with a case: modes per direction, 1 to 40 (default 8)")
-    s.add_argument("--elements", type=int, help="with a case and --solver fem: elements, 1 to 512 (default 32)")
+    s.add_argument("--solver", choices=[x.name for x in solvers.records()
+                                        if x.system is not None and "central-difference" in x.integrators],
+                   help=f"with a case (default {solvers.DEFAULT})")
+    s.add_argument("--modes", type=int, help=_resolution_help("n_modes", "with a case: "))
+    s.add_argument("--elements", type=int, help=_resolution_help("n_elements", "with a case: "))
     s.add_argument("--formulation", help="with a case (default consistent)")
     s.add_argument("--moving", choices=("mass", "load"), help="with a case (default mass)")
     s.add_argument("--plot", help="draw the example's spectral radius against dt (paper Fig. 2) to this file")
@@ -426,13 +438,15 @@ def parser():
     s.add_argument("--values", help="comma-separated, coarse to fine (default: modes 1..16, mesh 2..256 "
                    "(exudyn 2..64), dt 4e-3..1.25e-4)")
     s.add_argument("--reference", help="the reference's value (default: twice the finest count, or half the finest dt)")
-    s.add_argument("--solver", choices=("modal", "fem", "exudyn"),
-                   help="for --study dt (default modal) and mesh (fem, the default, or exudyn)")
-    s.add_argument("--modes", type=int, help="modal modes of a dt study (default 8)")
-    s.add_argument("--elements", type=int, help="fem or exudyn elements of a dt study (default 32 or 16)")
+    s.add_argument("--solver", choices=solvers.names(),
+                   help=f"for --study dt (default {solvers.DEFAULT}), modes ("
+                   + " or ".join(solvers.with_resolution("n_modes")) + ") and mesh ("
+                   + " or ".join(solvers.with_resolution("n_elements")) + "); the first is the default")
+    s.add_argument("--modes", type=int, help=_resolution_help("n_modes", "of a dt study: "))
+    s.add_argument("--elements", type=int, help=_resolution_help("n_elements", "of a dt study: "))
     s.add_argument("--dt", type=float, default=1e-3, help="time step of a modes or mesh study (default 0.001)")
     s.add_argument("--formulation", default="consistent", help="default consistent")
-    s.add_argument("--integrator", choices=INTEGRATORS, help="default newmark (exudyn: generalized-alpha)")
+    s.add_argument("--integrator", choices=INTEGRATORS, help="default the solver's: " + _integrator_help())
     s.add_argument("--moving", choices=("mass", "load"), default="mass")
     s.add_argument("--ramp", type=float, metavar="TAU", help="the case's rate steps as cosine ramps of TAU s")
     s.add_argument("--start", choices=cases.STARTS, help="default: the case's")
@@ -470,16 +484,21 @@ FLAGS = {"n_modes": "--modes", "n_elements": "--elements", "dt": "--dt", "rho_in
 
 
 def main(argv=None):
-    """The command line; returns the exit code (0 done, 1 failed, 2 refused, 130 interrupted)."""
-    args = parser().parse_args(argv)
-    return guarded(PROG, lambda: args.func(args))
+    """The command line; returns the exit code (0 done, 1 failed, 2 refused, 130 interrupted).
+    The parser is built in :func:`guarded`: it lists the registered solvers, and a broken solver
+    plugin is one line too."""
+    def command():
+        args = parser().parse_args(argv)
+        return args.func(args)
+    return guarded(PROG, command)
 
 
 def guarded(prog, command, failed=1):
     """Run ``command()`` as a command line does; returns its exit code (``command``'s own, or 0).
 
     Every error is one line on stderr, never a traceback: a ParameterError (exit 2, its parameter
-    named as the command line spells it, :data:`FLAGS`), a run gone non-finite (``failed``), Ctrl-C
+    named as the command line spells it, :data:`FLAGS`), a solver plugin that cannot be loaded (an
+    ImportError, exit 2), a run gone non-finite or a solver that broke its contract (``failed``), Ctrl-C
     (130), an unwritable file (1); a warning is one line too. For the ``scripts/`` as well.
     """
     formatwarning = warnings.formatwarning
@@ -495,6 +514,9 @@ def guarded(prog, command, failed=1):
         return 2
     except NonFiniteError as e:
         sys.stderr.write(f"{prog}: {e}\n")
+        return failed
+    except solvers.SolverError as e:
+        sys.stderr.write(f"{prog}: error: {e}\n")
         return failed
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted; files already written are complete, none is half-written\n")
