@@ -449,7 +449,7 @@ def check_response(solver, spec, response):
     t, t_end = arrays[0], spec.case.t_end
     if not (np.all(np.isfinite(t)) and t[0] == 0.0 and math.isclose(t[-1], t_end, rel_tol=1e-9)
             and np.all(np.diff(t) > 0)):
-        raise SolverError(f"{said} returned times from {t[0]!r} to {t[-1]!r}: they must increase from 0 to t_end "
+        raise SolverError(f"{said} returned times from {float(t[0]):.6g} to {float(t[-1]):.6g} s: they must increase from 0 to t_end "
                           f"= {t_end:g} s")
     finite = np.all([np.isfinite(a) for a in arrays[1:]], axis=0)
     if not finite.all():
