@@ -26,7 +26,7 @@ CONVERGENCE = tuple((name, None) for name in cases.names() if name != "yau-fung"
 #: frequency, so that the integrator's asymptotic order shows.
 FEW_MODES = 2
 #: The geometrically exact solver: its gap to a linear reference is the linear model's, not a discretization's.
-EXACT_SOLVER = "exudyn"
+EXACT_SOLVER = exact.EXACT_SOLVER
 #: The case of the exact model's own mesh and time-step convergence (section 6).
 EXACT_CONVERGENCE_CASE = "case5"
 

@@ -7,7 +7,6 @@ memory (:class:`Held`) in front of the run cache. :func:`compute` runs the stage
 read by name.
 """
 
-import importlib.util
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -19,24 +18,19 @@ import pandas as pd
 from ...arm import cases
 from ...arm.errors import ModelWarning
 from ...arm.run import check_model
-from ...arm.spec import SOLVERS, RunSpec
+from ...arm import solvers
+from ...arm.spec import RunSpec
 from .. import agreement, errata, exact, measures, studies
 from ..cache import Cache
 from ..sweep import planned, sweep
-from .plan import EXACT_CONVERGENCE_CASE, FEW_MODES, FIGURES, PRINTED
+from .plan import EXACT_CONVERGENCE_CASE, EXACT_SOLVER, FEW_MODES, FIGURES, PRINTED
 
 
 def cost(spec):
-    """A rough relative cost of a run, to start the longest first: per step about the compiled
-    linear step's, the exact model's 6-10 times the modal one's, and at orders 2 and 3 (measured,
-    benchmarks/bench_orders.py) 3-10 times (modal) and 13-24 times (FEM) the linear one's."""
-    steps = spec.case.t_end / spec.dt
-    if spec.solver == "exudyn":
-        return steps * 10.0 * spec.n_elements / 16
-    order = spec.order - 1
-    if spec.solver == "modal":
-        return steps * (1.0 + (spec.n_modes / 8) ** 2) * (1.0 + 4.0 * order)
-    return steps * (1.0 + spec.n_elements / 16) * (1.0 + 11.0 * order)
+    """A rough relative cost of a run, to start the longest first: its steps times its solver's
+    cost of a step (:attr:`~flexarm.arm.solvers.Solver.step_cost`)."""
+    step_cost = solvers.get(spec.solver).step_cost
+    return spec.case.t_end / spec.dt * (1.0 if step_cost is None else step_cost(spec))
 
 
 class Held(Cache):
@@ -169,7 +163,7 @@ def defaults_and_settings(plan, references, **options):
     """The converged references, the defaults check and the cheapest-settings grids."""
     names = cases.names() if plan.defaults is None else plan.defaults
     pairs = [s for pair in references.values() for s in pair]
-    defaults_runs = [RunSpec(n, solver) for n in names for solver in SOLVERS]
+    defaults_runs = [RunSpec(n, s.name) for n in names for s in solvers.BUILTIN]
     settings_cases = list(dict.fromkeys(n for n, _ in plan.convergence))
     grids = [replace(references[n][1], n_modes=m, dt=dt) for n in settings_cases
              for m in plan.settings_modes for dt in plan.settings_dts]
@@ -190,7 +184,7 @@ def defaults_and_settings(plan, references, **options):
 
 
 def has_exudyn():
-    return importlib.util.find_spec("exudyn") is not None
+    return solvers.get(EXACT_SOLVER).available()
 
 
 def exact_studies(plan):
@@ -219,9 +213,9 @@ def exact_studies(plan):
             out["rough_orders"] = partial(rough_orders, [cases.get(n) for n in x["rough"]],
                                           [cases.get(n) for n in o["no_exact"]], o["orders"], settings,
                                           {"modal": linear["modal"]})
-    out["mesh"] = partial(studies.convergence, RunSpec(own, "exudyn", dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
+    out["mesh"] = partial(studies.convergence, RunSpec(own, EXACT_SOLVER, dt=x["mesh_dt"]), "mesh", x["mesh"][:-1],
                           x["mesh"][-1], time_check=False)
-    out["dt"] = partial(studies.convergence, RunSpec(own, "exudyn", n_elements=settings["n_elements"]), "dt",
+    out["dt"] = partial(studies.convergence, RunSpec(own, EXACT_SOLVER, n_elements=settings["n_elements"]), "dt",
                         x["dts"][:-1], x["dts"][-1])
     return out
 
@@ -229,7 +223,7 @@ def exact_studies(plan):
 def rough_orders(variants, others, orders, settings, linear, **options):
     """The orders study on the paper's own runs: against the exact runs of ``variants``, and on
     ``others`` without an exact run (their peaks only); one sweep, one table."""
-    with_exact = [RunSpec(c, "exudyn", **settings) for c in variants]
+    with_exact = [RunSpec(c, EXACT_SOLVER, **settings) for c in variants]
     linear_runs = [RunSpec(c, s, order=o, **r) for c in list(variants) + list(others) for s, r in linear.items()
                    for o in orders]
     sweep(with_exact + linear_runs, **options)              # all at once; the two calls below read them back

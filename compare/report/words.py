@@ -1,7 +1,7 @@
 """Numbers and settings as the report's words: shared by its sections."""
 
 from ...arm import cases
-from ...arm.spec import SOLVERS
+from ...arm import solvers
 
 #: The integrators as the text names them.
 INTEGRATORS = {"newmark": "Newmark", "central-difference": "central difference", "generalized-alpha": "generalized-alpha"}
@@ -40,7 +40,7 @@ def integrator(spec):
 
 def resolution(spec):
     """A RunSpec's resolution in words: '8 modes', '32 elements'."""
-    return f"{spec.resolution} {SOLVERS[spec.solver][0].removeprefix('n_')}"
+    return f"{spec.resolution} {solvers.get(spec.solver).resolution.unit}"
 
 
 def studied(convergence):
