@@ -117,10 +117,14 @@ def convergence(df, fit=None):
     ax.set_xticks(x, [f"{v:g}" for v in x])
     ax.set_xticks([], minor=True)
     ax.set_xlabel({"modes": "modes per direction n", "mesh": "elements N", "dt": "dt (s)"}.get(study, name))
-    ax.set_ylabel("error against the reference")
+    ax.set_ylabel("error against the reference (relative)")
     ax.grid(which="both", **GRID)
     ax.legend(fontsize=7, framealpha=1.0)
     return fig
+
+
+#: Markers of the lines of several cases in one plot, with the colours: no two cases alike.
+MARKERS = ("o", "s", "D", "^", "v", "<", ">", "p", "h", "X")
 
 
 def convergence_set(studies, title_=None):
@@ -128,25 +132,25 @@ def convergence_set(studies, title_=None):
     :func:`flexarm.compare.studies.convergence` table against its parameter, log-log, one line
     per case. ``studies`` is a list of (label, table); a label ending in ``ramped`` is drawn
     dashed, in the colour of its case without the ramp."""
-    fig = Figure(figsize=(7, 4.8), layout="constrained")
+    fig = Figure(figsize=(8, 4.8), layout="constrained")
     ax = fig.subplots()
-    colours, xs = {}, set()
+    styles, xs = {}, set()
     for label, df in studies:
         name = df.columns[0]
         case = label.removesuffix(" ramped")
-        colour = colours.setdefault(case, f"C{len(colours) % 10}")
+        k = styles.setdefault(case, len(styles))        # a colour and a marker of its own per case
         x = df[name].to_numpy(float)
         xs.update(x)
-        ax.loglog(x, df["tip"], color=colour, marker="o" if case == label else "s", ms=3.5, lw=1.2,
-                  ls="-" if case == label else "--", label=label)
+        ax.loglog(x, df["tip"], color=f"C{k % 10}", marker=MARKERS[k % len(MARKERS)], ms=4, lw=1.2,
+                  ls="-" if case == label else "--", mfc="none" if case != label else None, label=label)
     study = studies[0][1].attrs.get("study", "dt")
     xs = sorted(xs)
     ax.set_xticks(xs, [f"{v:g}" for v in xs])
     ax.set_xticks([], minor=True)
     ax.set_xlabel({"modes": "modes per direction n", "mesh": "elements N", "dt": "dt (s)"}.get(study, name))
-    ax.set_ylabel("tip (v, w) error against the reference")
+    ax.set_ylabel("tip (v, w) error against the reference (relative)")
     ax.grid(which="both", **GRID)
-    ax.legend(fontsize=7, framealpha=1.0, ncols=2)
+    fig.legend(fontsize=7, loc="outside right upper")              # beside the data, never over it
     if title_:
         ax.set_title(title_, fontsize=9)
     return fig
@@ -175,29 +179,37 @@ def overlay(modal, fem):
 
 
 def errata(df, quantity="d_peak_tip"):
-    """An errata impact table (:func:`flexarm.compare.errata.impact`) as bars: the ratio of
-    ``quantity`` to the base's that each switch gives, flipped from paper and reverted from
-    consistent, per case, on a log axis (the changes span from 1e-6 to 30x)."""
+    """An errata impact table (:func:`flexarm.compare.errata.impact`) as two heat maps, flipped
+    from paper and reverted from consistent: one row per case variant (case, ramp, start), one
+    column per switch, the ratio of ``quantity`` to the base's in each cell, coloured on a log
+    scale centred on 1 (the changes span from 1e-6 to 30x, so no two variants share a colour by
+    accident of a cycle, and any number of them stays legible)."""
+    key = lambda case, ramp, start: (case, None if ramp is None or ramp != ramp else float(ramp), start)
     switches = list(dict.fromkeys(df["switch"]))
-    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    variants = list(dict.fromkeys(map(key, df["case"], df["ramp"], df["start"])))
+    names = [f"{c}{'' if r is None else f' ramped {r:g} s'}, {s} start" for c, r, s in variants]
+    ratios = {}
+    for base in ("paper", "consistent"):
+        R = np.full((len(variants), len(switches)), np.nan)
+        for row in df[df["base"] == base].itertuples():
+            R[variants.index(key(row.case, row.ramp, row.start)), switches.index(row.switch)] = 1.0 + getattr(row, quantity)
+        ratios[base] = R
+    logs = np.log10(np.concatenate([R.ravel() for R in ratios.values()]))
+    span = max(float(np.nanmax(np.abs(logs[np.isfinite(logs)]), initial=0.0)), 0.1)
+    fig = Figure(figsize=(10, 1.6 + 0.3 * len(variants)), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
-    for ax, base in zip(axes, ("paper", "consistent")):
-        groups = list(df[df["base"] == base].groupby(["case", "ramp", "start"], dropna=False, sort=False))
-        width = 0.8 / max(len(groups), 1)
-        for k, ((case, ramp, start), group) in enumerate(groups):
-            ratio = [1.0 + group.loc[group["switch"] == s, quantity].iloc[0] if (group["switch"] == s).any() else 1.0
-                     for s in switches]
-            label = f"{case}{' ramped' if ramp == ramp and ramp is not None else ''} {start}"
-            ax.bar(np.arange(len(switches)) + (k - len(groups) / 2 + 0.5) * width, np.array(ratio) - 1.0, width,
-                   bottom=1.0, label=label)
-        ax.set_yscale("log")
+    for ax, (base, R) in zip(axes, ratios.items()):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            image = ax.imshow(np.log10(R), cmap="RdBu_r", vmin=-span, vmax=span, aspect="auto")
+        for (i, j), r in np.ndenumerate(R):
+            if np.isfinite(r):
+                dark = abs(np.log10(r)) > 0.6 * span if r > 0 else True
+                ax.text(j, i, f"{r:.3g}", ha="center", va="center", fontsize=6.5, color="w" if dark else "k")
         ax.set_xticks(np.arange(len(switches)), switches)
-        ax.axhline(1.0, color="k", lw=0.6)
         ax.set_title(f"from {base}: each switch {'flipped' if base == 'paper' else 'reverted'} alone", fontsize=9)
-        ax.grid(axis="y", which="both", **GRID)
-        ax.set_axisbelow(True)
-    axes[0].set_ylabel(f"{quantity[2:].replace('_', ' ')} / the base's")
-    axes[1].legend(fontsize=6, framealpha=1.0, ncols=2)
+    axes[0].set_yticks(np.arange(len(variants)), names, fontsize=7)
+    bar = fig.colorbar(image, ax=axes, shrink=0.9)
+    bar.set_label(f"{quantity[2:].replace('_', ' ')} / the base's (log10)", fontsize=8)
     return fig
 
 
