@@ -5,7 +5,7 @@ import os
 import warnings
 
 import numpy as np
-from tqdm.auto import tqdm
+from .progress import tqdm
 
 from ..timestep.driver import KERNELS, count_steps, integrate
 from ..timestep.frozen import check_central_difference

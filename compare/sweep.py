@@ -25,7 +25,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from threadpoolctl import threadpool_limits
-from tqdm.auto import tqdm
+from ..arm.progress import tqdm
 
 from .. import run
 from ..arm import solvers

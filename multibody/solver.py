@@ -6,7 +6,7 @@ import threading
 from types import SimpleNamespace
 
 import numpy as np
-from tqdm.auto import tqdm
+from ..arm.progress import tqdm
 
 from ..arm.errors import NonFiniteError, ParameterError, integer_in
 from ..arm.response import Response
