@@ -34,8 +34,8 @@ def main(argv=None):
     p.add_argument("--moving", choices=("mass", "load"), default="mass")
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--no-cache", action="store_true", help="compute every run, store none")
-    p.add_argument("--out", default="agreement.csv", help="the table (CSV)")
-    p.add_argument("--plot", default="agreement.png", help="the overlay (PNG, PDF or SVG)")
+    p.add_argument("--out", help="write the table here (CSV)")
+    p.add_argument("--plot", help="draw the overlay here (PNG, PDF or SVG; one per formulation)")
     args = p.parse_args(argv)
     try:
         tolerance = checked("--tolerance", args.tolerance, lambda v: v > 0, "a number > 0 (0.01 is 1 %)")
@@ -55,15 +55,19 @@ def main(argv=None):
         rows.append(dict(case=case.name, formulation=str(spec.formulation), moving=args.moving, tip=e["tip"],
                          free=measures.errors(m, f, "free")["tip"], v_rel=e["v_rel"], w_rel=e["w_rel"],
                          tolerance=tolerance, ok=e["tip"] <= tolerance))
-        name = Path(args.plot)
-        figures.append(plots.save(plots.overlay(m, f), name if len(pairs) == 1 else
-                                  name.with_stem(f"{name.stem}_{spec.formulation}")))
+        if args.plot:
+            name = Path(args.plot)
+            figures.append(plots.save(plots.overlay(m, f), name if len(pairs) == 1 else
+                                      name.with_stem(f"{name.stem}_{spec.formulation}")))
     table = pd.DataFrame(rows)
-    table.to_csv(args.out, index=False)
+    if args.out:
+        table.to_csv(args.out, index=False)
     for r in table.itertuples():
         print(f"{r.case} {r.formulation} {r.moving}: modal ({args.modes} modes) vs fem ({args.elements} elements), "
               f"dt = {args.dt:g} s: {r.tip:.3g} {'<=' if r.ok else '>'} tolerance {tolerance:g}")
-    print(f"wrote {args.out} and {', '.join(map(str, figures))}")
+    written = ([args.out] if args.out else []) + [str(f) for f in figures]
+    if written:
+        print(f"wrote {', '.join(written)}")
     return 0 if table["ok"].all() else 1
 
 

@@ -45,8 +45,8 @@ def main(argv=None):
     p.add_argument("--formulation", default="consistent", help="paper, consistent or a mix (default consistent)")
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--no-cache", action="store_true", help="compute every run, store none")
-    p.add_argument("--out", default="mesh_mode_study.csv", help="the table (CSV)")
-    p.add_argument("--plot", default="mesh_mode_study.png", help="the figure (PNG, PDF or SVG)")
+    p.add_argument("--out", help="write the table here (CSV)")
+    p.add_argument("--plot", help="draw the figure here (PNG, PDF or SVG)")
     args = p.parse_args(argv)
     scratch = tempfile.TemporaryDirectory()                     # --no-cache: a cache for this run only
     cache, specs = Cache(scratch.name) if args.no_cache else True, []
@@ -70,7 +70,8 @@ def main(argv=None):
     tables = {study: run() for study, run in plan.items()}     # read back from the cache
     table = pd.concat([df.rename(columns={df.columns[0]: "value"}).assign(study=study)
                        for study, df in tables.items()], ignore_index=True)
-    table.to_csv(args.out, index=False)
+    if args.out:
+        table.to_csv(args.out, index=False)
     fig = Figure(figsize=(10, 4), layout="constrained")
     for ax, (study, df) in zip(fig.subplots(1, 2), tables.items()):
         x = df[df.columns[0]]
@@ -87,11 +88,14 @@ def main(argv=None):
         ax.title.set_fontsize(8)
         ax.grid(which="both", color="0.9")
         ax.legend(fontsize=7)
-    fig.savefig(args.plot, dpi=120)
+    if args.plot:
+        fig.savefig(args.plot, dpi=120)
     for study, df in tables.items():
         print(f"{study}:", ", ".join(f"{v} {e:.2g}" for v, e in zip(df[df.columns[0]], df["tip"])),
               f"(observed orders {', '.join(f'{o:.2g}' for o in df['order'].dropna())})")
-    print(f"wrote {args.out} and {args.plot}")
+    written = [f for f in (args.out, args.plot) if f]
+    if written:
+        print(f"wrote {' and '.join(written)}")
     return 0
 
 

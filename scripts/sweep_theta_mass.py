@@ -66,8 +66,8 @@ def main(argv=None):
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--no-cache", action="store_true", help="compute every run, store none")
-    p.add_argument("--out", default="sweep_theta_mass.csv", help="the table (CSV)")
-    p.add_argument("--plot", default="sweep_theta_mass.png", help="the heat map")
+    p.add_argument("--out", help="write the table here (CSV)")
+    p.add_argument("--plot", help="draw the heat map here (PNG, PDF or SVG)")
     args = p.parse_args(argv)
     try:
         output("--out", args.out, ("csv",)), output("--plot", args.plot, ("png", "pdf", "svg"))
@@ -89,7 +89,8 @@ def main(argv=None):
         sys.stderr.write(f"{p.prog}: error: {ParameterError(FLAGS.get(e.name, e.name), e.value, e.valid)}\n")
         return 2
     df = pd.DataFrame([dict(theta_deg=t, mass=m, **measures.peaks(r)) for (t, m), r in zip(grid, responses)])
-    df.to_csv(args.out, index=False)
+    if args.out:
+        df.to_csv(args.out, index=False)
     peak = df.pivot(index="mass", columns="theta_deg", values="peak_tip")
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
@@ -101,9 +102,11 @@ def main(argv=None):
     fig.colorbar(im, label="peak tip deflection |(v, w)| (mm)")
     ax.set(xlabel="theta (degrees)", ylabel="moving mass (kg)",
            title=f"case 4's motion: {specs[0].solver} {specs[0].resolution}, {args.formulation}, dt = {args.dt:g} s")
-    fig.savefig(args.plot, dpi=120)
+    if args.plot:
+        fig.savefig(args.plot, dpi=120)
     print(peak.map(lambda x: f"{1e3 * x:.4g}").to_string())
-    print(f"peak tip deflection (mm) above; wrote {args.out} and {args.plot}")
+    written = [f for f in (args.out, args.plot) if f]
+    print("peak tip deflection (mm) above" + (f"; wrote {' and '.join(written)}" if written else ""))
     return 0
 
 

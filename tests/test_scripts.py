@@ -63,6 +63,14 @@ def test_sweep_theta_mass(tmp_path):
     assert (table.peak_tip > 0).all() and table.peak_tip.nunique() == 4
 
 
+def test_a_script_writes_only_what_it_is_asked_to(tmp_path):
+    done = run("sweep_theta_mass", "--theta", "0", "--mass", "0.5", "--modes", "2", "--dt", "4e-3",
+               "--workers", "1", "--no-cache", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "peak tip deflection" in done.stdout and "wrote" not in done.stdout
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_mesh_mode_study(tmp_path, case):
     done = run("mesh_mode_study", case, "--modes", "1,2,4", "--elements", "2,4", "--dt", "5e-3",
                "--out", "m.csv", "--plot", "m.png", cwd=tmp_path)
