@@ -123,11 +123,12 @@ def test_moving_load_differs_from_moving_mass_by_the_inertia_terms_exactly(rng, 
 
 
 # The compiled blocks (flexarm.modal.compiled: what ModalSystem evaluates on cantilever modes)
-# against the numpy reference, flexarm.modal.matrices.blocks, for every switch. Measured: the
-# rows at s and every block but Kp, Kq equal bit for bit; Kp, Kq 6.6e-20 of their largest entry
-# (the compiled partial Gram matrix takes each interval's own Gauss order: 1e-16 to 8.4e-16 of
-# the whole arm's, 1 to 40 modes). Bound: 4 eps, the round-off of a reordered sum, as numpy's
-# exp, sin, cos may differ from the compiled ones by an ulp on another machine.
+# against the numpy reference, flexarm.modal.matrices.blocks, for every switch, relative to each
+# block's largest entry over the run (and each mode's rows to their largest over the points): at
+# one time the scale of its own entries is ill-conditioned near the clamp, where the mass's rows
+# are a cancellation of O(1) terms down to 1e-8 (40 modes, s = 1e-4 m). Measured: up to 0.66 eps
+# (blocks) and 1.1 eps (rows) on machines whose numpy exp, sin, cos differ from the compiled ones
+# by an ulp, bit for bit on others. Bound: 4 eps, the round-off of a reordered sum.
 COMPILED_BLOCKS_RTOL = 4 * np.finfo(float).eps
 
 
@@ -143,10 +144,10 @@ def test_the_compiled_blocks_are_the_reference_blocks(rng, n_modes):
             ref, new = blocks(*args), compiled.blocks(*args)
             for name in ref.__dataclass_fields__:
                 A, B = getattr(ref, name), getattr(new, name)
-                scale = np.max(np.abs(A), axis=tuple(range(1, A.ndim)), keepdims=True)
-                assert np.all(np.abs(B - A) <= COMPILED_BLOCKS_RTOL * scale), (bits, moving, beam_weight, axial, name)
+                assert np.all(np.abs(B - A) <= COMPILED_BLOCKS_RTOL * np.max(np.abs(A))), (bits, moving, beam_weight,
+                                                                                          axial, name)
     for x, y in zip(compiled.rows(basis, s), basis.evaluate(s)):
-        assert np.all(np.abs(x - y) <= COMPILED_BLOCKS_RTOL * np.max(np.abs(y), axis=1, keepdims=True))
+        assert np.all(np.abs(x - y) <= COMPILED_BLOCKS_RTOL * np.max(np.abs(y), axis=0, keepdims=True))
     G = compiled.partial_gram(basis, s)
     whole = np.max(np.abs(partial_gram(basis, [L])[0]))
     assert np.max(np.abs(G - partial_gram(basis, s))) <= 2e-15 * whole     # measured up to 8.4e-16
