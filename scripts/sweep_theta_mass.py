@@ -75,10 +75,7 @@ def main(argv=None):
         for theta in thetas:
             if not -90 <= theta <= 90:
                 raise ParameterError("--theta", theta, "elevations from -90 to 90 degrees")
-        resolution = dict(n_modes=args.modes) if args.solver == "modal" else dict(n_elements=args.elements)
-        if args.solver == "modal" and args.elements or args.solver == "fem" and args.modes:
-            raise ParameterError("--modes" if args.modes else "--elements", args.modes or args.elements,
-                                 f"unset with --solver {args.solver}")
+        resolution = dict(n_modes=args.modes, n_elements=args.elements)      # RunSpec refuses the other solver's
         grid = [(t, m) for t in thetas for m in masses]
         specs = [RunSpec(case(t, m), args.solver, dt=args.dt, formulation=args.formulation, **resolution)
                  for t, m in grid]
