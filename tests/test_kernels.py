@@ -373,3 +373,25 @@ def test_singular_step_matrix_is_refused_like_todays_kernels():
     for kernel in ("compiled", "direct"):
         with pytest.raises(np.linalg.LinAlgError):
             integrate(singular, 1.0, h, np.array([1.0]), np.zeros(1), schemes.newmark(), lambda t, l, X: X, kernel)
+
+
+def test_one_jit_configuration_keeps_each_kernels_options():
+    """flexarm.timestep.jit compiles every kernel: nogil, cached on disk, and each kernel's own
+    options (fastmath flags change the round-off): the modal terms reassociate, the FEM's and the
+    time loops do not, the inlined pieces are inlined; where no cache folder can be found (a
+    function without a file) it compiles without caching."""
+    from flexarm.fem import kernels as fem_kernels
+    from flexarm.modal import kernels as modal_kernels
+    from flexarm.timestep.jit import REASSOCIATE, jit
+    for f in (modal_kernels.step_force, modal_kernels.curvature_band):
+        assert f.targetoptions["fastmath"] == set(REASSOCIATE)
+    for f in (fem_kernels.step_force, fem_kernels.curvature_band, kernels.band_lu, kernels.apply):
+        assert "fastmath" not in f.targetoptions and f.targetoptions["nogil"]
+        assert type(f._cache).__name__ == "FunctionCache"                      # cached on disk
+    assert kernels._band_lu_inline.targetoptions["inline"] == "always"
+    assert "inline" not in kernels.band_lu.targetoptions
+    namespace = {}
+    exec("def f(x):\n    return 2.0 * x + 1.0\n", namespace)                     # no file: no cache locator
+    compiled = jit(namespace["f"])
+    assert compiled(1.5) == 4.0 and type(compiled._cache).__name__ == "NullCache"
+    assert jit(fastmath=REASSOCIATE)(lambda x: x + 1.0).targetoptions["fastmath"] == set(REASSOCIATE)

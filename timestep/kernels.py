@@ -25,28 +25,14 @@ sweep worker imports numba and loads the kernels in 0.5 s.
 """
 
 import numpy as np
-from numba import njit, uint64 as _u
+from numba import uint64 as _u
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import schemes
+from .jit import jit
 
-
-def _jit(f):
-    """``njit(cache=True)``; where no cache folder is writable (neither beside this file nor
-    numba's user cache dir), numba refuses to cache, and the kernels are compiled in every
-    process instead."""
-    try:
-        return njit(cache=True, nogil=True)(f)
-    except RuntimeError:                    # "cannot cache function ...: no locator available"
-        return njit(nogil=True)(f)
-
-
-def _inline(f):
-    """Inlined (numba IR) where it is called, so that a constant bandwidth there reaches every loop."""
-    try:
-        return njit(cache=True, inline="always", nogil=True)(f)
-    except RuntimeError:                    # as _jit
-        return njit(inline="always", nogil=True)(f)
+_jit = jit                          # flexarm.timestep.jit: cached on disk, IEEE semantics
+_inline = jit(inline="always")      # a constant bandwidth where it is called reaches every loop
 
 
 #: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
