@@ -11,44 +11,24 @@ import numpy as np
 
 from ..timestep import frozen
 from ..timestep.driver import System, grid
-from .errors import NonFiniteError, ParameterError, checked, integer_in, one_of
+from .errors import NonFiniteError, checked, one_of
 from .formulation import Formulation
+from .terms import ORDERS, TERMS, check_order, terms_of        # the protocol of the terms beyond first order
+
+__all__ = ["ArmSystem", "MOVING", "ORDERS", "TERMS", "check_order", "terms_of", "STATIC_TOL", "STATIC_PASSES",
+           "RAMP_STEPS"]
 
 MOVING = ("mass", "load")
-#: The order in the deflections kept in the equations (docs/theory.md section 8): 1, the
-#: linear equations of section 3; 2, plus the axial force of the first-order accelerations
-#: (P) and the rotating frame's effects of the foreshortening (Y); 3, plus the stiffening of
-#: the sagged arm (C1 curvature, C2 the axial force on the foreshortening, C3 the axial force
-#: of the foreshortening's own accelerations).
-ORDERS = (1, 2, 3)
-#: The terms beyond first order, by name; an order keeps those of :func:`terms_of`.
-TERMS = ("P", "Y", "C1", "C2", "C3")
 #: The third-order static start iterates z <- -K^-1 (F + C(z)) to this relative change. Each pass
 #: shrinks the change about 3e-4 times (case5), down to the round-off of C: on the FEM mesh its
 #: curvatures' cancellation leaves changes of up to 5e-11 (128 elements) and 5e-10 (512) of the sag.
 STATIC_TOL, STATIC_PASSES = 1e-8, 100
 
-
-def terms_of(order):
-    """The names of :data:`TERMS` that ``order`` keeps: () for 1, (P, Y) for 2, all for 3."""
-    return TERMS[:{1: 0, 2: 2, 3: 5}[order]]
 #: Steps across each cosine ramp at least, whatever dt: its acceleration is a half sine, which
 #: one step across the ramp does not see at all. Measured on case3, 5 modes, Newmark, dt = 1e-3,
 #: ramps of 1 and 10 ms, against 256 steps: 16 steps 2.8e-3, 32 steps 7e-4 of the peak tip
 #: deflection (second order), so 32 keeps a ramp's own error under 0.1 %.
 RAMP_STEPS = 32
-
-
-def check_order(order, formulation, arm):
-    """``order`` checked against :data:`ORDERS`, the formulation and the arm: the int, or ParameterError."""
-    order = integer_in("order", order, ORDERS[0], ORDERS[-1], "the order in the deflections kept in the equations")
-    if order >= 2 and formulation != Formulation():
-        raise ParameterError("order", order, f"1 with formulation {formulation} (the terms beyond first order "
-                             "extend the consistent physics; the paper's model is first order)")
-    if order == 3 and arm.EI_y != arm.EI_z:
-        raise ParameterError("order", order, f"at most 2 with I_y = {arm.I_y:g} != I_z = {arm.I_z:g} (the third "
-                             "order's curvature term assumes one bending stiffness; otherwise torsion enters)")
-    return order
 
 
 class ArmSystem(System):

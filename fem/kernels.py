@@ -1,19 +1,20 @@
-"""The force of the terms beyond first order at one time on the Hermite mesh, compiled (numba):
-the per-step call of :func:`~flexarm.fem.higher_order.stepper`.
+"""The terms beyond first order on the Hermite mesh, each written once (docs/theory.md 8.2-8.4,
+weak forms along the mesh): their force at one time and C1's tangent, compiled (numba).
 
-:func:`step_force` is :func:`~flexarm.fem.higher_order.evaluate` (the vectorized reference of
-:func:`~flexarm.fem.higher_order.forces`, on which the tests check it to round-off) for one time
-and one state, in plain loops over the elements and their Gauss points: the fields there, the
+:func:`step_force` is the one definition of P, Y, C1, C2 and C3 on the mesh, in plain loops
+over the elements and their Gauss points for one time and one state: the fields there, the
 running integrals from the root (u and its rates) and from the tip (N1, N2), the densities
-assembled into the nodal force, and the rows at the mass; the same formulas of docs/theory.md
-8.2-8.4 term by term, without numpy's per-call overhead (about 60 small array operations a step
-there); only the order of the sums differs (round-off). Compiled once per machine and cached on
-disk like :mod:`flexarm.modal.kernels`; imported on first use.
+assembled into the nodal force, and the rows at the mass, each term under its switch. The time
+loop calls it step by step (:func:`~flexarm.fem.higher_order.stepper`), the reference
+:func:`~flexarm.fem.higher_order.forces` at every time of a batch (``step_force.py_func``
+interpreted, on request), which the tests check against the printed per-term tables and the
+modal solver's independent transcription. :func:`curvature_band` is C1's tangent. Compiled once
+per machine and cached on disk (:mod:`flexarm.timestep.jit`); imported on first use.
 """
 
 import numpy as np
 
-from ..timestep.kernels import _jit
+from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
@@ -214,7 +215,7 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
 def curvature_band(B, hw, EI, u, x):
     """C1's tangent dC1/dx (docs/theory.md 8.4) at x (n_dof,) as the band (n_dof, 2u + 1) of the
     operators' stacks (entry [c, r - c + u] is row r of column c), and its product with x:
-    :func:`~flexarm.fem.higher_order.curvature_stiffness` in loops over the elements. B: the
+    :func:`~flexarm.fem.higher_order.curvature_stiffness`, in loops over the elements. B: the
     Hermite functions at the Gauss points (:attr:`~flexarm.fem.higher_order.Quadrature.B`,
     (n_e, 3 q, 4)); hw: the points' weights (m) (n_e, q)."""
     n_e, q = hw.shape

@@ -1,27 +1,22 @@
-"""The force of the terms beyond first order at one time, compiled (numba): the per-step call of
-:func:`~flexarm.modal.higher_order.stepper`.
+"""The terms beyond first order of the modal solver, each written once (docs/theory.md 8.3-8.4,
+Galerkin form): their force at one time and C1's tangent, compiled (numba).
 
-:func:`step_force` is :func:`~flexarm.modal.higher_order.forces` (the vectorized reference, on
-which the tests check it to round-off) for one time and one state, in plain loops: the same
-formulas of docs/theory.md 8.3-8.4, term by term, without numpy's per-call overhead (about 100
-small array operations a step there); only the order of the sums differs (round-off). Compiled
-once per machine and cached on disk as the time loops of :mod:`flexarm.timestep.kernels`;
-imported on first use.
+:func:`step_force` is the one definition of P, Y, C1, C2 and C3 in the paper's matrix notation,
+in plain loops for one time and one state (the terms in the order of
+:data:`~flexarm.arm.terms.TERMS`, each under its switch, its beam and mass parts apart). The
+time loop calls it step by step (:func:`~flexarm.modal.higher_order.stepper`), the reference
+:func:`~flexarm.modal.higher_order.forces` at every time of a batch (``step_force.py_func``
+interpreted, on request), which the tests check against the continuum and the sympy
+derivation. :func:`curvature_band` is C1's tangent. Compiled once per machine and cached on
+disk (:mod:`flexarm.timestep.jit`); imported on first use.
 """
 
 import numpy as np
-from numba import njit
 
+from ..timestep.jit import REASSOCIATE, jit
 
-def _jit(f):
-    """As :func:`flexarm.timestep.kernels._jit` (cached, or compiled in every process where no
-    cache folder is writable), and free to reassociate sums and contract a * b + c (which lets
-    the dot products vectorize; NaN and infinities keep their meaning)."""
-    flags = {"reassoc", "contract"}
-    try:
-        return njit(cache=True, nogil=True, fastmath=flags)(f)
-    except RuntimeError:
-        return njit(nogil=True, fastmath=flags)(f)
+#: Free to reassociate sums and contract a * b + c, which lets the dot products vectorize.
+_jit = jit(fastmath=REASSOCIATE)
 
 
 #: Columns of the per-time rates (:func:`~flexarm.modal.higher_order.layout`): omega, omega'
@@ -200,7 +195,8 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
 def curvature_band(d1, d2, w, EI, x):
     """C1's tangent (docs/theory.md 8.4) at z = x (2n,) as the band (2n, 4n - 1) of the paired
     operators' stacks (u = 2n - 1: entry [c, r - c + u] is row r of column c), and its product
-    with x: :func:`~flexarm.modal.higher_order.curvature_stiffness` in loops."""
+    with x (:func:`~flexarm.modal.higher_order.curvature_stiffness`: the dense tangent).
+    d1, d2 (nq, n): the basis's slopes and curvatures at the rule's points, w (nq,) its weights."""
     nq, n = d1.shape
     B = np.zeros((2 * n, 2 * n))
     g = np.empty(2 * n)

@@ -58,7 +58,7 @@ from sympy.polys.rings import ring
 
 from flexarm.arm import Arm, Formulation
 from flexarm.arm.motion import Kinematics
-from flexarm.arm.system import TERMS, terms_of
+from flexarm.arm.terms import TERMS, terms_of
 from flexarm.modal import higher_order
 from flexarm.modal.basis import integrals
 from flexarm.modal.matrices import blocks

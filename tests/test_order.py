@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import flexarm
-from flexarm.arm import PAPER_ARM, ParameterError, RunSpec, cases
-from flexarm.arm.system import TERMS, terms_of
+from flexarm.arm import PAPER_ARM, Formulation, ParameterError, RunSpec, cases
+from flexarm.arm import terms as protocol
+from flexarm.arm.terms import TERMS, terms_of
 from flexarm.timestep import driver
 
 from conftest import elastica_tip, resting
@@ -59,6 +60,81 @@ def test_defaults_and_round_trip():
     for spec in (RunSpec("case5", "fem", order=3, fixed_point=True), RunSpec("case3", axial_inertia=True)):
         assert RunSpec.from_dict(spec.to_dict()) == spec
     assert terms_of(1) == () and terms_of(2) == ("P", "Y") and terms_of(3) == TERMS
+
+
+# ---------------------------------------------------------------------------------------------
+# The protocol of the terms (flexarm.arm.terms), which both solvers implement
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("args, named", [
+    (dict(order=2, formulation=Formulation.parse("paper")), "order"),
+    (dict(order=3, arm=replace(PAPER_ARM, I_y=2 * PAPER_ARM.I_z)), "order"),
+    (dict(order=2, integrator="central-difference"), "integrator"),
+    (dict(order=1, fixed_point=True), "fixed_point"),
+    (dict(order=4), "order"),
+])
+def test_the_rules_on_what_combines_are_one_function(args, named):
+    """check_order refuses an order beyond its formulation, arm, integrator or fixed point, and
+    takes each of them where it is given alone (the systems give no integrator)."""
+    given = {"formulation": Formulation(), "arm": PAPER_ARM, **args}
+    with pytest.raises(ParameterError) as e:
+        protocol.check_order(**given)
+    assert e.value.name == named
+    assert protocol.check_order(1, Formulation.parse("paper"), PAPER_ARM, "central-difference", False) == 1
+    assert protocol.check_order(2, Formulation(), replace(PAPER_ARM, I_y=2 * PAPER_ARM.I_z), "newmark", True) == 2
+
+
+def test_the_terms_and_parts_are_checked_in_one_place():
+    """A subset of TERMS and PARTS; C1 (ONE_STIFFNESS) only with EI_y = EI_z, which decides the
+    highest order of an arm too; both solvers refuse through check_terms."""
+    from flexarm.fem import FemSystem, higher_order as fem_terms
+    from flexarm.modal import ModalSystem, higher_order as modal_terms
+    unequal = replace(PAPER_ARM, I_y=2 * PAPER_ARM.I_z)
+    assert protocol.check_terms(PAPER_ARM, ["C1", "P"], ["mass"]) == (("C1", "P"), ("mass",))
+    assert protocol.check_terms(unequal, TERMS[:2] + TERMS[3:], protocol.PARTS)[0] == ("P", "Y", "C2", "C3")
+    for terms, parts, match in ((("Q",), ("beam",), "subset"), (("P",), ("tip",), "subset"),
+                                (("C1",), ("beam",), "EI_y != EI_z")):
+        with pytest.raises(ParameterError, match=match):
+            protocol.check_terms(unequal, terms, parts)
+    assert set(protocol.ONE_STIFFNESS) <= set(terms_of(3)) and not set(protocol.ONE_STIFFNESS) & set(terms_of(2))
+    case = replace(cases.get("case5"), arm=unequal)
+    kin = case.motion.evaluate([1.0])
+    for package, system in ((modal_terms, ModalSystem(case, 3, order=2)), (fem_terms, FemSystem(case, 2, order=2))):
+        x = np.zeros((1, system.n_dof))
+        with pytest.raises(ParameterError, match="EI_y != EI_z"):
+            package.forces(system, kin, x, x, x, terms=("C1",))
+
+
+def test_each_solver_implements_every_term():
+    """Every name of TERMS is a switch of both solvers' compiled step, read by name."""
+    from flexarm.fem import kernels as fem_kernels
+    from flexarm.modal import kernels as modal_kernels
+    for kernels in (modal_kernels, fem_kernels):
+        assert set(TERMS) <= set(kernels.SWITCHES)
+        assert len(set(kernels.SWITCHES)) == len(kernels.SWITCHES)
+
+
+def test_the_stepper_computes_pieces_a_block_at_a_time(monkeypatch):
+    """stepper: a solver's pieces computed once per block of times (BLOCK_BYTES of them), each
+    call the step at its time within the block; evaluate: the step at every time, states
+    broadcast against the times, a batch of another length refused."""
+    kin = cases.get("case5").motion.evaluate(np.linspace(0.0, 1.0, 10))
+    calls = []
+
+    def pieces(k):
+        calls.append(len(k.s))
+        return (np.ascontiguousarray(k.s[:, None]),)
+
+    step = lambda j, s, scale, x, v, a: scale[0] * s[j, 0] * x + v - a
+    monkeypatch.setattr(protocol, "BLOCK_BYTES", 4 * 8)                      # 4 times a block
+    force = protocol.stepper(kin, pieces, step, (np.array([2.0]),))
+    x, v, a = np.ones(3), np.zeros(3), np.zeros(3)
+    for i in (0, 3, 1, 9, 8, 4):
+        assert np.array_equal(force(i, x, v, a), 2.0 * kin.s[i] * x)
+    assert calls == [1, 4, 2, 4]                                    # the sizing time, then times 0-3, 8-9, 4-7
+    Q = protocol.evaluate(kin, np.ones((1, 3)), np.zeros(3), np.zeros((10, 3)), pieces, step, (np.array([2.0]),))
+    assert np.array_equal(Q, 2.0 * kin.s[:, None] * np.ones((10, 3)))
+    with pytest.raises(ParameterError, match="X"):
+        protocol.evaluate(kin, np.ones((3, 3)), v, a, pieces, step, (np.array([2.0]),))
 
 
 def test_a_lagged_system_runs_in_a_stepwise_kernel(monkeypatch):
@@ -162,5 +238,9 @@ def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
     assert np.max(np.abs(B - J)) < 2.7e-9 * np.max(np.abs(B))
     assert np.max(np.abs(Bx - 3 * C1(x))) < 1e-13 * np.max(np.abs(Bx))
     assert np.max(np.abs(B @ x - Bx)) < 1e-13 * np.max(np.abs(Bx))
-    if solver == "modal":                   # the compiled band is the numpy reference's
-        assert np.max(np.abs(B - modal.higher_order.curvature_stiffness(system, x))) < 1e-13 * np.max(np.abs(B))
+    if solver == "modal":                   # the compiled band is the function run by Python (no fastmath)
+        from flexarm.modal.kernels import curvature_band
+        tab = system.tables
+        interpreted, _ = curvature_band.py_func(tab.d1, tab.d2, tab.w, case.arm.EI_z, x)
+        assert np.max(np.abs(band - interpreted)) < 1e-13 * np.max(np.abs(B))
+        assert np.array_equal(modal.higher_order.curvature_stiffness(system, x), B)

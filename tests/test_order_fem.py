@@ -2,6 +2,7 @@
 per-term values, homogeneity and rest, the third-order static sag) and the lagged step against
 the fixed point (8.5)."""
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -10,7 +11,8 @@ import pytest
 from flexarm import fem
 from flexarm.arm import PAPER_ARM, NonFiniteError, ParameterError, RunSpec, cases
 from flexarm.arm.motion import Kinematics
-from flexarm.arm.system import TERMS
+from flexarm.arm import terms as protocol
+from flexarm.arm.terms import TERMS
 from flexarm.fem import higher_order, points
 from flexarm.fem.mesh import Mesh
 from flexarm.fem.system import FemSystem
@@ -249,12 +251,13 @@ def test_terms_and_parts_are_checked():
 @pytest.mark.parametrize("order", [2, 3])
 @pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (7, 2.0)])
 def test_the_compiled_step_is_forces(n_elements, grading, order, variant, rng, monkeypatch):
-    """The per-step callable (:func:`higher_order.stepper`, the compiled
-    :func:`~flexarm.fem.kernels.step_force`) is the vectorized :func:`higher_order.forces` at
-    random kinematics and states, for the order's terms and every single term, the parts beam,
-    mass and both, on uniform and graded meshes, the mass inside elements, at an inner node, at
-    the root and at the tip: to 1e-13 of the largest entry at each time. Measured: <= 9e-16
-    (round-off: the sums are taken in another order)."""
+    """The per-step callable (:func:`higher_order.stepper`: the compiled
+    :func:`~flexarm.fem.kernels.step_force` on pieces computed in blocks of 3 times) is
+    :func:`higher_order.forces` (the same step on the pieces of all the times at once) at random
+    kinematics and states, for the order's terms and every single term, the parts beam, mass and
+    both, on uniform and graded meshes, the mass inside elements, at an inner node, at the root
+    and at the tip: to 1e-13 of the largest entry at each time, times visited out of order (the
+    blocks recomputed). Measured: equal."""
     case = cases.get("case5")
     if variant == "weightless":
         case = case.with_options(beam_weight=False)
@@ -264,8 +267,8 @@ def test_the_compiled_step_is_forces(n_elements, grading, order, variant, rng, m
     nt, n_dof = len(s), system.n_dof
     kin = random_kinematics(rng, s)
     X, V, A = (rng.uniform(-0.02, 0.02, (nt, n_dof)) for _ in range(3))
-    one = sum(y.nbytes for y in higher_order.layout(higher_order.pieces(system, higher_order._rows(kin, 0, 1))))
-    monkeypatch.setattr(higher_order, "BLOCK_BYTES", 3 * one)               # blocks of 3 times
+    one = sum(y.nbytes for y in higher_order.layout(higher_order.pieces(system, protocol.rows(kin, 0, 1))))
+    monkeypatch.setattr(protocol, "BLOCK_BYTES", 3 * one)                   # blocks of 3 times
     for terms in [None] + [(term,) for term in TERMS]:
         for parts in [("beam",), ("mass",), ("beam", "mass")]:
             want = higher_order.forces(system, kin, X, V, A, terms, parts)
@@ -278,26 +281,40 @@ def test_the_compiled_step_is_forces(n_elements, grading, order, variant, rng, m
                 assert scale > 0 or np.all(got == 0.0)
 
 
-#: The compiled force's run against the numpy force's, relative (see the test).
+@pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (7, 2.0)])
+def test_the_compiled_step_is_the_interpreted_one(n_elements, grading, rng):
+    """:func:`~flexarm.fem.kernels.step_force` compiled (numba) is the same function run by
+    Python (``compiled=False``), for every term and part, the mass inside an element and at a
+    node: to 1e-13 of the largest entry at each time. Measured: <= 1e-16."""
+    system = FemSystem(cases.get("case5"), n_elements, grading=grading, order=3)
+    kin = random_kinematics(rng, np.array([rng.uniform(0.0, 2.0), system.mesh.nodes[2]]))
+    X, V, A = (rng.uniform(-0.02, 0.02, (2, system.n_dof)) for _ in range(3))
+    for term in TERMS:
+        for part in ("beam", "mass"):
+            want = higher_order.forces(system, kin, X, V, A, (term,), (part,), compiled=False)
+            got = higher_order.forces(system, kin, X, V, A, (term,), (part,))
+            scale = np.max(np.abs(want), axis=1, keepdims=True)
+            assert np.all(np.abs(got - want) <= 1e-13 * scale), (term, part)
+            assert np.any(scale > 0) or (term, part) == ("C1", "mass")
+
+
+#: The compiled force's run against the interpreted force's, relative (see the test).
 RUN_TOLERANCE = 1e-11
 
 
 @pytest.mark.parametrize("name, start, moving", [("case5", "static", "mass"), ("case3", "straight", "load")])
-def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
+def test_order_3_runs_as_with_the_interpreted_force(name, start, moving, monkeypatch):
     """A short run of order 3 (the static start, the lagged steps, C1 implicit) with the compiled
-    per-step force and C1 tangent is the run with the numpy references' (:func:`higher_order.numpy_stepper`,
-    :func:`higher_order.curvature_stiffness`),
-    to :data:`RUN_TOLERANCE` of the largest tip deflection. Measured: 1.2e-12 (case5 tip_w, case3
-    tip_v), the runs' own round-off floor: the numpy force plus random noise of 1e-16 of its
-    largest entry moves case5's tip_w by 3e-12 (1e-15: 1.3e-12; a proportional 1e-15: 0), the
-    same steps bitwise equal up to step 267 of 400."""
+    per-step force and C1 tangent is the run with the same functions run by Python
+    (:func:`higher_order.stepper` and :func:`higher_order.compiled_stiffness` with
+    ``compiled=False``), to :data:`RUN_TOLERANCE` of the largest tip deflection. Measured: equal."""
     import flexarm
     case = replace(cases.get(name).with_options(start=start), t_end=0.05)
     spec = RunSpec(case, "fem", order=3, moving=moving)
     compiled = flexarm.run(spec)
-    monkeypatch.setattr(higher_order, "stepper", higher_order.numpy_stepper)
+    monkeypatch.setattr(higher_order, "stepper", functools.partial(higher_order.stepper, compiled=False))
     monkeypatch.setattr(higher_order, "compiled_stiffness",
-                        lambda system, u: lambda i, x: higher_order.curvature_stiffness(system, x, u))
+                        functools.partial(higher_order.compiled_stiffness, compiled=False))
     reference = flexarm.run(spec)
     for c in ("tip_v", "tip_w"):
         a, b = getattr(compiled, c), getattr(reference, c)
@@ -306,16 +323,17 @@ def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
 
 
 @pytest.mark.parametrize("n_elements, grading", [(5, 1.0), (7, 2.0), (32, 1.0)])
-def test_the_compiled_curvature_tangent_is_the_numpy_one(n_elements, grading, rng):
+def test_the_compiled_curvature_tangent_is_the_interpreted_one(n_elements, grading, rng):
     """FemSystem.stiffness's per-step callable (:func:`~flexarm.fem.kernels.curvature_band`) is
-    :func:`higher_order.curvature_stiffness`: the band and its product with x, to 1e-13 of the
-    largest entry. Measured: <= 3.2e-16 (to 128 elements, graded)."""
+    the same function run by Python (``compiled=False``): the band and its product with x, to
+    1e-13 of the largest entry; and the product is 3 C1(x) (C1 is cubic). Measured: equal."""
     from flexarm.fem.layout import HALF_BAND
     system = FemSystem(cases.get("case5"), n_elements, grading=grading, order=3)
     stiffness = system.stiffness(None)
+    interpreted = higher_order.compiled_stiffness(system, HALF_BAND, compiled=False)
     for _ in range(3):
         x = rng.uniform(-0.02, 0.02, system.n_dof)
-        (band, Bx), (want, want_x) = stiffness(0, x), higher_order.curvature_stiffness(system, x, HALF_BAND)
+        (band, Bx), (want, want_x) = stiffness(0, x), interpreted(0, x)
         assert band.shape == want.shape and Bx.shape == want_x.shape
         assert np.max(np.abs(band - want)) <= 1e-13 * np.max(np.abs(want))
         assert np.max(np.abs(Bx - want_x)) <= 1e-13 * np.max(np.abs(want_x))

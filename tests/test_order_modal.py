@@ -2,6 +2,7 @@
 modal solver, against the printed per-term table and an independent continuum evaluation."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -10,8 +11,9 @@ import flexarm
 from flexarm.arm import PAPER_ARM, RunSpec, cases
 from flexarm.arm.errors import ParameterError
 from flexarm.arm.motion import Kinematics
+from flexarm.arm import terms as protocol
 from flexarm.arm.run import run as run_system
-from flexarm.arm.system import TERMS
+from flexarm.arm.terms import TERMS
 from flexarm.modal import higher_order
 from flexarm.modal.basis import CantileverModes, partial_gram
 from flexarm.modal.system import ModalSystem
@@ -339,14 +341,18 @@ def test_third_order_static_sag():
 # ---------------------------------------------------------------------------------------------
 # The step's force, the lag, rate steps
 # ---------------------------------------------------------------------------------------------
+def _block_bytes(system, kin):
+    """The bytes of the step's pieces of one time (blocks of k times: k times this)."""
+    return sum(y.nbytes for y in higher_order.layout(higher_order.kinematics(system, protocol.rows(kin, 0, 1))))
+
+
 def test_the_step_force_is_the_vectorized_force(rng, monkeypatch):
     """ModalSystem.nonlinear's per-step callable, its kinematics computed a block at a time (blocks
     of 3 times here), is :func:`higher_order.forces` time by time."""
     case = cases.get("case5")
     system = ModalSystem(case, 5, order=3)
     kin = random_kinematics(rng, rng.uniform(0.0, 2.0, 8))
-    one = sum(v.nbytes for v in higher_order.kinematics(system, higher_order._rows(kin, 0, 1)).values())
-    monkeypatch.setattr(higher_order, "BLOCK_BYTES", 3 * one)
+    monkeypatch.setattr(protocol, "BLOCK_BYTES", 3 * _block_bytes(system, kin))
     x, v, a = (rng.uniform(-0.02, 0.02, (8, 10)) for _ in range(3))
     want = higher_order.forces(system, kin, x, v, a)
     force = system.nonlinear(kin)
@@ -365,11 +371,12 @@ STEP_BASES = {"cantilever": lambda L: CantileverModes(10, L), "polynomial": Poly
 @pytest.mark.parametrize("order", [2, 3])
 @pytest.mark.parametrize("which", list(STEP_BASES))
 def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
-    """The per-step callable (:func:`higher_order.stepper`, the compiled
-    :func:`~flexarm.modal.kernels.step_force`) is the vectorized :func:`higher_order.forces`
-    at random kinematics and states, for the order's terms and every single term, the parts
-    beam, mass and both: to 1e-13 of the largest entry at each time. Measured: <= 2.5e-15
-    (round-off: the sums are taken in another order)."""
+    """The per-step callable (:func:`higher_order.stepper`: the compiled
+    :func:`~flexarm.modal.kernels.step_force` on kinematics computed in blocks of 3 times) is
+    :func:`higher_order.forces` (the same step on the kinematics of all the times at once) at
+    random kinematics and states, for the order's terms and every single term, the parts beam,
+    mass and both: to 1e-13 of the largest entry at each time, times visited out of order (the
+    blocks recomputed). Measured: equal."""
     case = cases.get("case5")
     if variant == "weightless":
         case = case.with_options(beam_weight=False)
@@ -378,8 +385,7 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
     nt, n_dof = 7, system.n_dof
     kin = random_kinematics(rng, rng.uniform(0.0, case.arm.L, nt))
     X, V, A = (rng.uniform(-0.02, 0.02, (nt, n_dof)) for _ in range(3))
-    one = sum(v.nbytes for v in higher_order.kinematics(system, higher_order._rows(kin, 0, 1)).values())
-    monkeypatch.setattr(higher_order, "BLOCK_BYTES", 3 * one)               # blocks of 3 times
+    monkeypatch.setattr(protocol, "BLOCK_BYTES", 3 * _block_bytes(system, kin))   # blocks of 3 times
     for terms in [None] + [(term,) for term in TERMS]:
         for parts in [("beam",), ("mass",), ("beam", "mass")]:
             want = higher_order.forces(system, kin, X, V, A, terms, parts)
@@ -392,22 +398,35 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
                 assert scale > 0 or np.all(got == 0.0)
 
 
-def _numpy_stepper(system, kin, terms=None, parts=higher_order.PARTS):
-    """The per-step force through the vectorized numpy reference, one time a call."""
-    return lambda i, x, v, a: higher_order.forces(system, higher_order._rows(kin, i, i + 1), x[None], v[None], a[None],
-                                                  terms, parts)[0]
+@pytest.mark.parametrize("which", list(STEP_BASES))
+def test_the_compiled_step_is_the_interpreted_one(which, rng):
+    """:func:`~flexarm.modal.kernels.step_force` compiled (numba, free to reassociate sums) is the
+    same function run by Python (``compiled=False``), for every term and part, at random
+    kinematics and states: to 1e-13 of the largest entry at each time. Measured: <= 1e-15."""
+    case = cases.get("case5")
+    system = ModalSystem(case, basis=STEP_BASES[which](case.arm.L), order=3)
+    kin = random_kinematics(rng, rng.uniform(0.0, case.arm.L, 2))
+    X, V, A = (rng.uniform(-0.02, 0.02, (2, system.n_dof)) for _ in range(3))
+    for term in TERMS:
+        for part in ("beam", "mass"):
+            want = higher_order.forces(system, kin, X, V, A, (term,), (part,), compiled=False)
+            got = higher_order.forces(system, kin, X, V, A, (term,), (part,))
+            scale = np.max(np.abs(want), axis=1, keepdims=True)
+            assert np.all(np.abs(got - want) <= 1e-13 * scale), (term, part)
+            assert np.any(scale > 0) or (term, part) == ("C1", "mass")
 
 
 @pytest.mark.parametrize("name, start, moving", [("case3", "static", "mass"), ("case3", "straight", "load"),
                                                  ("case5", "static", "mass")])
-def test_order_3_runs_as_with_the_numpy_force(name, start, moving, monkeypatch):
+def test_order_3_runs_as_with_the_interpreted_force(name, start, moving, monkeypatch):
     """A run of order 3 (the third order's static start, the velocity jump of case3's rate steps
-    at t = 0, the lagged steps) with the compiled per-step force is the run with the numpy
-    reference's. Measured: 2.6e-16 relative."""
+    at t = 0, the lagged steps) with the compiled per-step force is the run with the same force
+    run by Python (:func:`higher_order.stepper` with ``compiled=False``: no fastmath). Measured:
+    <= 2e-16 relative."""
     case = dataclasses.replace(cases.get(name).with_options(start=start), t_end=0.1)
     spec = RunSpec(case, "modal", order=3, moving=moving)
     compiled = flexarm.run(spec)
-    monkeypatch.setattr(higher_order, "stepper", _numpy_stepper)
+    monkeypatch.setattr(higher_order, "stepper", functools.partial(higher_order.stepper, compiled=False))
     reference = flexarm.run(spec)
     for c in ("tip_v", "tip_w"):
         a, b = getattr(compiled, c), getattr(reference, c)

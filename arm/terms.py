@@ -1,0 +1,146 @@
+"""The protocol of the terms beyond first order (docs/theory.md section 8), which each
+discretization implements in its own words (:mod:`flexarm.modal.higher_order`,
+:mod:`flexarm.fem.higher_order`; docs/terms.md: adding a term).
+
+* The names: :data:`ORDERS`, :data:`TERMS` and the terms an order keeps (:func:`terms_of`), the
+  :data:`PARTS` of a term.
+* The rules on what combines: :func:`check_order` (an order with the formulation, the arm, the
+  integrator and the fixed point) and :func:`check_terms` (a choice of terms and parts on an arm).
+* The per-step force: a solver writes each term once, in a compiled ``step`` that computes Q at
+  one time; :func:`stepper` calls it step by step on the solver's kinematics-only ``pieces``,
+  computed a block of times at a time, and :func:`evaluate` at every time of a batch (the
+  reference the tests check against the continuum).
+
+A solver's ``pieces(kin)`` gives, for a :class:`~flexarm.arm.motion.Kinematics` of nt times, a
+tuple of contiguous arrays whose first axis is the time; its ``step(j, *pieces, *fixed, x, v, a)``
+returns Q (n_dof,) at time j of them for the state x, v, a (n_dof,) each, on the side of F
+(``M z'' + C z' + K z + F + Q = 0``); ``fixed`` are its arrays of no time (tables, constants,
+switches).
+"""
+
+import numpy as np
+
+from .errors import ParameterError, integer_in
+from .formulation import Formulation
+
+#: The order in the deflections kept in the equations (docs/theory.md section 8): 1, the
+#: linear equations of section 3; 2, plus the axial force of the first-order accelerations
+#: (P) and the rotating frame's effects of the foreshortening (Y); 3, plus the stiffening of
+#: the sagged arm (C1 curvature, C2 the axial force on the foreshortening, C3 the axial force
+#: of the foreshortening's own accelerations).
+ORDERS = (1, 2, 3)
+#: The terms beyond first order, by name; an order keeps those of :func:`terms_of`.
+TERMS = ("P", "Y", "C1", "C2", "C3")
+#: The order that brings each term in.
+TERM_ORDER = {"P": 2, "Y": 2, "C1": 3, "C2": 3, "C3": 3}
+#: The terms that assume one bending stiffness, EI_y = EI_z (otherwise torsion enters).
+ONE_STIFFNESS = ("C1",)
+#: The parts of a term: the beam's integrals (rho A, and C1's EI) and the mass's terms.
+PARTS = ("beam", "mass")
+#: The integrators that run the terms: lagged on an implicit step's predictor (docs/theory.md 8.5).
+INTEGRATORS = ("newmark", "generalized-alpha")
+#: Bytes of a solver's kinematics-only pieces that :func:`stepper` keeps at a time.
+BLOCK_BYTES = 8e6
+
+
+def terms_of(order):
+    """The names of :data:`TERMS` that ``order`` keeps: () for 1, (P, Y) for 2, all for 3."""
+    return tuple(name for name in TERMS if TERM_ORDER[name] <= order)
+
+
+def check_order(order, formulation, arm, integrator=None, fixed_point=None):
+    """``order`` checked against :data:`ORDERS`, the formulation, the arm and, where given, the
+    integrator and the fixed point: the int, or ParameterError.
+
+    Parameters
+    ----------
+    order : int
+    formulation : Formulation
+        Beyond first order, the consistent one (the terms extend its physics).
+    arm : Arm
+        EI_y = EI_z for an order with a term of :data:`ONE_STIFFNESS`.
+    integrator : str, optional
+        Beyond first order, one of :data:`INTEGRATORS`.
+    fixed_point : bool, optional
+        True only beyond first order (it iterates the terms).
+    """
+    order = integer_in("order", order, ORDERS[0], ORDERS[-1], "the order in the deflections kept in the equations")
+    if order >= 2 and formulation != Formulation():
+        raise ParameterError("order", order, f"1 with formulation {formulation} (the terms beyond first order "
+                             "extend the consistent physics; the paper's model is first order)")
+    if arm.EI_y != arm.EI_z and set(terms_of(order)) & set(ONE_STIFFNESS):
+        most = max(o for o in ORDERS if not set(terms_of(o)) & set(ONE_STIFFNESS))
+        raise ParameterError("order", order, f"at most {most} with I_y = {arm.I_y:g} != I_z = {arm.I_z:g} (the "
+                             "third order's curvature term assumes one bending stiffness; otherwise torsion enters)")
+    if order >= 2 and integrator is not None and integrator not in INTEGRATORS:
+        raise ParameterError("integrator", integrator, f"{' or '.join(INTEGRATORS)} at order {order} "
+                             "(the terms beyond first order are lagged on an implicit step's predictor)")
+    if fixed_point and order == 1:
+        raise ParameterError("fixed_point", True, "False at order 1 (it iterates the terms beyond first order)")
+    return order
+
+
+def check_terms(arm, terms, parts):
+    """``terms`` (of :data:`TERMS`) and ``parts`` (of :data:`PARTS`) checked for ``arm``: two
+    tuples, or ParameterError."""
+    terms, parts = tuple(terms), tuple(parts)
+    for name, given, allowed in (("terms", terms, TERMS), ("parts", parts, PARTS)):
+        if not set(given) <= set(allowed):
+            raise ParameterError(name, given, "a subset of " + ", ".join(allowed))
+    stiff = [name for name in terms if name in ONE_STIFFNESS]
+    if stiff and arm.EI_y != arm.EI_z:
+        raise ParameterError("terms", terms, f"without {', '.join(stiff)} when EI_y != EI_z (here {arm.EI_y:g} "
+                             f"and {arm.EI_z:g}: the curvature term assumes one bending stiffness; otherwise "
+                             "torsion enters)")
+    return terms, parts
+
+
+def rows(kin, a, b):
+    """Times a:b of a :class:`~flexarm.arm.motion.Kinematics`."""
+    return kin.replace(**{name: getattr(kin, name)[a:b] for name in kin.__dataclass_fields__})
+
+
+def _flat(y):
+    return np.ascontiguousarray(y, dtype=float)
+
+
+def stepper(kin, pieces, step, fixed=()):
+    """The per-step force over the nt times of ``kin``: ``force(i, x, v, a) -> Q (n_dof,)`` at
+    time i for the state x, v, a (n_dof,) each.
+
+    ``pieces`` (see the module) is computed a block of times at a time, at most
+    :data:`BLOCK_BYTES` of them (read at this call), the block holding time i when a call
+    leaves the last one; each call is one call of ``step``, which does only the state's products.
+    """
+    one = pieces(rows(kin, 0, 1))
+    size = max(1, int(BLOCK_BYTES // max(1, sum(y.nbytes for y in one))))
+    block = {"start": None}
+
+    def force(i, x, v, a):
+        start = i - i % size
+        if block["start"] != start:
+            block["start"] = start
+            block["pieces"] = pieces(rows(kin, start, start + size))
+        return step(i - start, *block["pieces"], *fixed, _flat(x), _flat(v), _flat(a))
+
+    return force
+
+
+def evaluate(kin, X, V, A, pieces, step, fixed=()):
+    """Q at every time: ``step`` (see the module) on the ``pieces`` of all nt times of ``kin``.
+
+    X, V, A (nt, n_dof) or (n_dof,) broadcast against the times as numpy does (a length of 1
+    or nt). Returns Q, shape (nt, n_dof).
+    """
+    X, V, A = (np.atleast_2d(_flat(Y)) for Y in (X, V, A))
+    n_kin = len(kin.s)
+    nt = max(n_kin, len(X), len(V), len(A))
+    for name, n in (("kin", n_kin), ("X", len(X)), ("V", len(V)), ("A", len(A))):
+        if n not in (1, nt):
+            raise ParameterError(name, f"{n} times", f"1 or {nt} times (the batch's)")
+    at = lambda n, i: i if n > 1 else 0
+    k = pieces(kin)
+    Q = np.empty((nt, X.shape[1]))
+    for i in range(nt):
+        Q[i] = step(at(n_kin, i), *k, *fixed, X[at(len(X), i)], V[at(len(V), i)], A[at(len(A), i)])
+    return Q
