@@ -147,7 +147,7 @@ def test_every_term_matches_the_tables(rows):
         assert np.max(np.abs(a - b)) <= 1e-8 * np.max(np.abs(a)), row
 
 
-def test_the_step_force_is_the_vectorized_one(rng):
+def test_the_systems_step_force_is_forces_time_by_time(rng):
     """nonlinear(kin)'s per-step force is forces() at each time, C3's acceleration included."""
     system = FemSystem(resting(TABLE_ARM, 1.0), 6, grading=0.5, order=3)
     kin = random_kinematics(rng, np.array([0.0, 0.45, 1.0, 1.3, 2.0]))

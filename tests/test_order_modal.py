@@ -346,7 +346,7 @@ def _block_bytes(system, kin):
     return sum(y.nbytes for y in higher_order.layout(higher_order.kinematics(system, protocol.rows(kin, 0, 1))))
 
 
-def test_the_step_force_is_the_vectorized_force(rng, monkeypatch):
+def test_the_systems_step_force_is_forces_time_by_time(rng, monkeypatch):
     """ModalSystem.nonlinear's per-step callable, its kinematics computed a block at a time (blocks
     of 3 times here), is :func:`higher_order.forces` time by time."""
     case = cases.get("case5")
