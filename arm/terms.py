@@ -48,6 +48,12 @@ def terms_of(order):
     return tuple(name for name in TERMS if TERM_ORDER[name] <= order)
 
 
+def _needs_one_stiffness(arm, terms):
+    """The names of ``terms`` that assume EI_y = EI_z (:data:`ONE_STIFFNESS`) where ``arm`` has
+    two bending stiffnesses: a list, empty where every term applies."""
+    return [name for name in terms if name in ONE_STIFFNESS] if arm.EI_y != arm.EI_z else []
+
+
 def check_order(order, formulation, arm, integrator=None, fixed_point=None):
     """``order`` checked against :data:`ORDERS`, the formulation, the arm and, where given, the
     integrator and the fixed point: the int, or ParameterError.
@@ -68,8 +74,8 @@ def check_order(order, formulation, arm, integrator=None, fixed_point=None):
     if order >= 2 and formulation != Formulation():
         raise ParameterError("order", order, f"1 with formulation {formulation} (the terms beyond first order "
                              "extend the consistent physics; the paper's model is first order)")
-    if arm.EI_y != arm.EI_z and set(terms_of(order)) & set(ONE_STIFFNESS):
-        most = max(o for o in ORDERS if not set(terms_of(o)) & set(ONE_STIFFNESS))
+    if _needs_one_stiffness(arm, terms_of(order)):
+        most = max(o for o in ORDERS if not _needs_one_stiffness(arm, terms_of(o)))
         raise ParameterError("order", order, f"at most {most} with I_y = {arm.I_y:g} != I_z = {arm.I_z:g} (the "
                              "third order's curvature term assumes one bending stiffness; otherwise torsion enters)")
     if order >= 2 and integrator is not None and integrator not in INTEGRATORS:
@@ -87,8 +93,8 @@ def check_terms(arm, terms, parts):
     for name, given, allowed in (("terms", terms, TERMS), ("parts", parts, PARTS)):
         if not set(given) <= set(allowed):
             raise ParameterError(name, given, "a subset of " + ", ".join(allowed))
-    stiff = [name for name in terms if name in ONE_STIFFNESS]
-    if stiff and arm.EI_y != arm.EI_z:
+    stiff = _needs_one_stiffness(arm, terms)
+    if stiff:
         raise ParameterError("terms", terms, f"without {', '.join(stiff)} when EI_y != EI_z (here {arm.EI_y:g} "
                              f"and {arm.EI_z:g}: the curvature term assumes one bending stiffness; otherwise "
                              "torsion enters)")
@@ -101,6 +107,7 @@ def rows(kin, a, b):
 
 
 def _flat(y):
+    """y as a contiguous float array (what the compiled steps take)."""
     return np.ascontiguousarray(y, dtype=float)
 
 
