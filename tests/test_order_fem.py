@@ -285,7 +285,7 @@ def test_the_compiled_step_is_forces(n_elements, grading, order, variant, rng, m
 def test_the_compiled_step_is_the_interpreted_one(n_elements, grading, rng):
     """:func:`~flexarm.fem.kernels.step_force` compiled (numba) is the same function run by
     Python (``compiled=False``), for every term and part, the mass inside an element and at a
-    node: to 1e-13 of the largest entry at each time. Measured: <= 1e-16."""
+    node: to 1e-13 of the largest entry at each time. Measured: equal."""
     system = FemSystem(cases.get("case5"), n_elements, grading=grading, order=3)
     kin = random_kinematics(rng, np.array([rng.uniform(0.0, 2.0), system.mesh.nodes[2]]))
     X, V, A = (rng.uniform(-0.02, 0.02, (2, system.n_dof)) for _ in range(3))

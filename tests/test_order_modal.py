@@ -376,7 +376,8 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
     :func:`higher_order.forces` (the same step on the kinematics of all the times at once) at
     random kinematics and states, for the order's terms and every single term, the parts beam,
     mass and both: to 1e-13 of the largest entry at each time, times visited out of order (the
-    blocks recomputed). Measured: equal."""
+    blocks recomputed). Measured: <= 1.6e-15 (the pieces of a block of 3 times and of all 7
+    differ in round-off: the basis's values and Gram matrices evaluated in other batches)."""
     case = cases.get("case5")
     if variant == "weightless":
         case = case.with_options(beam_weight=False)
@@ -402,7 +403,7 @@ def test_the_compiled_step_is_forces(which, order, variant, rng, monkeypatch):
 def test_the_compiled_step_is_the_interpreted_one(which, rng):
     """:func:`~flexarm.modal.kernels.step_force` compiled (numba, free to reassociate sums) is the
     same function run by Python (``compiled=False``), for every term and part, at random
-    kinematics and states: to 1e-13 of the largest entry at each time. Measured: <= 1e-15."""
+    kinematics and states: to 1e-13 of the largest entry at each time. Measured: <= 1.7e-15."""
     case = cases.get("case5")
     system = ModalSystem(case, basis=STEP_BASES[which](case.arm.L), order=3)
     kin = random_kinematics(rng, rng.uniform(0.0, case.arm.L, 2))
