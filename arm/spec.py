@@ -9,7 +9,8 @@ from .cases import Case
 from .errors import ParameterError, checked, one_of
 from .formulation import Formulation
 from .solvers import MAX_CABLES, MAX_ELEMENTS, MAX_MODES
-from .system import MOVING, check_order
+from .system import MOVING
+from .terms import check_order
 
 __all__ = ["RunSpec", "DEFAULT_DT", "MAX_MODES", "MAX_ELEMENTS", "MAX_CABLES", "resolution", "option"]
 
@@ -164,11 +165,7 @@ class RunSpec:
             if not isinstance(value, bool):
                 raise ParameterError(name, value, "True or False")
             set_(name, value)
-        if self.order >= 2 and self.integrator == "central-difference":
-            raise ParameterError("integrator", self.integrator, f"newmark or generalized-alpha at order {self.order} "
-                                 "(the terms beyond first order are lagged on an implicit step's predictor)")
-        if self.fixed_point and self.order == 1:
-            raise ParameterError("fixed_point", True, "False at order 1 (it iterates the terms beyond first order)")
+        check_order(self.order, self.formulation, self.case.arm, self.integrator, self.fixed_point)
 
     def _own(self, name, default, check):
         """Field ``name``, an option of this solver: checked, or its default."""

@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..timestep.kernels import _jit
+from ..timestep.jit import jit as _jit
 from .basis import _leggauss, _order
 from .matrices import Blocks
 

@@ -82,8 +82,8 @@ class ModalSystem(ArmSystem):
     def stiffness(self, kin):
         """C1's tangent as :meth:`~flexarm.arm.system.ArmSystem.stiffness` asks: dense, as the
         band of u = 2n - 1 that the paired operators' stacks use (it depends on z alone;
-        compiled, :func:`~flexarm.modal.kernels.curvature_band`, of which
-        :func:`~flexarm.modal.higher_order.curvature_stiffness` is the reference)."""
+        compiled, :func:`~flexarm.modal.kernels.curvature_band`, which
+        :func:`~flexarm.modal.higher_order.curvature_stiffness` gives as a dense matrix)."""
         from .kernels import curvature_band         # numba, on first use
         tab, EI = self.tables, self.case.arm.EI_z
         d1, d2, w = (np.ascontiguousarray(a, dtype=float) for a in (tab.d1, tab.d2, tab.w))
