@@ -11,10 +11,12 @@ from functools import lru_cache
 import numpy as np
 from scipy import sparse
 
-from ..timestep.banded import band_from_coo
+from ..timestep.layout import DIRECTION_BAND, FIXED_BAND, band_from_coo
 
-HALF_BAND = 7          # coupled system: an element spans 8 consecutive unknowns
-DIRECTION_BAND = 3     # one direction: an element spans 4 consecutive DOFs
+# The bandwidths are the compiled kernels' constants (flexarm.timestep.layout), which are this
+# layout's: one direction, an element spans 4 consecutive DOFs (DIRECTION_BAND = 3); the coupled
+# system, 8 consecutive unknowns (HALF_BAND = 7).
+HALF_BAND = FIXED_BAND
 CLAMPED = 4            # v, w, v', w' at the root
 
 

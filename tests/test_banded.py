@@ -1,9 +1,14 @@
-"""The FEM's banded ops against dense linear algebra."""
+"""The FEM's banded ops against dense linear algebra; the timestep package's imports."""
+
+import ast
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from flexarm.timestep.banded import BandedOps, dense_from_band
+import flexarm.timestep
+from flexarm.timestep.banded import BandedOps
+from flexarm.timestep.layout import dense_from_band
 
 
 def random_band(rng, nt, n, u):
@@ -57,3 +62,38 @@ def test_lazy_blocks_in_any_order(rng, monkeypatch):
         S = M[i] + 0.3 * C[i] + 0.02 * K[i]
         assert np.allclose(step.factorize(1.0, 0.3, 0.02)(x)[0], np.linalg.solve(S, x[0]), rtol=1e-10, atol=0)
         assert np.allclose(step.mv("K", x)[0], K[i] @ x[0], rtol=1e-12, atol=1e-12 * np.abs(K[i]).max())
+
+
+def _imports(path):
+    """The modules of flexarm.timestep that a module of it imports, at its top or inside a function."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            out |= {node.module} if node.module else {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level > 1:
+            out.add("..")                                   # outside the package
+    return out
+
+
+def test_the_timestep_modules_import_each_other_without_a_cycle_and_no_solver():
+    """Every import between the modules of flexarm.timestep, deferred ones included, goes one way
+    (a cycle would make the first module imported see the other half-initialized), and none
+    reaches outside the package (timestep knows nothing of the arm or its solvers)."""
+    folder = Path(flexarm.timestep.__file__).parent
+    graph = {p.stem: _imports(p) for p in folder.glob("*.py") if p.stem != "__init__"}
+    assert all(".." not in targets for targets in graph.values()), graph
+    done, active = set(), []
+
+    def visit(module):
+        assert module not in active, f"import cycle: {' -> '.join(active + [module])}"
+        if module in done or module not in graph:
+            return
+        active.append(module)
+        for target in sorted(graph[module]):
+            visit(target)
+        active.pop()
+        done.add(module)
+
+    for module in sorted(graph):
+        visit(module)
+    assert {"layout", "operators"} <= graph["banded"] and "banded" not in graph["operators"]

@@ -17,7 +17,7 @@ from flexarm.modal import ModalSystem
 from flexarm.arm import RunSpec, cases
 from flexarm.arm.errors import ModelWarning
 from flexarm.timestep import NonFiniteError, ParameterError, driver, kernels, schemes
-from flexarm.timestep.banded import band_from_dense, dense_from_band
+from flexarm.timestep.layout import band_from_dense, dense_from_band
 from flexarm.timestep.driver import integrate
 from flexarm.timestep.operators import PairedOps
 
@@ -122,7 +122,7 @@ def factor(A, u, tau=1.0, weighed=False):
     return W, piv, kernels.band_lu(W, u, u, piv, np.empty(u), g, tau)
 
 
-@pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])        # 7: kernels.FIXED_BAND
+@pytest.mark.parametrize("n, u", [(40, 7), (12, 11), (5, 1)])        # 7: layout.FIXED_BAND
 def test_band_lu_pivots_as_lapack_dgbtrf(rng, n, u):
     A = band_matrix(rng, n, u, pivoting=True)
     W, piv, info = factor(A, u)

@@ -1,9 +1,8 @@
-"""Operators on band storage: :class:`~flexarm.timestep.operators.Operators` for banded M, C, K.
+"""Operators on band storage: :class:`BandedOps` for banded M, C, K.
 
-A matrix with half-bandwidth u (entries (i, j) with |i - j| <= u) is stored column by column:
-``B[j, k] = A[j + k - u, j]``, shape (n, 2u + 1), so that ``B.T`` is LAPACK's band storage
-``ab[k, j]`` in Fortran order, handed to BLAS and LAPACK without a copy. A batch of nt times
-is a stack (nt, n, 2u + 1). Each step costs one banded LU factorization and solve.
+The matrices are band stacks in the layout of :mod:`flexarm.timestep.layout` (nt, n, 2u + 1), whose
+transpose is LAPACK's band storage in Fortran order, handed to BLAS and LAPACK without a copy.
+Each step costs one banded LU factorization and solve.
 """
 
 import numpy as np
@@ -11,24 +10,8 @@ from scipy import sparse
 from scipy.linalg.blas import dgbmv
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
+from .layout import dense_from_band
 from .operators import Operators, Terms
-
-
-def band_from_coo(rows, cols, vals, n, u):
-    """The band (n, 2u + 1) of a sparse n x n matrix given by COO triplets (summed)."""
-    B = np.zeros((n, 2 * u + 1))
-    np.add.at(B, (cols, u + rows - cols), vals)
-    return B
-
-
-def band_from_dense(A):
-    """The band stacks (nt, n, 2n - 1) of dense stacks A (nt, n, n): u = n - 1. Column j of A
-    goes to row j from entry n - 1 - j, written through a strided view of the band."""
-    nt, n, _ = A.shape
-    B = np.zeros((nt, n, 2 * n - 1))
-    s0, s1, s2 = B.strides
-    np.lib.stride_tricks.as_strided(B[:, :, n - 1:], (nt, n, n), (s0, s1 - s2, s2))[...] = A.transpose(0, 2, 1)
-    return B
 
 
 def _dense(ops):
@@ -44,18 +27,6 @@ def _sparse_symmetric(B, u):
     ok = (i >= 0) & (i < n)
     A = sparse.csr_matrix((B.ravel()[ok], (i[ok], j[ok])), shape=(n, n))
     return 0.5 * (A + A.T)
-
-
-def dense_from_band(B, u):
-    """The dense matrices (nt, n, n) of band stacks (nt, n, 2u + 1)."""
-    nt, n, _ = B.shape
-    out = np.zeros((nt, n, n))
-    j = np.arange(n)
-    for k in range(2 * u + 1):
-        i = j + k - u
-        ok = (i >= 0) & (i < n)
-        out[:, i[ok], j[ok]] = B[:, j[ok], k]
-    return out
 
 
 class BandedOps(Operators):

@@ -29,6 +29,7 @@ from numba import njit, uint64 as _u
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import schemes
+from .layout import DIRECTION_BAND, FIXED_BAND
 
 
 def _jit(f):
@@ -48,15 +49,6 @@ def _inline(f):
     except RuntimeError:                    # as _jit
         return njit(inline="always", nogil=True)(f)
 
-
-#: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
-#: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
-#: faster; the LU's multipliers held in registers, 1.2x more on the FEM's 512 unknowns); others
-#: run the same code with variable bounds.
-FIXED_BAND = 7
-#: The per-direction half-bandwidth of the forms (the FEM's Hermite elements: 4 DOFs a direction),
-#: a constant in :func:`kron_solve`'s and :func:`combine`'s loops where it is theirs.
-DIRECTION_BAND = 3
 
 cd_combination = _jit(schemes.cd_combination)
 newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alpha_predict)

@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .layout import band_from_dense
+
 
 def stack_mv(A, x):
     """A @ x for a stack A (nt, m, n) and x (nt or 1, n, k). A shared x (the unit states of
@@ -120,7 +122,6 @@ class Operators:
         """M, C, K and F at times a:b (at most :attr:`block` of them) as the compiled kernels
         (:mod:`flexarm.timestep.kernels`) read them: :class:`Terms`, here the dense matrices as
         band stacks of u = n - 1."""
-        from .banded import band_from_dense
         return Terms.of_bands(np.stack([band_from_dense(A) for A in self[a:b].dense()], axis=1), self.F[a:b])
 
     def release(self):
@@ -266,7 +267,7 @@ class Terms(NamedTuple):
         op(t) = bands[t, op] + sum_f sum_(d, e) coef[t, op, f, d, e] A_f (x) E_de + local[t, op]
 
     op 0, 1, 2 for M, C, K. ``bands`` are band stacks in the layout of
-    :mod:`flexarm.timestep.banded`. The forms carry two interleaved directions (the FEM's v, w)
+    :mod:`flexarm.timestep.layout`. The forms carry two interleaved directions (the FEM's v, w)
     that share their matrices: unknown i is entry J = (i + skip) // 2 of direction d = (i + skip)
     % 2 (``skip`` leading entries removed, the clamped root's), A_f is form f's matrix in one
     direction, used on its first ``limit[t, f]`` columns (the others zero), stored by diagonals,
