@@ -102,7 +102,8 @@ class LoopTimer:
     """Wraps the compiled kernels to add up the time spent inside them."""
 
     def __init__(self):
-        self.total, self.real = 0.0, {"KERNELS": dict(kernels.KERNELS), "FIXED": dict(kernels.FIXED)}
+        self.total = 0.0
+        self.real = {table: dict(getattr(kernels, table)) for table in ("BY_FAMILY", "FIXED_BY_FAMILY")}
 
     def __enter__(self):
         for table, real in self.real.items():

@@ -807,12 +807,15 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
     return nt
 
 
-#: The compiled kernel of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`), and
-#: its variant for the half-bandwidth FIXED_BAND (each compiled when first used).
-KERNELS = {"central-difference": central_difference, "newmark": newmark}
-FIXED = {"central-difference": central_difference_fixed, "newmark": newmark_fixed}
+#: The compiled time loop of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`),
+#: and its variant for the half-bandwidth FIXED_BAND (each compiled when first used). Not the
+#: driver's :data:`~flexarm.timestep.driver.KERNELS`, the names of the ways to run a segment, of
+#: which "compiled" runs these.
+BY_FAMILY = {"central-difference": central_difference, "newmark": newmark}
+FIXED_BY_FAMILY = {"central-difference": central_difference_fixed, "newmark": newmark_fixed}
 
 
 def kernel(family, terms):
     """The compiled kernel of a scheme family for a block's :class:`~flexarm.timestep.operators.Terms`."""
-    return (FIXED if _half_band(terms.bands, terms.forms, terms.local) == FIXED_BAND else KERNELS)[family]
+    fixed = _half_band(terms.bands, terms.forms, terms.local) == FIXED_BAND
+    return (FIXED_BY_FAMILY if fixed else BY_FAMILY)[family]

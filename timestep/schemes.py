@@ -35,7 +35,7 @@ class Scheme(Protocol):
     n_state : int
         The number of arrays in a state.
     family : {'central-difference', 'newmark'}
-        The compiled kernel that executes :meth:`step` (a key of :data:`flexarm.timestep.kernels.KERNELS`).
+        The compiled kernel that executes :meth:`step` (a key of :data:`flexarm.timestep.kernels.BY_FAMILY`).
     """
 
     name: str
