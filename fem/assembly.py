@@ -8,11 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..timestep.banded import BandedOps
+from ..timestep.budget import BLOCK_BYTES
 from ..timestep.operators import Terms
 from ..timestep.pool import Pool
 from .layout import CLAMPED
-
-BLOCK_BYTES = 8e6       # the direct kernel's matrices are formed about this much at a time
 
 
 @dataclass(frozen=True)

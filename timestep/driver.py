@@ -27,16 +27,18 @@ from functools import cache
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from .budget import CHUNK_BYTES, TRANSITION_BYTES
 from .errors import NonFiniteError, ParameterError
-from .banded import dense_from_band
+from .layout import dense_from_band
 from .operators import Operators
 from .schemes import alpha_predict, newmark_correct, newmark_predict
 
 #: The lagged step's fixed point (:attr:`System.fixed_point`) stops when the correction is at most
 #: this fraction of the largest displacement, or fails after FIXED_POINT_PASSES passes.
 FIXED_POINT_TOL, FIXED_POINT_PASSES = 1e-10, 50
-CHUNK_BYTES = 32e6      # the direct and compiled kernels evaluate about this much of coefficients at a time
 TRANSITION_UP_TO = 24   # unknowns: kernel "numpy" takes the transition kernel up to here, else direct
+#: The kernels that run a segment (the ``kernel`` of :func:`integrate`); "compiled" runs the
+#: compiled time loops of :data:`flexarm.timestep.kernels.BY_FAMILY`.
 KERNELS = ("compiled", "transition", "direct")
 #: Kernel "auto" is this environment variable's value if set: "compiled" (the default) or
 #: "numpy", the numpy kernels chosen by size (:attr:`System.kernel`), for comparing them.
@@ -259,8 +261,8 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         state = scheme.start(Forced(first, system.extra(t[:1], left[:1])(0, x, v, state[2][0, :, 0])), h,
                              _col(x), _col(v))
     d = scheme.n_state * n
-    if kernel == "transition":
-        chunk = int(np.clip(4_000_000 // (d + 1) ** 2, 64, 8192))
+    if kernel == "transition":              # about TRANSITION_BYTES of step matrices at a time
+        chunk = int(np.clip(TRANSITION_BYTES // (8 * (d + 1) ** 2), 64, 8192))
     else:                                   # about CHUNK_BYTES of coefficients at a time
         chunk = int(np.clip(CHUNK_BYTES // system.step_bytes, 16, 4096))
     displacements = np.empty((min(chunk, n_steps), n))     # a chunk's, the compiled kernels': reused
