@@ -398,6 +398,34 @@ def _check_family(scheme):
                              "beyond first order (their force is lagged on the implicit step's predictor)")
 
 
+def _lagged_force(force, stiffness, x, v, a):
+    """(Q, None), Q = ``force(x, v, a)``; with ``stiffness``, (Q - B x, B), (B, B x) =
+    ``stiffness(x)``: the step adds B to K, and so solves with Q(x) + B (x_{n+1} - x), Q's stiff
+    part linearized at x."""
+    Q = force(x, v, a)
+    if stiffness is None:
+        return Q, None
+    B, Bx = stiffness(x)
+    return Q - Bx, B
+
+
+def _fixed_point(solve, guess, fixed_point, t):
+    """The lagged step (:func:`lagged_step`) from ``solve(s)``, the step solved with Q evaluated
+    at the state s (x, v, a first): ``solve(guess)``, and with ``fixed_point`` re-solved with Q
+    at the state found until the correction of the displacement is at most
+    :data:`FIXED_POINT_TOL` of its largest entry; ``t``, the step's end, names a failure."""
+    new = solve(guess)
+    if not fixed_point:
+        return new
+    for _ in range(FIXED_POINT_PASSES):
+        again = solve(new)
+        change, new = np.max(np.abs(again[0] - new[0])), again
+        if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
+            return new
+    raise NonFiniteError(t, f"the fixed point of the step did not converge in {FIXED_POINT_PASSES} passes "
+                         f"(last correction {change:.3g})")
+
+
 def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness, X, check=64):
     """:func:`lagged_step` in the compiled Newmark kernel, one step a call: each step's Q is
     evaluated in Python at :func:`_lagged_guess` and added to its F (and with ``stiffness``, its
@@ -416,31 +444,20 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
         kernel = compiled("newmark", terms)
         for j in range(len(terms.F)):
             i = a0 + j
-            guess = _lagged_guess(scheme, h, *flat)
-            Q, B = force(i, *guess), None
-            if stiffness is not None:           # linearized at the guess: B (x - x*) + Q(x*)
-                B, Bx = stiffness(i, guess[0])
-                Q = Q - Bx
-            step = lambda y, one: kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1])
-            if not fixed_point:
-                done = step(flat, terms.at(j, B, terms.F[j] + Q))          # in place
-            else:
-                new = [y.copy() for y in flat]
-                done = step(new, terms.at(j, B, terms.F[j] + Q))
-                for _ in range(FIXED_POINT_PASSES):
-                    again = [y.copy() for y in flat]
-                    Q = force(i, *new[:3])
-                    if stiffness is not None:
-                        B, Bx = stiffness(i, new[0])
-                        Q = Q - Bx
-                    done = min(done, step(again, terms.at(j, B, terms.F[j] + Q)))
-                    change, new = np.max(np.abs(again[0] - new[0])), again
-                    if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
-                        break
-                else:
-                    raise NonFiniteError(t[i], f"the fixed point of the step did not converge in "
-                                         f"{FIXED_POINT_PASSES} passes (last correction {change:.3g})")
-                flat[:] = new
+            done = 1
+
+            def solve(at):
+                """The step from ``flat`` with Q at ``at``: in place, or on a copy where the fixed
+                point solves it again; ``done``: the least of the kernel's counts of steps done."""
+                nonlocal done
+                Q, B = _lagged_force(lambda x, v, a: force(i, x, v, a),
+                                     None if stiffness is None else lambda x: stiffness(i, x), *at[:3])
+                y = [s.copy() for s in flat] if fixed_point else flat
+                one = terms.at(j, B, terms.F[j] + Q)
+                done = min(done, kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1]))
+                return y
+
+            flat[:] = _fixed_point(solve, _lagged_guess(scheme, h, *flat), fixed_point, t[i])
             if done < 0:
                 raise np.linalg.LinAlgError(f"singular matrix at t = {t[i]:.6g} s")
             if i % check == check - 1 and not np.isfinite(X[i]).all():
@@ -462,23 +479,12 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffne
     """
     _check_family(scheme)
 
-    def forced(x, v, a):
-        if stiffness is None:
-            return Forced(ops, force(x, v, a))
-        B, Bx = stiffness(x)
-        return Forced(ops, force(x, v, a) - Bx, B)
+    def solve(at):
+        Q, B = _lagged_force(force, stiffness, *(y[0, :, 0] for y in at[:3]))
+        return scheme.step(Forced(ops, Q, B), h, state, 1.0)
 
     guess = _lagged_guess(scheme, h, *(y[0, :, 0] for y in state))
-    new = scheme.step(forced(*guess), h, state, 1.0)
-    if not fixed_point:
-        return new
-    for _ in range(FIXED_POINT_PASSES):
-        again = scheme.step(forced(*(y[0, :, 0] for y in new[:3])), h, state, 1.0)
-        change, new = np.max(np.abs(again[0] - new[0])), again
-        if not change > FIXED_POINT_TOL * np.max(np.abs(new[0])):
-            return new
-    raise NonFiniteError(t, f"the fixed point of the step did not converge in {FIXED_POINT_PASSES} passes "
-                         f"(last correction {change:.3g})")
+    return _fixed_point(solve, tuple(_col(y) for y in guess), fixed_point, t)
 
 
 def _run_compiled(scheme, ops, h, state, t, X):
