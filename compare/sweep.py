@@ -13,6 +13,7 @@ finish, in this process: a sweep interrupted by Ctrl-C or a killed worker resume
 stopped when it is run again.
 """
 
+import contextvars
 import importlib
 import multiprocessing
 import os
@@ -83,7 +84,9 @@ class _Planned(Exception):
         self.specs = specs
 
 
-_recording = False
+#: True while :func:`planned` runs a study in this thread (or asyncio task): a context variable,
+#: so that a sweep in another thread, or one of another study planned at the same time, runs.
+_recording = contextvars.ContextVar("flexarm_planning", default=False)
 
 
 def planned(study):
@@ -91,16 +94,16 @@ def planned(study):
 
     ``study`` is a callable that calls :func:`sweep` (a study of :mod:`~flexarm.compare.studies`,
     say); it is stopped at that call. Collecting several studies' specs and sweeping them at
-    once keeps every worker busy; the studies, called afterwards, read the cache.
+    once keeps every worker busy; the studies, called afterwards, read the cache. Safe for
+    threads: only the sweeps that ``study`` calls in this thread are stopped.
     """
-    global _recording
-    _recording = True
+    token = _recording.set(True)
     try:
         study()
     except _Planned as p:
         return p.specs
     finally:
-        _recording = False
+        _recording.reset(token)
     return []
 
 
@@ -141,7 +144,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     for i, spec in enumerate(specs):
         if not isinstance(spec, RunSpec):
             raise ParameterError(f"specs[{i}]", spec, "a flexarm.arm.RunSpec")
-    if _recording:
+    if _recording.get():
         raise _Planned(specs)
     if executor is None and workers is not None:
         integer_in("workers", workers, 1, 4096)

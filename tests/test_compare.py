@@ -4,6 +4,7 @@ import math
 import os
 import signal
 import sys
+import threading
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
@@ -13,7 +14,7 @@ import pytest
 import flexarm
 from flexarm.arm import RunSpec, cases
 from flexarm.arm.response import Response
-from flexarm.compare import cache as cache_mod, measures, sweep
+from flexarm.compare import cache as cache_mod, measures, planned, sweep
 from flexarm.compare.cache import Cache
 
 SMALL = [RunSpec("case5", "modal", n_modes=n, dt=0.01) for n in (2, 3)] + [RunSpec("case3", "fem", n_elements=2, dt=0.01)]
@@ -155,6 +156,34 @@ def test_sweep_gives_the_direct_runs_in_order_and_each_equal_spec_once(tmp_path)
 def test_sweep_refuses_what_is_not_a_spec():
     with pytest.raises(flexarm.arm.ParameterError, match=r"specs\[1\]"):
         sweep([SMALL[0], "case3"], cache=False)
+
+
+def test_planned_stops_only_the_sweeps_of_its_own_thread():
+    """While planned() holds a study at its sweep in one thread, a sweep in another thread runs."""
+    inside, release, planning = threading.Event(), threading.Event(), {}
+
+    def study():
+        inside.set()
+        release.wait(60)
+        sweep(SMALL[:1], cache=False, workers=1)
+
+    thread = threading.Thread(target=lambda: planning.setdefault("specs", planned(study)))
+    thread.start()
+    try:
+        assert inside.wait(60)
+        done = sweep(SMALL[1:2], cache=False, workers=1, progress=False)
+    finally:
+        release.set()
+        thread.join(60)
+    assert done[0].params is SMALL[1] and len(done[0].t) > 1 and planning["specs"] == SMALL[:1]
+
+
+def test_planned_inside_planned_still_stops_the_outer_studys_sweep():
+    def study():
+        assert planned(lambda: sweep(SMALL[:1], cache=False)) == SMALL[:1]
+        sweep(SMALL[1:2], cache=False)
+
+    assert planned(study) == SMALL[1:2]
 
 
 def _die():
