@@ -4,6 +4,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..arm.spec import SOLVERS
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
 from . import higher_order, layout, points
@@ -14,7 +15,8 @@ from .terms import BOTH, weak_form
 
 
 class FemSystem(ArmSystem):
-    """A case on a Hermite mesh of ``n_elements`` (graded by ``grading``, see :class:`Mesh`).
+    """A case on a Hermite mesh of ``n_elements`` (graded by ``grading``, see :class:`Mesh`; by
+    default RunSpec's, :data:`flexarm.arm.spec.SOLVERS`).
 
     The unknowns x (n_dof,) are (v, w, v', w') node by node, the clamped root's removed
     (:mod:`flexarm.fem.layout`). ``order``, ``axial_inertia``, ``fixed_point``: as
@@ -24,7 +26,8 @@ class FemSystem(ArmSystem):
     kernel = "direct"       # of the numpy kernels, banded solves step by step (flexarm.timestep.driver)
     limit_scaling = "like the element size squared, h^2"
 
-    def __init__(self, case, n_elements=32, formulation="consistent", moving="mass", grading=1.0, **order):
+    def __init__(self, case, n_elements=SOLVERS["fem"][1], formulation="consistent", moving="mass", grading=1.0,
+                 **order):
         super().__init__(case, formulation, moving, **order)
         self.mesh = Mesh(case.arm.L, n_elements, grading)
         self.n_dof = self.mesh.n

@@ -4,7 +4,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..arm.spec import resolution
+from ..arm.spec import SOLVERS, resolution
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
 from . import higher_order
@@ -15,13 +15,15 @@ from .matrices import blocks, paired_ops
 class ModalSystem(ArmSystem):
     """The assumed-mode system of paper Eqs. 23-24 for a case (v = phi p, w = phi q).
 
-    basis: any basis (:mod:`flexarm.modal.basis`) in place of ``n_modes`` cantilever modes;
+    ``n_modes`` cantilever modes (by default RunSpec's, :data:`flexarm.arm.spec.SOLVERS`), or
+    basis: any basis (:mod:`flexarm.modal.basis`) in their place;
     ``order``, ``axial_inertia``, ``fixed_point``: as :class:`~flexarm.arm.system.ArmSystem`.
     """
 
     limit_scaling = "as modes are added, like 1/n^2"
 
-    def __init__(self, case, n_modes=5, formulation="consistent", moving="mass", basis=None, **order):
+    def __init__(self, case, n_modes=SOLVERS["modal"][1], formulation="consistent", moving="mass", basis=None,
+                 **order):
         super().__init__(case, formulation, moving, **order)
         if basis is None:
             basis = CantileverModes(resolution("modal", n_modes), case.arm.L)

@@ -11,7 +11,7 @@ import pytest
 from skfem import Basis
 
 from flexarm import fem
-from flexarm.arm import PAPER_ARM, Formulation, ParameterError, cases
+from flexarm.arm import PAPER_ARM, Formulation, ParameterError, RunSpec, cases
 from flexarm.timestep import driver
 from flexarm.arm.cases import Case
 
@@ -270,3 +270,21 @@ def test_the_largest_mesh_is_within_its_round_off_floor():
     with pytest.raises(ParameterError) as e:
         fem.solve("yau-fung", n_elements=MAX_ELEMENTS + 1)
     assert e.value.name == "n_elements" and "round-off" in str(e.value)
+
+
+def test_the_default_mesh_is_the_run_specifications():
+    assert FemSystem(cases.get("case5")).mesh.n_elements == RunSpec("case5", "fem").n_elements == 32
+
+
+def test_the_meshs_bandwidths_are_the_compiled_kernels_constants():
+    """The FEM's layout takes its half-bandwidths from flexarm.timestep.layout, whose kernels are
+    compiled for them: they must be the mesh's own, per direction and coupled (v, w interleaved)."""
+    from flexarm.fem import layout
+    from flexarm.timestep.layout import DIRECTION_BAND, FIXED_BAND
+
+    system = FemSystem(cases.get("case3"), 6)
+    widest = lambda A: int(np.max(np.abs(np.subtract(*np.nonzero(A)))))
+    for name, A in system.mesh.matrices.items():
+        assert widest(A.toarray()) == DIRECTION_BAND == layout.DIRECTION_BAND, name
+    matrices = system.operators(np.array([3.0]))[:].dense()      # rotating: C and K couple v and w
+    assert max(widest(A[0]) for A in matrices) == FIXED_BAND == layout.HALF_BAND

@@ -180,3 +180,7 @@ def test_an_arm_spinning_about_its_own_axis_splits_its_frequencies_by_the_spin()
     assert np.allclose(modal.frequencies(case, 0.5, n_modes=10)[:4], expected, rtol=1e-9)
     printed = modal.frequencies(case, 0.5, n_modes=10, formulation="consistent-E4")[:4]
     assert np.all(printed > expected * (1 + 2e-3))
+
+
+def test_the_default_number_of_modes_is_the_run_specifications():
+    assert ModalSystem(cases.get("case5")).basis.n == RunSpec("case5", "modal").n_modes == 8
