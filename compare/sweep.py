@@ -72,7 +72,7 @@ def local_executor(workers=None):
 
 def _one_blas_thread():
     """A worker's BLAS runs on one thread: the workers fill the cores, and threads of their own
-    would contend for them (measured: 2 workers were no faster than 1 with OpenBLAS's default)."""
+    would contend for them (with OpenBLAS's default threads, 2 workers are no faster than 1)."""
     threadpool_limits(1)
 
 

@@ -23,7 +23,7 @@ def shape(mesh, x, cells):
     then at the right) in closed form in the element's coordinate xi = (x - x_c) / h. skfem's
     own ``gbasis`` finds them through a power basis in the global x, which loses up to 3e-11
     of their size on 32 uniform elements and 3e-8 on 512 graded ones; this is exact to
-    round-off and 18 times faster (tests/test_fem.py checks the two against each other).
+    round-off, and faster (tests/test_fem.py checks the two against each other).
     """
     x = np.asarray(x, float)
     a = mesh.nodes[cells]

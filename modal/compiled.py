@@ -4,10 +4,10 @@
 tests check it to round-off for every switch) for :class:`~flexarm.modal.basis.CantileverModes`,
 with the modes evaluated in the same closed form and the partial Gram matrix by the same
 cumulative Gauss rule (:func:`~flexarm.modal.basis.partial_gram`); only the order of the sums
-differs, and the partial Gram matrix takes each interval's own Gauss order. numpy spends 2-3 us
-a time on these small (n, n) products at 5 modes, more than a compiled step itself; here they
-take 0.7-1.3 us. Compiled once per machine and cached on disk as the time loops of
-:mod:`flexarm.timestep.kernels`; imported on first use.
+differs, and the partial Gram matrix takes each interval's own Gauss order. The products are
+small, (n, n) a time, where numpy's overhead per call outweighs the arithmetic (and a whole
+compiled step); compiled, they cost a fraction of it. Compiled once per machine and cached on
+disk as the time loops of :mod:`flexarm.timestep.kernels`; imported on first use.
 """
 
 import math

@@ -198,9 +198,8 @@ def _blas():
 
 def _one_blas_thread():
     """BLAS on one thread while the compiled kernel, or a lagged system's direct steps, run: their
-    numpy parts are small products, which OpenBLAS's threads make 10-50 times slower on a busy
-    2-core machine (measured on the FEM's band forming, fem.assembly; a lagged FEM step at 32
-    elements, order 2, runs twice as fast on one thread)."""
+    numpy parts are small products (the FEM's band forming, say), too small for BLAS's threads
+    to share, which then only contend for the cores."""
     return _blas().limit(limits=1, user_api="blas")
 
 

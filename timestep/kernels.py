@@ -20,8 +20,7 @@ solved with that form's factors, computed once a block, by the Woodbury identity
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
 ``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
-of compiling. The first run after an install compiles what it uses (README, Kernels); a forked
-sweep worker imports numba and loads the kernels in 0.5 s.
+of compiling. The first run after an install compiles what it uses (README, Kernels).
 """
 
 import numpy as np
@@ -341,7 +340,7 @@ def _combine_forms(t, forms, coef, limit, skip, w, W, u, p, B):
                         _scaled_add(Bde[k], forms[f, k], c, L)
     # entry (2 (J + k - p) + d, 2 J + e) - skip of S; J0 <= J < J1: every row and column inside
     J0, J1 = (skip + 2 * p + 1) // 2, (n + skip - 2 * p) // 2
-    for J in range(J0, J1):                 # (unsigned indices: numba checks no wraparound, 2x faster)
+    for J in range(J0, J1):                 # (unsigned indices: numba adds no negative-index wraparound)
         for e in range(2):
             Wc = W[_u(2 * J + e - skip)]
             for d in range(2):
