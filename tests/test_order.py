@@ -98,6 +98,26 @@ def test_the_kernels_and_the_implicit_curvature_agree(solver, res):
         assert np.max(np.abs(a.tip_w - c.tip_w)) < 2.6e-9 * np.max(np.abs(a.tip_w))
 
 
+@pytest.mark.parametrize("solver, res, bound", [("modal", dict(n_modes=4), 2e-15), ("fem", dict(n_elements=4), 2e-13)])
+def test_both_kernels_iterate_one_fixed_point(solver, res, bound, monkeypatch):
+    """The compiled and the numpy lagged steps share one fixed-point loop: with fixed_point they
+    agree to round-off (measured 6e-16 modal, 7e-14 fem; about three times that), and a fixed
+    point that cannot converge (one pass, zero tolerance) fails in both at the first step's end,
+    with the same message."""
+    case = replace(cases.get("case5", start="static"), t_end=0.6)
+    spec = RunSpec(case, solver, dt=1e-3, order=3, fixed_point=True, **res)
+    a, b = (flexarm.run(spec, kernel=k) for k in ("auto", "direct"))
+    assert np.max(np.abs(a.tip_w - b.tip_w)) < bound * np.max(np.abs(a.tip_w))
+    monkeypatch.setattr(driver, "FIXED_POINT_PASSES", 1)
+    monkeypatch.setattr(driver, "FIXED_POINT_TOL", 0.0)
+    failures = []
+    for kernel in ("auto", "direct"):
+        with pytest.raises(flexarm.arm.NonFiniteError, match="did not converge in 1 passes") as e:
+            flexarm.run(spec, kernel=kernel)
+        failures.append((e.value.t, str(e.value)))
+    assert failures[0] == failures[1] and failures[0][0] == spec.dt
+
+
 @pytest.mark.parametrize("solver", ["modal", "fem"])
 def test_axial_inertia_changes_only_where_the_mass_accelerates(solver):
     """Term A is m s'' on [0, s]: case 5 accelerates the mass, so the runs differ; with the mass
