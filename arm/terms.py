@@ -20,6 +20,7 @@ switches).
 
 import numpy as np
 
+from ..timestep.budget import BLOCK_BYTES          # the kinematics' share a stepper keeps at a time
 from .errors import ParameterError, integer_in
 from .formulation import Formulation
 
@@ -39,8 +40,6 @@ ONE_STIFFNESS = ("C1",)
 PARTS = ("beam", "mass")
 #: The integrators that run the terms: lagged on an implicit step's predictor (docs/theory.md 8.5).
 INTEGRATORS = ("newmark", "generalized-alpha")
-#: Bytes of a solver's kinematics-only pieces that :func:`stepper` keeps at a time.
-BLOCK_BYTES = 8e6
 
 
 def terms_of(order):

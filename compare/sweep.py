@@ -13,6 +13,8 @@ finish, in this process: a sweep interrupted by Ctrl-C or a killed worker resume
 stopped when it is run again.
 """
 
+import contextvars
+import importlib
 import multiprocessing
 import os
 import signal
@@ -25,11 +27,11 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from threadpoolctl import threadpool_limits
-from ..arm.progress import tqdm
 
 from .. import run
 from ..arm import solvers
 from ..arm.errors import ParameterError, integer_in
+from ..arm.progress import tqdm
 from ..arm.spec import RunSpec
 from ..arm.response import Response
 from .cache import Cache, spec_key
@@ -80,8 +82,9 @@ def local_executor(workers=None):
 
 def _one_blas_thread():
     """A worker's set-up. Its BLAS runs on one thread: the workers fill the cores, and threads of
-    their own would contend for them (2 workers were no faster than 1 with OpenBLAS's default).
-    It leaves Ctrl-C to the sweep, which stops the workers: each would print its own traceback."""
+    their own would contend for them (with OpenBLAS's default threads, 2 workers are no faster
+    than 1). It leaves Ctrl-C to the sweep, which stops the workers: each would print its own
+    traceback."""
     threadpool_limits(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -99,7 +102,9 @@ class _Planned(Exception):
         self.specs = specs
 
 
-_recording = False
+#: True while :func:`planned` runs a study in this thread (or asyncio task): a context variable,
+#: so that a sweep in another thread, or one of another study planned at the same time, runs.
+_recording = contextvars.ContextVar("flexarm_planning", default=False)
 
 
 def planned(study):
@@ -107,16 +112,16 @@ def planned(study):
 
     ``study`` is a callable that calls :func:`sweep` (a study of :mod:`~flexarm.compare.studies`,
     say); it is stopped at that call. Collecting several studies' specs and sweeping them at
-    once keeps every worker busy; the studies, called afterwards, read the cache.
+    once keeps every worker busy; the studies, called afterwards, read the cache. Safe for
+    threads: only the sweeps that ``study`` calls in this thread are stopped.
     """
-    global _recording
-    _recording = True
+    token = _recording.set(True)
     try:
         study()
     except _Planned as p:
         return p.specs
     finally:
-        _recording = False
+        _recording.reset(token)
     return []
 
 
@@ -158,7 +163,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     for i, spec in enumerate(specs):
         if not isinstance(spec, RunSpec):
             raise ParameterError(f"specs[{i}]", spec, "a flexarm.arm.RunSpec")
-    if _recording:
+    if _recording.get():
         raise _Planned(specs)
     if executor is None and workers is not None:
         integer_in("workers", workers, 1, 4096)

@@ -20,8 +20,7 @@ solved with that form's factors, computed once a block, by the Woodbury identity
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
 ``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
-of compiling. The first run after an install compiles what it uses (README, Kernels); a forked
-sweep worker imports numba and loads the kernels in 0.5 s.
+of compiling. The first run after an install compiles what it uses (README, Kernels).
 """
 
 import numpy as np
@@ -30,19 +29,11 @@ from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import schemes
 from .jit import jit
+from .layout import DIRECTION_BAND, FIXED_BAND
 
 _jit = jit                          # flexarm.timestep.jit: cached on disk, IEEE semantics
 _inline = jit(inline="always")      # a constant bandwidth where it is called reaches every loop
 
-
-#: The half-bandwidth compiled with constant loop bounds, the FEM's (the same operations; on
-#: random diagonally dominant bands of 132 and 516 unknowns the LU is 1.7x and the products 2x
-#: faster; the LU's multipliers held in registers, 1.2x more on the FEM's 512 unknowns); others
-#: run the same code with variable bounds.
-FIXED_BAND = 7
-#: The per-direction half-bandwidth of the forms (the FEM's Hermite elements: 4 DOFs a direction),
-#: a constant in :func:`kron_solve`'s and :func:`combine`'s loops where it is theirs.
-DIRECTION_BAND = 3
 
 cd_combination = _jit(schemes.cd_combination)
 newmark_predict, alpha_predict = _jit(schemes.newmark_predict), _jit(schemes.alpha_predict)
@@ -335,7 +326,7 @@ def _combine_forms(t, forms, coef, limit, skip, w, W, u, p, B):
                         _scaled_add(Bde[k], forms[f, k], c, L)
     # entry (2 (J + k - p) + d, 2 J + e) - skip of S; J0 <= J < J1: every row and column inside
     J0, J1 = (skip + 2 * p + 1) // 2, (n + skip - 2 * p) // 2
-    for J in range(J0, J1):                 # (unsigned indices: numba checks no wraparound, 2x faster)
+    for J in range(J0, J1):                 # (unsigned indices: numba adds no negative-index wraparound)
         for e in range(2):
             Wc = W[_u(2 * J + e - skip)]
             for d in range(2):
@@ -801,12 +792,15 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
     return nt
 
 
-#: The compiled kernel of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`), and
-#: its variant for the half-bandwidth FIXED_BAND (each compiled when first used).
-KERNELS = {"central-difference": central_difference, "newmark": newmark}
-FIXED = {"central-difference": central_difference_fixed, "newmark": newmark_fixed}
+#: The compiled time loop of each scheme family (:attr:`flexarm.timestep.schemes.Scheme.family`),
+#: and its variant for the half-bandwidth FIXED_BAND (each compiled when first used). Not the
+#: driver's :data:`~flexarm.timestep.driver.KERNELS`, the names of the ways to run a segment, of
+#: which "compiled" runs these.
+BY_FAMILY = {"central-difference": central_difference, "newmark": newmark}
+FIXED_BY_FAMILY = {"central-difference": central_difference_fixed, "newmark": newmark_fixed}
 
 
 def kernel(family, terms):
     """The compiled kernel of a scheme family for a block's :class:`~flexarm.timestep.operators.Terms`."""
-    return (FIXED if _half_band(terms.bands, terms.forms, terms.local) == FIXED_BAND else KERNELS)[family]
+    fixed = _half_band(terms.bands, terms.forms, terms.local) == FIXED_BAND
+    return (FIXED_BY_FAMILY if fixed else BY_FAMILY)[family]
