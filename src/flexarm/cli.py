@@ -476,7 +476,8 @@ def parser():
                        "FEM agreement, convergence, the errata's impact, the paper's findings and the model's "
                        "limits; write index.md, index.html, the figures and every table as CSV to --out. "
                        "Interrupted and rerun, it resumes from the cached runs.")
-    s.add_argument("--quick", action="store_true", help="a reduced report (case 5, coarse settings; under a minute)")
+    s.add_argument("--quick", action="store_true", help="a reduced report (case 5 in every section but the paper's "
+                   "findings, coarse settings; about a minute once the time loops are compiled)")
     _add_sweep_flags(s, out="the report folder (default flexarm-report)")
     s.set_defaults(func=cmd_reproduce, out="flexarm-report")
     return p
