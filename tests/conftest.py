@@ -53,6 +53,20 @@ def random_kinematics(rng, s):
                       u(0.1, 1.2), u(-0.5, 0.5), u(-0.4, 0.4))
 
 
+@pytest.fixture(scope="session")
+def reports(tmp_path_factory):
+    """The quick report written twice with one cache, cold into ``out`` and warm (served from the
+    cache) into ``warm``: (folder, first result, second result, cache). Shared by the report's
+    tests and the browser's: it is the suite's longest fixture."""
+    from flexarm.compare import report
+    from flexarm.compare.cache import Cache
+    root = tmp_path_factory.mktemp("report")
+    cache = Cache(root / "cache")
+    first = report.reproduce(root / "out", quick=True, cache=cache, progress=False)
+    second = report.reproduce(root / "warm", quick=True, cache=Cache(root / "cache"), progress=False)
+    return root / "out", first, second, cache
+
+
 @pytest.fixture(autouse=True)
 def _own_cache(tmp_path_factory, monkeypatch):
     """No test reads or writes the user's run cache."""

@@ -32,17 +32,6 @@ class _Balanced(HTMLParser):
         assert self.open and self.open.pop() == tag, f"</{tag}> closes {self.open[-1:]}"
 
 
-@pytest.fixture(scope="module")
-def reports(tmp_path_factory):
-    """The quick report written twice with one cache, cold into ``out`` and warm (served from the
-    cache) into ``warm``: (folder, first result, second result, cache)."""
-    root = tmp_path_factory.mktemp("report")
-    cache = Cache(root / "cache")
-    first = report.reproduce(root / "out", quick=True, cache=cache, progress=False)
-    second = report.reproduce(root / "warm", quick=True, cache=Cache(root / "cache"), progress=False)
-    return root / "out", first, second, cache
-
-
 def test_every_linked_file_exists_and_every_table_parses(reports):
     folder, *_ = reports
     index = (folder / "index.md").read_text()

@@ -17,9 +17,6 @@ from urllib.parse import unquote, urlparse
 
 import pytest
 
-from flexarm.compare import report
-from flexarm.compare.cache import Cache
-
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 #: Headless, offline: no sandbox (CI runs as root), no background connections (the network is closed).
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -79,12 +76,12 @@ def _probe(browser, profile, path):
 
 
 @pytest.fixture(scope="module")
-def page(tmp_path_factory):
-    """The quick report's index.html: (folder, what the probe saw in the browser)."""
+def page(tmp_path_factory, reports):
+    """The quick report's index.html (a copy of the suite's, :func:`conftest.reports`): (folder,
+    what the probe saw in the browser)."""
     browser = _browser()
     root = tmp_path_factory.mktemp("browser")
-    folder = root / "report"
-    report.reproduce(folder, quick=True, cache=Cache(root / "cache"), progress=False)
+    folder = Path(shutil.copytree(reports[0], root / "report"))
     probe = _probe(browser, root / "profile", folder / "index.html")
     _chromium(browser, root / "profile", f"--window-size={WIDTH},2400", f"--screenshot={folder / 'screenshot-1280.png'}",
               (folder / "index.html").as_uri())
