@@ -7,7 +7,7 @@ t = 0 pose) and ``beam_weight`` (False: a weightless arm, the mass keeps its wei
 
 import math
 import sys
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from functools import cache
 from pathlib import Path
 
@@ -209,14 +209,18 @@ def get(name, ramp=None, start=None, beam_weight=None):
     return case.with_options(ramp=ramp, start=start, beam_weight=beam_weight)
 
 
+def same_problem(a, b):
+    """Whether two Cases define the same problem: equal in every field but their descriptions."""
+    return a is b or all(getattr(a, f.name) == getattr(b, f.name) for f in fields(Case) if f.name != "description")
+
+
 def registered(case):
     """Whether ``case`` is a registered case by its content (the registered case of its name
     with its options: arm, motion, end time; its description aside), not merely by its name."""
     if case.name not in _REGISTRY:
         return False
     try:
-        known = _registered(case.name, case.ramp, case.start, case.beam_weight)
-        return replace(case, description=known.description) == known
+        return same_problem(case, _registered(case.name, case.ramp, case.start, case.beam_weight))
     except ParameterError:                # options the registered case cannot take (a ramp without rate steps)
         return False
 

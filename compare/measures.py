@@ -10,11 +10,11 @@ beside it, never instead of it.
 """
 
 import math
-from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
 
+from ..arm.cases import same_problem
 from ..arm.errors import ParameterError
 from ..arm.motion import FunctionProfile
 from ..arm.response import Response
@@ -127,7 +127,7 @@ def _same_problem(response, reference):
     if a is None or b is None:
         return
     ca, cb = a.case, b.case
-    if replace(ca, description="") != replace(cb, description=""):
+    if not same_problem(ca, cb):
         raise ParameterError("reference", f"a run of {cb.name!r} ({_options(cb)})",
                              f"a run of the response's own case, {ca.name!r} ({_options(ca)}): errors between "
                              "different problems measure nothing")
