@@ -35,7 +35,8 @@ def _roots():
     paths = [os.getcwd(), os.environ["XDG_CACHE_HOME"], sys.prefix, sys.base_prefix, sys.exec_prefix,
              *sysconfig.get_paths().values(), *site.getsitepackages(), site.getusersitepackages(),
              matplotlib.get_cachedir(), matplotlib.get_configdir(), get_ipython().profile_dir.location,
-             *(os.path.dirname(m.__file__) for m in (flexarm, arm, compare, fem, modal, multibody, timestep))]
+             *(os.path.dirname(f) for m in (flexarm, arm, compare, fem, modal, multibody, timestep)
+               for f in (m.__file__, os.path.realpath(m.__file__)))]   # a strict editable install links its files
     system = ["/dev", "/proc", "/sys", "/etc", "/usr/share", "/usr/lib", "/lib", "/run"]
     return tuple(os.path.realpath(p) + os.sep for p in paths + system)
 
