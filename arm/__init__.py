@@ -2,12 +2,12 @@
 switches, the run specification and the Response. Nothing of either discretization."""
 
 from . import cases, motion
-from .cases import Case
+from .cases import Case, CaseLike
 from .errors import ModelWarning, NonFiniteError, ParameterError
 from .formulation import CONSISTENT, PAPER, SWITCHES, Formulation
 from .properties import PAPER_ARM, Arm
 from .response import Response, Snapshots
 from .spec import RunSpec
 
-__all__ = ["Arm", "PAPER_ARM", "Case", "Formulation", "PAPER", "CONSISTENT", "SWITCHES", "RunSpec", "Response",
+__all__ = ["Arm", "PAPER_ARM", "Case", "CaseLike", "Formulation", "PAPER", "CONSISTENT", "SWITCHES", "RunSpec", "Response",
            "Snapshots", "ParameterError", "NonFiniteError", "ModelWarning", "cases", "motion"]

@@ -5,11 +5,16 @@ A :class:`Case` is an arm, a prescribed motion and an end time, with two options
 t = 0 pose) and ``beam_weight`` (False: a weightless arm, the mass keeps its weight).
 """
 
+from __future__ import annotations
+
 import math
+import os
 import sys
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from functools import cache
 from pathlib import Path
+from typing import Any, TypeAlias
 
 import numpy as np
 
@@ -57,14 +62,14 @@ class Case:
     beam_weight: bool = True
     ramp: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "t_end", positive("t_end", self.t_end, " s"))
         one_of("start", self.start, STARTS)
         if not isinstance(self.beam_weight, bool):
             raise ParameterError("beam_weight", self.beam_weight, "true or false")
         self._check_mass_on_arm()
 
-    def _check_mass_on_arm(self):
+    def _check_mass_on_arm(self) -> None:
         """s(t) in [0, L] over the run: sampled densely, and on both sides of the knots of s."""
         knots = [k for k in self.motion.s.knots if k <= self.t_end]
         t = np.unique(np.concatenate([np.linspace(0.0, self.t_end, 20001), knots]))
@@ -77,7 +82,8 @@ class Case:
                                      f"0 <= s <= L = {self.arm.L:g} m for 0 <= t <= t_end "
                                      f"(the mass leaves the arm at t = {t[i]:.6g} s)")
 
-    def with_options(self, ramp=None, start=None, beam_weight=None):
+    def with_options(self, ramp: float | None = None, start: str | None = None,
+                     beam_weight: bool | None = None) -> Case:
         """The same case with options changed.
 
         Parameters
@@ -105,6 +111,10 @@ class Case:
         if beam_weight is not None:
             case = replace(case, beam_weight=beam_weight)
         return case
+
+
+#: What names a case wherever one is taken: a registered name, a TOML file's path, or a Case.
+CaseLike: TypeAlias = "str | os.PathLike[str] | Case"
 
 
 def _rates(t1, t_end, s, alpha, theta):
@@ -152,13 +162,13 @@ _REGISTRY = {
 }
 
 
-def names():
+def names() -> tuple[str, ...]:
     """The registered case names."""
     return tuple(_REGISTRY)
 
 
 @cache
-def _registered(name, ramp, start, beam_weight):
+def _registered(name: str, ramp: float | None, start: str | None, beam_weight: bool | None) -> Case:
     """The registered case ``name`` with its options, built once (a case checks its whole motion
     when built: studies ask for the same few cases thousands of times). Every argument is given,
     so that equal requests share one cache key."""
@@ -167,7 +177,8 @@ def _registered(name, ramp, start, beam_weight):
     return _REGISTRY[name]()
 
 
-def get(name, ramp=None, start=None, beam_weight=None):
+def get(name: CaseLike, ramp: float | None = None, start: str | None = None,
+        beam_weight: bool | None = None) -> Case:
     """A case by name, from a file, or as given, with options.
 
     Parameters
@@ -202,14 +213,19 @@ def get(name, ramp=None, start=None, beam_weight=None):
             return _registered(name, None, None, None).with_options(ramp=ramp, start=start, beam_weight=beam_weight)
     if isinstance(name, Case):
         case = name
-    elif isinstance(name, (str, Path)) and Path(name).suffix.lower() == ".toml":
+    elif _text_path(name) and Path(name).suffix.lower() == ".toml":
         case = load(name)
     else:
         raise ParameterError("case", name, "one of " + ", ".join(_REGISTRY) + ", a .toml case file, or a Case")
     return case.with_options(ramp=ramp, start=start, beam_weight=beam_weight)
 
 
-def to_dict(case):
+def _text_path(value: object) -> bool:
+    """Whether ``value`` is a path given as text: a str or an os.PathLike of str."""
+    return isinstance(value, (str, os.PathLike)) and isinstance(os.fspath(value), str)
+
+
+def to_dict(case: Case) -> dict[str, Any]:
     """The case as JSON-ready data that :func:`from_dict` turns back into an equal Case.
 
     A registered case with its options is written by name; any other case (from a file, or
@@ -221,16 +237,16 @@ def to_dict(case):
         named = {"case": case.name, "ramp": case.ramp, "start": case.start, "beam_weight": case.beam_weight}
         if from_dict(named) == case:
             return named
-    profiles = (case.motion.s, case.motion.alpha, case.motion.theta)
+    profiles = [p for p in (case.motion.s, case.motion.alpha, case.motion.theta) if isinstance(p, Profile)]
     motion = None
-    if all(isinstance(p, Profile) for p in profiles):
+    if len(profiles) == 3:                      # every coordinate piecewise, none a function
         motion = {c: {"q0": p.q0, "knots": list(p.knots), "accel": list(p.accel), "rate_steps": list(p.rate_steps),
                       "ramps": [list(r) for r in p.ramps]} for c, p in zip(_COORDS, profiles)}
     return {"case": {"name": case.name, "description": case.description, "t_end": case.t_end, "start": case.start,
                      "beam_weight": case.beam_weight, "ramp": case.ramp, "arm": asdict(case.arm), "motion": motion}}
 
 
-def from_dict(data):
+def from_dict(data: Mapping[str, Any]) -> Case:
     """The Case of :func:`to_dict`'s data."""
     case = data["case"]
     if isinstance(case, str):
@@ -252,12 +268,12 @@ _COORDS = ("s", "alpha", "theta")
 _SEGMENT = {"until"} | {f"{c}_{k}" for c in _COORDS for k in ("rate", "accel")}
 
 
-def load(path):
+def load(path: str | os.PathLike[str]) -> Case:
     """A case from a TOML file (format in the README; an example is examples/custom_case.toml).
 
     Parameters
     ----------
-    path : str or path
+    path : str or os.PathLike
         The case file.
 
     Returns
@@ -270,8 +286,8 @@ def load(path):
         For an unreadable file, invalid TOML, an unknown key, or a value out of range; the
         message names the file and the key.
     """
-    if not isinstance(path, (str, Path)):
-        raise ParameterError("case file", path, "a path (str or pathlib.Path) of a .toml file")
+    if not _text_path(path):
+        raise ParameterError("case file", path, "a path (str or os.PathLike) of a .toml file")
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)

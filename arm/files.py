@@ -1,14 +1,17 @@
 """Files are written whole or not at all: to a temporary name beside the target, then renamed."""
 
+from __future__ import annotations
+
 import contextlib
 import errno
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 
 @contextlib.contextmanager
-def atomic_path(path):
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success rename it to ``path``, else remove it.
 
     The directory must exist: nothing is created on the way to a write that may fail. A

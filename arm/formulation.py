@@ -1,5 +1,7 @@
 """The six erratum switches E1..E6 and their presets ``paper`` and ``consistent``."""
 
+from __future__ import annotations
+
 import re
 from dataclasses import dataclass, fields
 
@@ -35,7 +37,7 @@ class Formulation:
     E6: bool = True
 
     @classmethod
-    def parse(cls, spec):
+    def parse(cls, spec: str | Formulation) -> Formulation:
         """A Formulation from its name.
 
         Parameters
@@ -82,7 +84,7 @@ class Formulation:
             state[name] = sign == "+"
         return cls(**state)
 
-    def __str__(self):
+    def __str__(self) -> str:
         on = [f.name for f in fields(self) if getattr(self, f.name)]
         off = [f.name for f in fields(self) if not getattr(self, f.name)]
         if len(on) <= len(off):

@@ -7,8 +7,12 @@ second time derivatives are evaluated vectorised, positions as exact integrals.
 At a knot the motion has two one-sided values; ``left`` selects the limit from before.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -175,7 +179,7 @@ class Profile:
 class FunctionProfile:
     """A smooth coordinate given by ``fn(t) -> (q, dq, ddq)``, vectorised; no rate steps, no breaks."""
 
-    fn: object = field(repr=False)
+    fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]] = field(repr=False)
 
     def evaluate(self, t, left=None):
         return self.fn(np.asarray(t, float))
@@ -193,11 +197,11 @@ class FunctionProfile:
 class Motion:
     """The prescribed motion: a profile each for s, alpha and theta."""
 
-    s: object = Profile()
-    alpha: object = Profile()
-    theta: object = Profile()
+    s: Profile | FunctionProfile = Profile()
+    alpha: Profile | FunctionProfile = Profile()
+    theta: Profile | FunctionProfile = Profile()
 
-    def evaluate(self, t, left=None):
+    def evaluate(self, t: Any, left: Any = None) -> Kinematics:
         """Kinematics at times ``t`` (shape (nt,)); ``left`` as in :meth:`Profile.evaluate`."""
         t = np.atleast_1d(np.asarray(t, float))
         return Kinematics(*self.s.evaluate(t, left), *self.alpha.evaluate(t, left),
@@ -232,7 +236,8 @@ class Motion:
         return Motion(self.s.ramped(tau), self.alpha.ramped(tau), self.theta.ramped(tau))
 
 
-def segments(rows, initial=(0.0, 0.0, 0.0)):
+def segments(rows: Sequence[tuple[float, Mapping[str, tuple[str, float]]]],
+             initial: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Motion:
     """A Motion from segments given by rates or by accelerations.
 
     rows: ``(t_end, {"s": ("rate" | "accel", value), "alpha": ..., "theta": ...})`` for

@@ -1,5 +1,7 @@
 """The arm's material and section properties (SI units)."""
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 from .errors import checked
@@ -43,7 +45,7 @@ class Arm:
     m: float
     g: float = 9.81
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, (high, unit) in LIMITS.items():
             zero = name in ("m", "g")
             ok = (lambda v: 0 <= v <= high) if zero else (lambda v: 0 < v <= high)
@@ -51,17 +53,17 @@ class Arm:
                                                    f"a finite number {'>=' if zero else '>'} 0 and <= {high:g} ({unit})"))
 
     @property
-    def rho_A(self):
+    def rho_A(self) -> float:
         """Mass per unit length (kg/m)."""
         return self.rho * self.A
 
     @property
-    def EI_y(self):
+    def EI_y(self) -> float:
         """Bending stiffness in the vertical plane, for w (N m^2)."""
         return self.E * self.I_y
 
     @property
-    def EI_z(self):
+    def EI_z(self) -> float:
         """Bending stiffness in the horizontal plane, for v (N m^2)."""
         return self.E * self.I_z
 

@@ -1,12 +1,17 @@
 """A run's result: tip and under-mass deflections against time, the run's specification, and
 optionally the deflected arm at output times."""
 
+from __future__ import annotations
+
 import io
 import json
+import os
 import warnings
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import ParameterError
 from .files import atomic_path
@@ -14,6 +19,8 @@ from .spec import RunSpec
 
 COLUMNS = ("t", "v_tip", "w_tip", "v_mass", "w_mass")
 TITLE = "flexarm response: SI units s and m"
+#: A path given to :meth:`Response.to_csv`, returned as given.
+PathT = TypeVar("PathT", bound="str | os.PathLike[str]")
 
 
 @dataclass(frozen=True)
@@ -32,12 +39,12 @@ class Snapshots:
         The arm's pose (rad).
     """
 
-    t: np.ndarray
-    x: np.ndarray
-    v: np.ndarray
-    w: np.ndarray
-    alpha: np.ndarray
-    theta: np.ndarray
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    v: NDArray[np.float64]
+    w: NDArray[np.float64]
+    alpha: NDArray[np.float64]
+    theta: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -58,16 +65,16 @@ class Response:
         sweep); not written to CSV.
     """
 
-    t: np.ndarray
-    tip_v: np.ndarray
-    tip_w: np.ndarray
-    mass_v: np.ndarray
-    mass_w: np.ndarray
+    t: NDArray[np.float64]
+    tip_v: NDArray[np.float64]
+    tip_w: NDArray[np.float64]
+    mass_v: NDArray[np.float64]
+    mass_w: NDArray[np.float64]
     params: RunSpec | None = None
     snapshots: Snapshots | None = field(default=None, repr=False, compare=False)
     wall_time: float | None = field(default=None, repr=False, compare=False)
 
-    def to_csv(self, path):
+    def to_csv(self, path: PathT) -> PathT:
         """Write ``t,v_tip,w_tip,v_mass,w_mass`` (SI units) with the run's specification as
         ``# key = json`` comment lines above; returns the path. Numbers are written in the
         shortest form that reads back exactly; ``pandas.read_csv(path, comment="#")`` reads the
@@ -85,7 +92,7 @@ class Response:
         return path
 
     @classmethod
-    def from_csv(cls, path):
+    def from_csv(cls, path: str | os.PathLike[str]) -> Response:
         """Read a file written by :meth:`to_csv`; ``params`` is its RunSpec again.
 
         A header whose specification cannot be rebuilt (a case of functions, a file of an older
@@ -97,7 +104,8 @@ class Response:
             If the file is not such a file (its header, a row or the recorded spec is wrong);
             the message names the file and the line.
         """
-        spec, columns = {}, None
+        spec: dict[str, Any] = {}
+        columns = None
         with open(path) as f:
             for number, line in enumerate(f, 1):
                 if line.startswith("#"):
@@ -136,4 +144,5 @@ class Response:
             except ParameterError as e:            # the data stand; how to recompute them does not
                 warnings.warn(f"{path}: the run specification in its header cannot be rebuilt ({e}); "
                               "params is None", stacklevel=2)
-        return cls(*data.T, params=params)
+        t, tip_v, tip_w, mass_v, mass_w = data.T
+        return cls(t, tip_v, tip_w, mass_v, mass_w, params=params)

@@ -1,8 +1,12 @@
 """Run a discretized case into a Response: what every solver's ``solve`` shares."""
 
+from __future__ import annotations
+
 import math
 import os
 import warnings
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -11,6 +15,12 @@ from ..timestep.driver import KERNELS, count_steps, integrate
 from ..timestep.frozen import check_central_difference
 from .errors import ModelWarning, ParameterError, integer_in
 from .response import Response
+
+if TYPE_CHECKING:
+    from ..timestep.schemes import Scheme
+    from .properties import Arm
+    from .spec import RunSpec
+    from .system import ArmSystem
 
 #: Bytes of memory per kept step of a run: the time and four observations, three copies of each
 #: while the chunks are joined; and per step of the grid, its time and flag (built up front). A
@@ -24,14 +34,15 @@ SMALL_DEFLECTION = 0.2
 STEPS_PER_PERIOD = 10
 
 
-def _memory():
+def _memory() -> int:
     """The machine's physical memory (bytes)."""
     return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
-def check_cost(spec, system, every=1):
+def check_cost(spec: RunSpec, system: Any, every: int = 1) -> int:
     """Refuse, before any work, a run whose output (every ``every``-th step) cannot fit in memory;
-    return its step count."""
+    return its step count. ``system``: anything with the grid's ``breaks`` and ``min_steps``
+    (an ArmSystem, say)."""
     steps = count_steps(spec.case.t_end, spec.dt, system.breaks, system.min_steps)
     need, have = steps / every * BYTES_PER_STEP + steps * BYTES_PER_GRID_STEP, _memory()
     if need > 0.5 * have:
@@ -42,7 +53,7 @@ def check_cost(spec, system, every=1):
     return int(steps)
 
 
-def lowest_period(arm):
+def lowest_period(arm: Arm) -> float:
     """An estimate of the period (s) of the arm's lowest bending mode, not rotating: Rayleigh's
     quotient of a cantilever with the mass at the tip (the lowest place for it), the softer
     plane, ``omega^2 = 3 EI / (L^3 (m + 0.236 rho A L))``."""
@@ -50,7 +61,7 @@ def lowest_period(arm):
     return 2 * math.pi / math.sqrt(3 * EI / (arm.L**3 * (arm.m + 0.236 * arm.rho_A * arm.L)))
 
 
-def check_model(spec, response):
+def check_model(spec: RunSpec, response: Response) -> None:
     """Warn (:class:`ModelWarning`) when a run is outside the model (a linear solver's deflection
     past :data:`SMALL_DEFLECTION` of L) or under-resolved in time."""
     arm, period = spec.case.arm, lowest_period(spec.case.arm)
@@ -64,7 +75,8 @@ def check_model(spec, response):
                       stacklevel=3)
 
 
-def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False, every=1):
+def run(spec: RunSpec, system: ArmSystem, scheme: Scheme | None = None, observe: Callable[..., Any] | None = None,
+        kernel: str = "auto", progress: bool = False, every: int = 1) -> Response:
     """Integrate a discretized case and return its Response.
 
     Parameters
@@ -103,6 +115,7 @@ def run(spec, system, scheme=None, observe=None, kernel="auto", progress=False, 
     with tqdm(total=steps, unit="step", delay=2.0, disable=not progress or None, leave=False) as bar:
         t, Y = integrate(system, spec.case.t_end, spec.dt, x0, v0, scheme, observe or system.observe, kernel,
                          bar.update, every)
-    response = Response(t, *Y.T, params=spec)
+    tip_v, tip_w, mass_v, mass_w = Y.T
+    response = Response(t, tip_v, tip_w, mass_v, mass_w, params=spec)
     check_model(spec, response)
     return response

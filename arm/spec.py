@@ -1,14 +1,21 @@
 """The run specification: everything that determines a run's numbers, built and checked before
 the run, recorded with its Response, and enough to recompute it."""
 
+from __future__ import annotations
+
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any
 
 from ..timestep.schemes import INTEGRATORS, generalized_alpha, get as get_scheme
 from . import cases
-from .cases import Case
+from .cases import Case, CaseLike
 from .errors import ParameterError, checked, integer_in, one_of
 from .formulation import Formulation
 from .system import MOVING, check_order
+
+if TYPE_CHECKING:
+    from ..timestep.schemes import Scheme
 
 #: Mode shapes and their integrals are verified to round-off up to this many modes.
 MAX_MODES = 40
@@ -43,13 +50,13 @@ SOLVER_INTEGRATORS = {"modal": ("newmark",) + INTEGRATORS, "fem": ("newmark",) +
                       "exudyn": ("generalized-alpha", "generalized-alpha")}
 
 
-def resolution(solver, value):
+def resolution(solver: str, value: object) -> int:
     """``value`` checked as the solver's resolution (n_modes or n_elements): the int, or ParameterError."""
     name, _, high, why = SOLVERS[solver]
     return integer_in(name, value, 1, high, why)
 
 
-def option(solver, name, value):
+def option(solver: str, name: str, value: object) -> float:
     """``value`` checked as the solver's option ``name`` (:data:`SOLVER_OPTIONS`): the float, or
     ParameterError."""
     _, low, high, why = SOLVER_OPTIONS[solver][name]
@@ -108,6 +115,9 @@ class RunSpec:
     True
     """
 
+    # The fields hold the checked values (a Case, a Formulation); the constructor takes what
+    # __post_init__ resolves, which the __init__ below declares to type checkers. Its parameters
+    # are the fields, in order, with their defaults (tests/test_typing.py holds them to that).
     case: Case
     solver: str = "modal"
     n_modes: int | None = None
@@ -122,6 +132,14 @@ class RunSpec:
     order: int | None = None
     axial_inertia: bool | None = None
     fixed_point: bool | None = None
+
+    if TYPE_CHECKING:
+        def __init__(self, case: CaseLike, solver: str = "modal", n_modes: int | None = None,
+                     n_elements: int | None = None, grading: float | None = None, tolerance: float | None = None,
+                     dt: float = DEFAULT_DT, formulation: str | Formulation = Formulation(),
+                     integrator: str | None = None, rho_inf: float | None = None, moving: str = "mass",
+                     order: int | None = None, axial_inertia: bool | None = None,
+                     fixed_point: bool | None = None) -> None: ...
 
     def __post_init__(self):
         set_ = lambda name, value: object.__setattr__(self, name, value)
@@ -182,22 +200,22 @@ class RunSpec:
         value = getattr(self, name)
         object.__setattr__(self, name, check(default if value is None else value))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         data = self.to_dict()
         if isinstance(data["case"], dict):          # defined in full: show its name only
             data["case"] = f"<{self.case.name}>"
         return f"RunSpec({', '.join(f'{k}={v!r}' for k, v in data.items())})"
 
     @property
-    def resolution(self):
+    def resolution(self) -> int:
         """The solver's resolution: n_modes (modal) or n_elements (fem)."""
         return getattr(self, SOLVERS[self.solver][0])
 
-    def scheme(self):
+    def scheme(self) -> Scheme:
         """The integrator as a :class:`~flexarm.timestep.schemes.Scheme`."""
         return get_scheme(self.integrator, self.rho_inf)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready data, the case's included (:func:`flexarm.arm.cases.to_dict`); only the
         solver's own options appear."""
         out = cases.to_dict(self.case)
@@ -208,7 +226,7 @@ class RunSpec:
         return out
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
         """The RunSpec of :meth:`to_dict`'s data."""
         data = dict(data)
         if "case" not in data:

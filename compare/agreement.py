@@ -37,8 +37,8 @@ def thresholds(path=None):
     try:
         text = (resources.files(__package__) / "thresholds.toml").read_text() if path is None else open(path).read()
         data = tomllib.loads(text)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ParameterError("thresholds file", str(where), f"a readable TOML file ({e})") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ParameterError("thresholds file", str(where), f"a readable TOML file ({error})") from None
     run, entries = data.get("run", {}), data.get("agreement", [])
     for i, e in enumerate(entries):
         missing = [k for k in ("case", "formulation", "moving", "start", "measured", "limit") if k not in e]

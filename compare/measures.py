@@ -9,18 +9,27 @@ formulation of case 1, max |tip v| is 7.7e-5 m against 4.4e-3 m for w), so they 
 beside it, never instead of it.
 """
 
+from __future__ import annotations
+
 import math
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ..arm.errors import ParameterError
 from ..arm.motion import FunctionProfile
+
+if TYPE_CHECKING:
+    from ..arm.response import Response
 
 #: Relative tolerance below which a rate or acceleration of the prescribed motion counts as zero.
 REST_TOL = 1e-12
 
 
-def on_common_grid(response, reference):
+def on_common_grid(response: Response, reference: Response
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Both Responses' tip deflections at the times of the coarser one, within both runs.
 
     Returns ``t`` (shape (nt,)) and two arrays of shape (nt, 2), columns (v, w): the response's
@@ -41,9 +50,11 @@ def on_common_grid(response, reference):
     return t, at_t(response), at_t(reference)
 
 
-def rest_time(response):
+def rest_time(response: Response) -> float:
     """The time (s) from which the prescribed motion is at rest to the end of the run (the free
     vibration), or ``inf`` if it never rests; a time of the response's grid."""
+    if response.params is None:
+        raise ParameterError("response.params", None, "a RunSpec: the motion's rest is read from its case")
     motion, t = response.params.case.motion, response.t
     if any(isinstance(p, FunctionProfile) for p in (motion.s, motion.alpha, motion.theta)):
         return _rest(t, motion.evaluate(t))                  # smooth, no breaks: look on the grid
@@ -78,7 +89,7 @@ def _relative(num, den):
     return float(num / den) if den > 0 else (0.0 if num == 0 else math.inf)
 
 
-def errors(response, reference, phase="all"):
+def errors(response: Response, reference: Response, phase: str = "all") -> dict[str, float]:
     """How far ``response`` is from ``reference``, on their common grid (:func:`on_common_grid`).
 
     Parameters
@@ -113,7 +124,7 @@ def errors(response, reference, phase="all"):
     return out
 
 
-def peaks(response):
+def peaks(response: Response) -> dict[str, float]:
     """A response's peaks (m): max |tip v|, max |tip w|, max |tip d| over the run, and the same
     over the free vibration (``free_v``, ``free_w``; NaN if the motion never stops)."""
     v, w, t = np.abs(response.tip_v), np.abs(response.tip_w), response.t
@@ -123,7 +134,7 @@ def peaks(response):
     return out
 
 
-def observed_orders(h, e):
+def observed_orders(h: ArrayLike, e: ArrayLike) -> NDArray[np.float64]:
     """Observed orders of convergence between successive refinements: log(e_i / e_i+1) /
     log(h_i / h_i+1), shape (n - 1,); NaN where an error is zero or not finite."""
     h, e = np.asarray(h, float), np.asarray(e, float)
@@ -132,7 +143,8 @@ def observed_orders(h, e):
     return np.where(np.isfinite(p), p, np.nan)
 
 
-def richardson(coarse, fine, ratio, order):
+def richardson(coarse: ArrayLike, fine: ArrayLike, ratio: float, order: float
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Richardson's estimate from two results at steps h and h/ratio converging at ``order``:
     the extrapolated value and the error estimate of ``fine``, (fine - coarse) / (ratio^order - 1)."""
     error = (np.asarray(fine) - np.asarray(coarse)) / (ratio**order - 1.0)

@@ -12,9 +12,13 @@ Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep
     ([2, 4], True)
 """
 
+from __future__ import annotations
+
 import importlib
 import math
+from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -49,13 +53,14 @@ def _study(study):
     return STUDIES[study]
 
 
-def stable_dt(spec):
+def stable_dt(spec: RunSpec) -> float:
     """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization."""
     module = importlib.import_module(f"..{spec.solver}.solver", __package__)
     return STABILITY_MARGIN * 2.0 / module.system(spec).highest_frequency(spec.dt)
 
 
-def convergence(base, study, values=None, reference=None, time_check=True, **sweep_options):
+def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None, reference: float | None = None,
+                time_check: bool = True, **sweep_options: Any) -> pd.DataFrame:
     """How the tip deflection converges as the study's parameter is refined.
 
     Parameters
@@ -108,8 +113,9 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
     reference = default_reference(values, high) if reference is None else reference
-    specs = [replace(base, **{name: v}) for v in values]
-    ref = replace(base, **{name: reference})
+    # the field is named at run time: mypy would hold the value to every field's type
+    specs = [replace(base, **{name: v}) for v in values]    # type: ignore[arg-type]
+    ref = replace(base, **{name: reference})                # type: ignore[arg-type]
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []
     done = sweep(specs + [ref] + extra, **sweep_options)
     responses, ref_response = done[:len(specs)], done[len(specs)]

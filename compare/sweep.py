@@ -13,15 +13,22 @@ finish, in this process: a sweep interrupted by Ctrl-C or a killed worker resume
 stopped when it is run again.
 """
 
+from __future__ import annotations
+
 import importlib
 import multiprocessing
 import os
 import sys
 import warnings
 from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import replace
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
@@ -32,8 +39,12 @@ from ..arm.spec import RunSpec
 from ..arm.response import Response
 from .cache import Cache, spec_key
 
+_Array = NDArray[np.float64]
+#: What a run sends back: its arrays (t, tip_v, tip_w, mass_v, mass_w), wall time (s) and warnings.
+_Result = tuple[tuple[_Array, _Array, _Array, _Array, _Array], float | None, list[tuple[str, type[Warning]]]]
 
-def _compute(payload):
+
+def _compute(payload: dict[str, Any] | RunSpec) -> _Result:
     """Run one spec, given as its dict (:meth:`RunSpec.to_dict`) or itself; return its arrays
     (t, tip_v, tip_w, mass_v, mass_w), its wall time and the warnings it raised, for the caller
     to show. Only plain data cross between processes: a case's motion may hold functions."""
@@ -55,7 +66,7 @@ def _cache(cache):
     return Cache() if cache is True else Cache(cache)
 
 
-def local_executor(workers=None):
+def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
     """A process pool of ``workers`` processes (default: all cores).
 
     On Linux its workers are forked, after the solvers are imported: they start at once and a
@@ -86,7 +97,7 @@ class _Planned(Exception):
 _recording = False
 
 
-def planned(study):
+def planned(study: Callable[[], object]) -> list[RunSpec]:
     """The specs that ``study()`` would sweep first, without running any.
 
     ``study`` is a callable that calls :func:`sweep` (a study of :mod:`~flexarm.compare.studies`,
@@ -104,7 +115,8 @@ def planned(study):
     return []
 
 
-def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="runs"):
+def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: bool | str | os.PathLike[str] | Cache = True,
+          workers: int | None = None, progress: bool | None = None, desc: str = "runs") -> list[Response]:
     """Run every spec and return their Responses, in order.
 
     Parameters
@@ -152,9 +164,9 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     todo = [s for s in counts if s not in done]
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline
-    pool = local_executor(min(workers or os.cpu_count(), len(todo))) if own else executor
+    pool = local_executor(min(workers or os.cpu_count() or 1, len(todo))) if own else executor   # None: inline
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
-    futures = {} if inline else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
+    futures = {} if pool is None else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc=desc,
                   disable=None if progress in (None, True) else True, leave=False) as bar:
@@ -176,7 +188,7 @@ def sweep(specs, executor=None, cache=True, workers=None, progress=None, desc="r
     finally:
         for future in futures:
             future.cancel()
-        if own:
+        if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
 
@@ -188,7 +200,7 @@ def _failed(error, spec):
     return error
 
 
-def _inline(todo):
+def _inline(todo: list[RunSpec]) -> Iterator[tuple[RunSpec, _Result]]:
     """(spec, result) of each spec, computed here, with BLAS on one thread as in a worker (the
     numbers do not depend on the number of workers, and small systems run faster so)."""
     for spec in todo:
@@ -200,7 +212,7 @@ def _inline(todo):
         yield spec, result
 
 
-def _completed(futures):
+def _completed(futures: dict[Future[_Result], RunSpec]) -> Iterator[tuple[RunSpec, _Result]]:
     """(spec, result) of each future as it completes; a dead worker process is named."""
     pending = set(futures)
     while pending:

@@ -1,8 +1,12 @@
 """fem.solve and fem.frequencies: the Hermite-beam discretization run on a case."""
 
+from __future__ import annotations
+
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..arm.errors import ParameterError, checked
 from ..arm.response import Snapshots
@@ -11,8 +15,13 @@ from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
 from ..timestep.driver import times
 from .system import FemSystem
 
+if TYPE_CHECKING:
+    from ..arm.cases import CaseLike
+    from ..arm.formulation import Formulation
+    from ..arm.response import Response
 
-def system(spec):
+
+def system(spec: RunSpec) -> FemSystem:
     """The :class:`FemSystem` of a fem RunSpec."""
     return FemSystem(spec.case, spec.n_elements, spec.formulation, spec.moving, spec.grading, order=spec.order,
                      axial_inertia=spec.axial_inertia, fixed_point=spec.fixed_point)
@@ -50,7 +59,8 @@ def snapshot_times(system, dt, interval):
     return t[k > np.concatenate([[-1], k[:-1]])]
 
 
-def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
+def run(spec: RunSpec, snapshots: float | None = None, kernel: str = "auto", progress: bool = False,
+        every: int = 1) -> Response:
     """Run a fem :class:`~flexarm.arm.RunSpec`; with ``snapshots`` (s), keep the deflected arm
     every this many seconds (``Response.snapshots``)."""
     if spec.solver != "fem":
@@ -68,9 +78,11 @@ def run(spec, snapshots=None, kernel="auto", progress=False, every=1):
     return replace(response, snapshots=recorder.snapshots())
 
 
-def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, grading=1.0, snapshots=None, kernel="auto", progress=False, every=1, order=1,
-          axial_inertia=None, fixed_point=False):
+def solve(case: CaseLike, n_elements: int = SOLVERS["fem"][1], dt: float = DEFAULT_DT,
+          formulation: str | Formulation = "consistent", integrator: str = "newmark", moving: str = "mass",
+          rho_inf: float | None = None, grading: float = 1.0, snapshots: float | None = None, kernel: str = "auto",
+          progress: bool = False, every: int = 1, order: int = 1, axial_inertia: bool | None = None,
+          fixed_point: bool = False) -> Response:
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -111,7 +123,8 @@ def solve(case, n_elements=SOLVERS["fem"][1], dt=DEFAULT_DT, formulation="consis
     return run(spec, snapshots, kernel, progress, every)
 
 
-def frequencies(case, t, n_elements=SOLVERS["fem"][1], formulation="consistent", moving="mass"):
+def frequencies(case: CaseLike, t: float, n_elements: int = SOLVERS["fem"][1],
+                formulation: str | Formulation = "consistent", moving: str = "mass") -> NDArray[np.float64]:
     """Frozen-time natural frequencies of the FEM system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic

@@ -1,18 +1,30 @@
 """modal.solve and modal.frequencies: the assumed-mode method run on a case."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
 from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
 from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
 from .system import ModalSystem
 
+if TYPE_CHECKING:
+    from ..arm.cases import CaseLike
+    from ..arm.formulation import Formulation
+    from ..arm.response import Response
 
-def system(spec):
+
+def system(spec: RunSpec) -> ModalSystem:
     """The :class:`ModalSystem` of a modal RunSpec."""
     return ModalSystem(spec.case, spec.n_modes, spec.formulation, spec.moving, order=spec.order,
                        axial_inertia=spec.axial_inertia, fixed_point=spec.fixed_point)
 
 
-def run(spec, kernel="auto", progress=False, every=1):
+def run(spec: RunSpec, kernel: str = "auto", progress: bool = False, every: int = 1) -> Response:
     """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response (``progress``: a progress
     bar on stderr for a run that takes more than 2 s)."""
     if spec.solver != "modal":
@@ -20,8 +32,10 @@ def run(spec, kernel="auto", progress=False, every=1):
     return run_system(spec, system(spec), kernel=kernel, progress=progress, every=every)
 
 
-def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consistent", integrator="newmark", moving="mass",
-          rho_inf=None, kernel="auto", progress=False, every=1, order=1, axial_inertia=None, fixed_point=False):
+def solve(case: CaseLike, n_modes: int = SOLVERS["modal"][1], dt: float = DEFAULT_DT,
+          formulation: str | Formulation = "consistent", integrator: str = "newmark", moving: str = "mass",
+          rho_inf: float | None = None, kernel: str = "auto", progress: bool = False, every: int = 1, order: int = 1,
+          axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -84,7 +98,8 @@ def solve(case, n_modes=SOLVERS["modal"][1], dt=DEFAULT_DT, formulation="consist
     return run(spec, kernel, progress, every)
 
 
-def frequencies(case, t, n_modes=SOLVERS["modal"][1], formulation="consistent", moving="mass"):
+def frequencies(case: CaseLike, t: float, n_modes: int = SOLVERS["modal"][1], formulation: str | Formulation = "consistent",
+                moving: str = "mass") -> NDArray[np.float64]:
     """Frozen-time natural frequencies of the assumed-mode system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic

@@ -1,9 +1,12 @@
 """multibody.run and multibody.solve: a case run in the geometrically exact model (Exudyn)."""
 
+from __future__ import annotations
+
 import contextlib
 import signal
 import threading
 from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -15,6 +18,9 @@ from ..arm.spec import DEFAULT_DT, SOLVER_OPTIONS, SOLVERS, RunSpec
 from ..arm.system import RAMP_STEPS
 from ..timestep.driver import grid
 from .model import axes, build, exudyn
+
+if TYPE_CHECKING:
+    from ..arm.cases import CaseLike
 
 #: A step time is recognised as a grid time within this fraction of the step.
 ON_GRID = 1e-6
@@ -82,7 +88,7 @@ def _interruptible(state):
         raise KeyboardInterrupt
 
 
-def run(spec, progress=False, every=1):
+def run(spec: RunSpec, progress: bool = False, every: int = 1) -> Response:
     """Run an exudyn :class:`~flexarm.arm.RunSpec` (see :func:`solve`)."""
     if spec.solver != "exudyn":
         raise ParameterError("spec.solver", spec.solver, "exudyn (run it with flexarm.run)")
@@ -96,7 +102,7 @@ def run(spec, progress=False, every=1):
     ss = settings(exu, spec.rho_inf, spec.tolerance)
     weight = case.arm.m * case.arm.g
     times, tips, masses = [], [], []
-    state = dict(grid=Grid(motion, segments[0][1]), count=0, static=False, t=0.0)   # t: the last step's end
+    state: dict[str, Any] = dict(grid=Grid(motion, segments[0][1]), count=0, static=False, t=0.0)   # t: the last step's end
     state["element"] = model.element(float(state["grid"].s[0]))[0]
 
     def record(t, s):
@@ -164,8 +170,9 @@ def _solve(solver, mbs, ss, state):
                                 "within the model's range")
 
 
-def solve(case, n_elements=SOLVERS["exudyn"][1], dt=DEFAULT_DT, moving="mass", rho_inf=0.9,
-          tolerance=SOLVER_OPTIONS["exudyn"]["tolerance"][0], progress=False, every=1):
+def solve(case: CaseLike, n_elements: int = SOLVERS["exudyn"][1], dt: float = DEFAULT_DT, moving: str = "mass",
+          rho_inf: float = 0.9, tolerance: float = SOLVER_OPTIONS["exudyn"]["tolerance"][0], progress: bool = False,
+          every: int = 1) -> Response:
     """Run a case in the geometrically exact multibody model (Exudyn, ``flexarm[exudyn]``).
 
     The arm is a chain of extensible ANCF cable elements (Euler-Bernoulli bending in both

@@ -76,7 +76,7 @@ class System:
     breaks = ()
     jump_times = ()
     min_steps = ()
-    kernel = None
+    kernel: str | None = None
     lagged = False
     fixed_point = False
 

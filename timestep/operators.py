@@ -41,7 +41,7 @@ class Operators:
 
     __slots__ = ()              # so that a subclass's __slots__ (BandedStep, made every step) take effect
     paired = False
-    block = None
+    block: int | None = None
 
     def __len__(self):
         """The number of times nt."""

@@ -16,10 +16,17 @@ Subpackages: :mod:`~flexarm.arm` (the problem), :mod:`~flexarm.timestep` (time s
 first use, so ``import flexarm`` stays cheap.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import importlib
 import inspect
 import time
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:                       # what __getattr__ imports on first use, for type checkers
+    from . import arm, compare, fem, modal, multibody, timestep
+    from .arm import Response, RunSpec
 
 __version__ = "0.1.0"
 __all__ = ["arm", "timestep", "modal", "fem", "multibody", "compare", "run", "__version__"]
@@ -28,7 +35,7 @@ _SUBPACKAGES = ("arm", "timestep", "modal", "fem", "multibody", "compare")
 MODULES = {"exudyn": "multibody"}
 
 
-def run(spec, **options):
+def run(spec: RunSpec, **options: Any) -> Response:
     """Run a run specification with its solver.
 
     Parameters
@@ -55,11 +62,11 @@ def run(spec, **options):
     return dataclasses.replace(response, wall_time=time.perf_counter() - start)
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     if name in _SUBPACKAGES:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_SUBPACKAGES))
