@@ -14,6 +14,8 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import pytest
+
 import flexarm
 from flexarm import arm, compare, fem, modal, multibody
 from flexarm.arm import Formulation, Response, RunSpec, cases, spec
@@ -123,3 +125,30 @@ def test_the_install_has_every_module_of_the_repository():
 
 def test_py_typed_is_installed():
     assert (resources.files("flexarm") / "py.typed").is_file()
+
+
+class _TextPath:
+    """An os.PathLike that is not a pathlib.Path."""
+
+    def __init__(self, path, text=True):
+        self.path, self.text = path, text
+
+    def __fspath__(self):
+        return str(self.path) if self.text else str(self.path).encode()
+
+
+def test_a_case_file_is_any_path_like_of_text(tmp_path):
+    example = ROOT / "examples" / "custom_case.toml"
+    assert cases.get(_TextPath(example)) == cases.load(_TextPath(example)) == cases.load(example)
+    assert RunSpec(_TextPath(example)).case == cases.load(example)
+    for call in (cases.get, cases.load):
+        with pytest.raises(arm.ParameterError, match="case"):
+            call(_TextPath(example, text=False))
+
+
+def test_a_response_without_its_runspec_has_no_rest_time():
+    r = flexarm.run(RunSpec("case5", "fem", n_elements=2, dt=0.01))
+    bare = dataclasses.replace(r, params=None)
+    assert measures.errors(bare, r)["tip"] == 0.0                 # the whole run needs no spec
+    with pytest.raises(arm.ParameterError, match="response.params"):
+        measures.errors(r, bare, "free")
