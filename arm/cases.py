@@ -225,6 +225,18 @@ def _text_path(value: object) -> bool:
     return isinstance(value, (str, os.PathLike)) and isinstance(os.fspath(value), str)
 
 
+def registered(case):
+    """Whether ``case`` is a registered case by its content (the registered case of its name
+    with its options: arm, motion, end time; its description aside), not merely by its name."""
+    if case.name not in _REGISTRY:
+        return False
+    try:
+        known = _registered(case.name, case.ramp, case.start, case.beam_weight)
+        return replace(case, description=known.description) == known
+    except ParameterError:                # options the registered case cannot take (a ramp without rate steps)
+        return False
+
+
 def to_dict(case: Case) -> dict[str, Any]:
     """The case as JSON-ready data that :func:`from_dict` turns back into an equal Case.
 

@@ -8,11 +8,12 @@ file's ``[run]`` settings, for one case x formulation x moving x start (x ramp).
 
 import itertools
 import math
+import warnings
 from importlib import resources
 
 import pandas as pd
 
-from ..arm import cases
+from ..arm import cases, solvers
 from ..arm.cases import tomllib
 from ..arm.errors import ParameterError
 from ..arm.spec import RunSpec
@@ -23,6 +24,9 @@ from .sweep import sweep
 KEYS = ("case", "ramp", "formulation", "moving", "start")
 #: The largest margin a threshold may have over the error measured when it was set.
 MAX_MARGIN = 2.0
+#: The two solvers compared: the first's run against the second's, each at its resolution of the
+#: file's ``[run]`` (their records' resolution fields); the table's peaks are named after them.
+PAIR = ("modal", "fem")
 
 
 def thresholds(path=None):
@@ -39,32 +43,102 @@ def thresholds(path=None):
         data = tomllib.loads(text)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ParameterError("thresholds file", str(where), f"a readable TOML file ({error})") from None
+    unknown = sorted(set(data) - {"run", "agreement"})
+    if unknown:
+        raise ParameterError(f"{where}: {unknown[0]}", data[unknown[0]], "a [run] table and [[agreement]] entries only")
     run, entries = data.get("run", {}), data.get("agreement", [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ParameterError(f"{where}: agreement", entries, "[[agreement]] tables (an array of tables)")
     for i, e in enumerate(entries):
-        missing = [k for k in ("case", "formulation", "moving", "start", "measured", "limit") if k not in e]
-        if missing:
-            raise ParameterError(f"{where}: agreement[{i}]", e, "an entry with " + ", ".join(missing))
-        if not e["measured"] <= e["limit"] <= MAX_MARGIN * e["measured"]:
-            raise ParameterError(f"{where}: agreement[{i}].limit", e["limit"],
-                                 f"from measured = {e['measured']:g} to {MAX_MARGIN:g} x measured")
-        e.setdefault("ramp", None)
+        _entry(e, f"{where}: agreement[{i}]")
+    _run(run, f"{where}: run")
     return run, entries
+
+
+#: The [run] keys of a thresholds file: the discretization both solvers run at.
+RUN_KEYS = ("n_modes", "n_elements", "dt", "integrator")
+ENTRY_KEYS = ("case", "formulation", "moving", "start", "measured", "limit")
+
+
+def _number(where, value, ok, valid):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+        raise ParameterError(where, value, valid)
+    return float(value)
+
+
+def _entry(e, where):
+    """One [[agreement]] entry checked in place (ParameterError naming it and the key)."""
+    missing = [k for k in ENTRY_KEYS if k not in e]
+    if missing:
+        raise ParameterError(where, e, "an entry with " + ", ".join(missing))
+    unknown = sorted(set(e) - set(ENTRY_KEYS) - {"ramp"})
+    if unknown:
+        raise ParameterError(f"{where}.{unknown[0]}", e[unknown[0]], "one of the keys " + ", ".join(ENTRY_KEYS + ("ramp",)))
+    for key in ("case", "formulation", "moving", "start"):
+        if not isinstance(e[key], str):
+            raise ParameterError(f"{where}.{key}", e[key], "a string")
+    measured = _number(f"{where}.measured", e["measured"], lambda v: v > 0, "a number > 0")
+    _number(f"{where}.limit", e["limit"], lambda v: measured <= v <= MAX_MARGIN * measured,
+            f"from measured = {measured:g} to {MAX_MARGIN:g} x measured")
+    e.setdefault("ramp", None)
+    if e["ramp"] is not None:
+        _number(f"{where}.ramp", e["ramp"], lambda v: v > 0, "a duration > 0 (s)")
+
+
+def _run(run, where):
+    """The [run] table checked: every key of :data:`RUN_KEYS`, each valid for both solvers."""
+    if not isinstance(run, dict):
+        raise ParameterError(where, run, "a table [run] with " + ", ".join(RUN_KEYS))
+    missing, unknown = [k for k in RUN_KEYS if k not in run], sorted(set(run) - set(RUN_KEYS))
+    if missing or unknown:
+        raise ParameterError(f"{where}.{(missing or unknown)[0]}", run.get((missing or unknown)[0], "absent"),
+                             "a [run] table of exactly " + ", ".join(RUN_KEYS))
+    try:
+        for solver, resolution in (("modal", "n_modes"), ("fem", "n_elements")):
+            RunSpec("case5", solver, dt=run["dt"], integrator=run["integrator"], **{resolution: run[resolution]})
+    except ParameterError as e:
+        raise ParameterError(f"{where}.{e.name}", e.value, e.valid) from None
 
 
 def variants(names=None, formulations=("paper", "consistent"), movings=("mass", "load"),
              starts=("straight", "static"), ramps=(None, 0.5)):
-    """Every (case, ramp, formulation, moving, start) of the given names (default: all
-    registered); a ramp applies to the cases with rate steps only."""
+    """Every (case, ramp, formulation, moving, start) of the given cases (default: all
+    registered); a ramp applies to the cases with rate steps only.
+
+    ``names`` may hold registered names, TOML case files and Cases. A case that is not a
+    registered one by its content (:func:`~flexarm.arm.cases.registered`) is carried whole, as
+    the variant's ``definition``, and no registered case's threshold applies to it, whatever its
+    name; one named like a registered case is labelled so (:func:`label`) and warned about.
+    """
     out = []
-    for name in cases.names() if names is None else names:
-        case_ramps = [r for r in ramps if r is None or cases.get(name).motion.rate_steps]
-        out += [dict(zip(KEYS, (name, *v))) for v in itertools.product(case_ramps, formulations, movings, starts)]
+    for item in cases.names() if names is None else names:
+        case = cases.get(item)
+        own = {} if cases.registered(case) else {"definition": case}
+        case_ramps = [r for r in ramps if r is None or case.motion.rate_steps]
+        out += [dict(zip(KEYS, (label(case), *v)), **own)
+                for v in itertools.product(case_ramps, formulations, movings, starts)]
     return out
 
 
+def label(case):
+    """The name a case goes by in a table: its own, or, for a case named like a registered one
+    that defines another problem, that name marked as not the registered case (with a warning)."""
+    if case.name in cases.names() and not cases.registered(case):
+        warnings.warn(f"case {case.name!r} is not the registered {case.name} (its arm, motion or options differ): "
+                      f"it runs as defined, as '{case.name} (user case)', and no registered threshold applies",
+                      UserCaseWarning, stacklevel=3)
+        return f"{case.name} (user case)"
+    return case.name
+
+
+class UserCaseWarning(UserWarning):
+    """A user's case is named like a registered one but defines another problem."""
+
+
 def _spec(variant, solver, run):
-    case = cases.get(variant["case"], ramp=variant.get("ramp"), start=variant["start"])
-    resolution = {"n_modes": run.get("n_modes")} if solver == "modal" else {"n_elements": run.get("n_elements")}
+    case = cases.get(variant.get("definition", variant["case"]), ramp=variant.get("ramp"), start=variant["start"])
+    name = solvers.get(solver).resolution.name
+    resolution = {name: run.get(name)}
     return RunSpec(case, solver, dt=run.get("dt", 1e-3), formulation=variant["formulation"],
                    integrator=run.get("integrator", "newmark"), moving=variant["moving"], **resolution)
 
@@ -94,15 +168,17 @@ def agreement(variants_=None, run=None, limits=None, **sweep_options):
     run = default_run if run is None else run
     variants_ = variants() if variants_ is None else variants_
     limits = default_limits if limits is None else limits
-    pairs = [(_spec(v, "modal", run), _spec(v, "fem", run)) for v in variants_]
+    first, second = PAIR
+    pairs = [(_spec(v, first, run), _spec(v, second, run)) for v in variants_]
     done = sweep([s for pair in pairs for s in pair], **sweep_options)
     table = {_key(e): e for e in limits}
     rows = []
-    for v, modal, fem in zip(variants_, done[0::2], done[1::2]):
-        row = dict(v, ramp=v.get("ramp"), **measures.errors(modal, fem), free=measures.errors(modal, fem, "free")["tip"])
-        for label, r in (("modal", modal), ("fem", fem)):
+    for v, a, b in zip(variants_, done[0::2], done[1::2]):
+        row = dict({k: v[k] for k in KEYS if k in v}, ramp=v.get("ramp"), **measures.errors(a, b),
+                   free=measures.errors(a, b, "free")["tip"])
+        for label, r in zip(PAIR, (a, b)):
             row.update({f"{label}_{k}": x for k, x in measures.peaks(r).items()})
-        entry = table.get(_key(v))
+        entry = None if "definition" in v else table.get(_key(v))      # a threshold is of a registered case
         row["measured"], row["limit"] = (entry["measured"], entry["limit"]) if entry else (math.nan, math.nan)
         row["ok"] = bool(row["tip"] <= entry["limit"]) if entry else None
         rows.append(row)
@@ -120,7 +196,7 @@ def check(df):
     """The rows of an :func:`agreement` table past their threshold, as one line each."""
     bad = df[df["ok"] == False]                                    # noqa: E712 (None: no threshold)
     return [f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else f' ramp {r.ramp:g} s'} {r.formulation} "
-            f"{r.moving} {r.start}: modal vs fem {r.tip:.3g} > limit {r.limit:.3g}" for r in bad.itertuples()]
+            f"{r.moving} {r.start}: {' vs '.join(PAIR)} {r.tip:.3g} > limit {r.limit:.3g}" for r in bad.itertuples()]
 
 
 def entries_from(df, margin=1.5):

@@ -14,7 +14,6 @@ Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Sequence
 from dataclasses import replace
@@ -23,23 +22,23 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..arm import cases
+from ..arm import cases, solvers as registry
 from ..arm.errors import ParameterError
 from ..arm.response import Response
-from ..arm.spec import SOLVERS, RunSpec
+from ..arm.spec import RunSpec
 from ..timestep.frozen import STABILITY_MARGIN
 from . import measures
 from .sweep import sweep
 
-#: Per study: the spec field it varies, the solvers it suits (the first is the CLI's default),
-#: its default values, the length whose refinement it is (h) and its default reference (from
-#: the values, within the solver's range).
+#: Per study: the spec field it varies, its default values, the length whose refinement it is
+#: (h) and its default reference (from the values, within the solver's range). A study of a
+#: resolution suits the solvers whose resolution is that field (:func:`solvers`).
 STUDIES = {
-    "modes": ("n_modes", ("modal",), (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
+    "modes": ("n_modes", (1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
               lambda spec, n: 1.0 / n, lambda values, high: min(2 * max(values), high)),
-    "mesh": ("n_elements", ("fem", "exudyn"), (2, 4, 8, 16, 32, 64, 128, 256),
+    "mesh": ("n_elements", (2, 4, 8, 16, 32, 64, 128, 256),
              lambda spec, n: spec.case.arm.L / n, lambda values, high: min(2 * max(values), high)),
-    "dt": ("dt", None, (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
+    "dt": ("dt", (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4),
            lambda spec, dt: dt, lambda values, high: min(values) / 2),
 }
 #: A mode or mesh study's errors count as free of time error when halving dt changes its finest
@@ -53,10 +52,19 @@ def _study(study):
     return STUDIES[study]
 
 
+def solvers(study):
+    """The solvers a study suits, in the registry's order (the first is the command line's
+    default): those whose resolution is the field it varies (modes: modal; mesh: fem, exudyn),
+    or None for dt (every solver)."""
+    name = _study(study)[0]
+    return None if name == "dt" else registry.with_resolution(name)
+
+
 def stable_dt(spec: RunSpec) -> float:
-    """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization."""
-    module = importlib.import_module(f"..{spec.solver}.solver", __package__)
-    return STABILITY_MARGIN * 2.0 / module.system(spec).highest_frequency(spec.dt)
+    """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization
+    (its solver's ``system``, :class:`~flexarm.arm.solvers.Solver`)."""
+    system = registry.get(spec.solver).load("system")
+    return STABILITY_MARGIN * 2.0 / system(spec).highest_frequency(spec.dt)
 
 
 def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None, reference: float | None = None,
@@ -96,11 +104,13 @@ def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None
         primary error: Richardson from the last observed order, or the last refinement),
         ``time_error``, ``dt_sensitivity``.
     """
-    name, solvers, defaults, h_of, default_reference = _study(study)
+    name, defaults, h_of, default_reference = _study(study)
     given = values is not None
-    if solvers is not None and base.solver not in solvers:
-        raise ParameterError("base.solver", base.solver, f"{' or '.join(solvers)} for the {study} study")
-    high = SOLVERS[base.solver][2]
+    suited = solvers(study)
+    if suited is not None and base.solver not in suited:
+        raise ParameterError("base.solver", base.solver, f"{' or '.join(suited)} for the {study} study")
+    resolution = registry.get(base.solver).resolution
+    high = math.inf if resolution is None else resolution.high
     # the default counts within the solver's range, with room for the reference at twice the finest
     values = list([v for v in defaults if study == "dt" or 2 * v <= high] if values is None else values)
     if study == "dt" and base.scheme().explicit:
@@ -113,9 +123,11 @@ def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
     reference = default_reference(values, high) if reference is None else reference
-    # the field is named at run time: mypy would hold the value to every field's type
-    specs = [replace(base, **{name: v}) for v in values]    # type: ignore[arg-type]
-    ref = replace(base, **{name: reference})                # type: ignore[arg-type]
+    # each value checked by RunSpec; the field is named at run time: mypy would hold the value to
+    # every field's type
+    specs = [replace(base, **{name: v}) for v in values]        # type: ignore[arg-type]
+    ref = replace(base, **{name: reference})                    # type: ignore[arg-type]
+    _refining(study, [getattr(s, name) for s in specs], getattr(ref, name))
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []
     done = sweep(specs + [ref] + extra, **sweep_options)
     responses, ref_response = done[:len(specs)], done[len(specs)]
@@ -142,6 +154,19 @@ def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None
     return df
 
 
+def _refining(study, values, reference):
+    """Refuse values that are not distinct and coarse to fine, or a reference not finer than all
+    of them: their observed orders and errors would mean nothing."""
+    finer = (lambda a, b: a < b) if study == "dt" else (lambda a, b: a > b)     # a finer than b
+    way = "decreasing" if study == "dt" else "increasing"
+    if not all(finer(b, a) for a, b in zip(values[:-1], values[1:])):
+        raise ParameterError("values", values, f"distinct values, coarse to fine ({way}): an observed order "
+                             "needs each run finer than the one before")
+    if not finer(reference, values[-1]):
+        raise ParameterError("reference", reference, f"finer than the finest value, {values[-1]:g} "
+                             f"({'smaller' if study == 'dt' else 'larger'}): every error is measured against it")
+
+
 def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_options):
     """The cheapest (resolution, dt) that reach each tolerance of the converged tip deflection.
 
@@ -151,7 +176,7 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
         The converged run (fine resolution and dt), or its Response (a Richardson extrapolation,
         :func:`richardson_reference`, say); its solver is the study's.
     resolutions : sequence of int
-        n_modes (modal) or n_elements (fem) to try.
+        Values of the solver's resolution (n_modes for modal, n_elements for fem) to try.
     dts : sequence of float
         Time steps to try.
     tolerances : sequence of float
@@ -165,7 +190,7 @@ def settings(reference, resolutions, dts, tolerances=(1e-2, 1e-3), **sweep_optio
     """
     given = reference if isinstance(reference, Response) else None
     reference = reference.params if given is not None else reference
-    name = "n_modes" if reference.solver == "modal" else "n_elements"
+    name = registry.get(reference.solver).resolution.name
     grid = [(n, dt) for n in resolutions for dt in dts]
     specs = [replace(reference, **{name: n, "dt": dt}) for n, dt in grid]
     *responses, ref = sweep(specs + ([] if given is not None else [reference]), **sweep_options) + \

@@ -15,10 +15,13 @@ stopped when it is run again.
 
 from __future__ import annotations
 
+import contextvars
 import importlib
 import multiprocessing
 import os
+import signal
 import sys
+import time
 import warnings
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
@@ -31,10 +34,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from threadpoolctl import threadpool_limits
-from tqdm.auto import tqdm
 
 from .. import run
+from ..arm import solvers
 from ..arm.errors import ParameterError, integer_in
+from ..arm.progress import tqdm
 from ..arm.spec import RunSpec
 from ..arm.response import Response
 from .cache import Cache, spec_key
@@ -69,21 +73,36 @@ def _cache(cache):
 def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
     """A process pool of ``workers`` processes (default: all cores).
 
-    On Linux its workers are forked, after the solvers are imported: they start at once and a
-    script needs no ``if __name__ == "__main__"`` guard. Elsewhere they are spawned (macOS's
-    libraries are not safe to fork), and a script that sweeps needs the guard.
+    On Linux its workers are forked, after every registered solver's run is imported (the
+    registry's, :func:`flexarm.arm.solvers.records`, the entry points' and those registered in
+    this session included): they start at once and a script needs no ``if __name__ ==
+    "__main__"`` guard. Elsewhere they are spawned (macOS's libraries are not safe to fork), and
+    a script that sweeps needs the guard; spawned workers know the entry points' solvers, not
+    those registered in the session.
     """
     workers = integer_in("workers", os.cpu_count() if workers is None else workers, 1, 4096)
     if sys.platform == "linux":
-        importlib.import_module("..modal", __package__), importlib.import_module("..fem", __package__)
+        for solver in solvers.records():
+            try:
+                solver.load("run")
+            except (ParameterError, ImportError):      # a missing extra: the run that needs it says so
+                pass
     context = multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_one_blas_thread)
 
 
 def _one_blas_thread():
-    """A worker's BLAS runs on one thread: the workers fill the cores, and threads of their own
-    would contend for them (measured: 2 workers were no faster than 1 with OpenBLAS's default)."""
+    """A worker's set-up. Its BLAS runs on one thread: the workers fill the cores, and threads of
+    their own would contend for them (with OpenBLAS's default threads, 2 workers are no faster
+    than 1). It leaves Ctrl-C to the sweep, which stops the workers: each would print its own
+    traceback."""
     threadpool_limits(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class WorkerDied(RuntimeError):
+    """A worker process died during a sweep (killed, out of memory); the runs finished before it
+    are cached."""
 
 
 class _Planned(Exception):
@@ -94,7 +113,9 @@ class _Planned(Exception):
         self.specs = specs
 
 
-_recording = False
+#: True while :func:`planned` runs a study in this thread (or asyncio task): a context variable,
+#: so that a sweep in another thread, or one of another study planned at the same time, runs.
+_recording = contextvars.ContextVar("flexarm_planning", default=False)
 
 
 def planned(study: Callable[[], object]) -> list[RunSpec]:
@@ -102,16 +123,16 @@ def planned(study: Callable[[], object]) -> list[RunSpec]:
 
     ``study`` is a callable that calls :func:`sweep` (a study of :mod:`~flexarm.compare.studies`,
     say); it is stopped at that call. Collecting several studies' specs and sweeping them at
-    once keeps every worker busy; the studies, called afterwards, read the cache.
+    once keeps every worker busy; the studies, called afterwards, read the cache. Safe for
+    threads: only the sweeps that ``study`` calls in this thread are stopped.
     """
-    global _recording
-    _recording = True
+    token = _recording.set(True)
     try:
         study()
     except _Planned as p:
         return p.specs
     finally:
-        _recording = False
+        _recording.reset(token)
     return []
 
 
@@ -133,7 +154,8 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
         Local processes (default: all cores); only without ``executor``.
     progress : bool, optional
         A progress bar of runs done / total and the time left, on stderr if it is a terminal
-        (default); False: none.
+        (default); True: where stderr is not a terminal (a CI log, a file), a line every
+        :data:`LOG_EVERY` seconds and one when the sweep ends instead; False: none.
     desc : str
         The progress bar's label.
 
@@ -146,14 +168,14 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
     ------
     ParameterError
         Before any work, if an item is not a RunSpec.
-    RuntimeError
-        If a worker process died; the runs finished before it are cached.
+    WorkerDied
+        A RuntimeError: a worker process died; the runs finished before it are cached.
     """
     specs = list(specs)
     for i, spec in enumerate(specs):
         if not isinstance(spec, RunSpec):
             raise ParameterError(f"specs[{i}]", spec, "a flexarm.arm.RunSpec")
-    if _recording:
+    if _recording.get():
         raise _Planned(specs)
     if executor is None and workers is not None:
         integer_in("workers", workers, 1, 4096)
@@ -162,11 +184,14 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
     hits = {s: store.get(s) for s in counts} if store is not None else {}
     done = {s: r for s, r in hits.items() if r is not None}
     todo = [s for s in counts if s not in done]
+    if store is not None and todo:
+        store.check_writable()                       # before the work, not after it
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline
     pool = local_executor(min(workers or os.cpu_count() or 1, len(todo))) if own else executor   # None: inline
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
     futures = {} if pool is None else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
+    log = _Log(desc, len(specs), len(specs) - sum(counts[s] for s in todo)) if progress is True and not _terminal() else None
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc=desc,
                   disable=None if progress in (None, True) else True, leave=False) as bar:
@@ -177,9 +202,13 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
                     warnings.warn(f"{spec.case.name} ({spec.solver} {spec.resolution}, {spec.formulation}, "
                                   f"dt = {spec.dt:g} s): {message}", category, stacklevel=2)
                 if store is not None:
-                    store.put(response)
+                    store = _stored(store, response)
                 done[spec] = response
                 bar.update(counts[spec])
+                if log is not None:
+                    log.update(counts[spec])
+        if log is not None:
+            log.end()
     except KeyboardInterrupt:
         if own:                                  # stop the workers now: waiting for them can hang
             for process in list((getattr(pool, "_processes", None) or {}).values()):
@@ -191,6 +220,54 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
         if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
+
+
+def _stored(store, response):
+    """Put ``response`` in ``store``; returns the store, or None once a write failed: the sweep
+    keeps its results and goes on uncached, with one warning that names the file."""
+    try:
+        store.put(response)
+    except OSError as e:
+        warnings.warn(f"could not store a run in the cache ({e.filename}: {e.strerror}); the sweep goes on "
+                      "without it and keeps its results (cache=False or --no-cache to run without a cache)",
+                      CacheWarning, stacklevel=3)
+        return None
+    return store
+
+
+class CacheWarning(UserWarning):
+    """The cache could not store a run; the sweep's results are kept."""
+
+
+#: Seconds between the progress lines of a sweep whose stderr is not a terminal.
+LOG_EVERY = 30.0
+
+
+def _terminal():
+    return hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
+
+
+class _Log:
+    """A sweep's progress as lines on stderr, for a log that a progress bar would garble."""
+
+    def __init__(self, desc, total, cached):
+        self.desc, self.total, self.done, self.cached = desc, total, cached, cached
+        self.start = self.last = time.monotonic()
+        self._line(f"{total} runs, {cached} from the cache" if cached else f"{total} runs")
+
+    def _line(self, text):
+        sys.stderr.write(f"flexarm: {self.desc}: {text}\n")
+        sys.stderr.flush()
+
+    def update(self, n):
+        self.done += n
+        now = time.monotonic()
+        if now - self.last >= LOG_EVERY and self.done < self.total:
+            self.last = now
+            self._line(f"{self.done}/{self.total} runs done, {now - self.start:.0f} s")
+
+    def end(self):
+        self._line(f"{self.total}/{self.total} runs done in {time.monotonic() - self.start:.0f} s")
 
 
 def _failed(error, spec):
@@ -222,8 +299,8 @@ def _completed(futures: dict[Future[_Result], RunSpec]) -> Iterator[tuple[RunSpe
             try:
                 result = future.result()
             except BrokenProcessPool:
-                raise RuntimeError(f"a worker process died while running {spec!r}; the runs finished "
-                                   "before it are cached: run the sweep again to resume") from None
+                raise WorkerDied(f"a worker process died while running {spec!r}; the runs finished "
+                                 "before it are cached: run the sweep again to resume") from None
             except Exception as e:
                 raise _failed(e, spec)
             yield spec, result

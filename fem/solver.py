@@ -11,7 +11,8 @@ from numpy.typing import NDArray
 from ..arm.errors import ParameterError, checked
 from ..arm.response import Snapshots
 from ..arm.run import run as run_system
-from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
+from ..arm.solvers import FEM
+from ..arm.spec import DEFAULT_DT, RunSpec
 from ..timestep.driver import times
 from .system import FemSystem
 
@@ -63,8 +64,8 @@ def run(spec: RunSpec, snapshots: float | None = None, kernel: str = "auto", pro
         every: int = 1) -> Response:
     """Run a fem :class:`~flexarm.arm.RunSpec`; with ``snapshots`` (s), keep the deflected arm
     every this many seconds (``Response.snapshots``)."""
-    if spec.solver != "fem":
-        raise ParameterError("spec.solver", spec.solver, "fem (run it with flexarm.run)")
+    if spec.n_elements is None or spec.grading is None or spec.order is None:   # another solver's fields
+        raise ParameterError("spec.solver", spec.solver, f"{FEM.name} (run it with flexarm.run)")
     if snapshots is not None:
         if every != 1:
             raise ParameterError("every", every, "1 with snapshots (they are picked from every step)")
@@ -78,11 +79,12 @@ def run(spec: RunSpec, snapshots: float | None = None, kernel: str = "auto", pro
     return replace(response, snapshots=recorder.snapshots())
 
 
-def solve(case: CaseLike, n_elements: int = SOLVERS["fem"][1], dt: float = DEFAULT_DT,
-          formulation: str | Formulation = "consistent", integrator: str = "newmark", moving: str = "mass",
-          rho_inf: float | None = None, grading: float = 1.0, snapshots: float | None = None, kernel: str = "auto",
-          progress: bool = False, every: int = 1, order: int = 1, axial_inertia: bool | None = None,
-          fixed_point: bool = False) -> Response:
+# the records' resolutions are Parameter | None to mypy; these solvers' have one, an int
+def solve(case: CaseLike, n_elements: int = FEM.resolution.default,  # type: ignore[union-attr, assignment]
+          dt: float = DEFAULT_DT, formulation: str | Formulation = "consistent", integrator: str = "newmark",
+          moving: str = "mass", rho_inf: float | None = None, grading: float = 1.0, snapshots: float | None = None,
+          kernel: str = "auto", progress: bool = False, every: int = 1, order: int = 1,
+          axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -117,13 +119,13 @@ def solve(case: CaseLike, n_elements: int = SOLVERS["fem"][1], dt: float = DEFAU
     Response
         Tip and under-the-mass deflections (m) against t (s); ``params`` is the RunSpec.
     """
-    spec = RunSpec(case, "fem", n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
+    spec = RunSpec(case, FEM.name, n_elements=n_elements, grading=grading, dt=dt, formulation=formulation,
                    integrator=integrator, rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
                    fixed_point=fixed_point)
     return run(spec, snapshots, kernel, progress, every)
 
 
-def frequencies(case: CaseLike, t: float, n_elements: int = SOLVERS["fem"][1],
+def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.default,  # type: ignore[union-attr, assignment]
                 formulation: str | Formulation = "consistent", moving: str = "mass") -> NDArray[np.float64]:
     """Frozen-time natural frequencies of the FEM system.
 
@@ -145,5 +147,10 @@ def frequencies(case: CaseLike, t: float, n_elements: int = SOLVERS["fem"][1],
     ndarray, shape (4 n_elements,)
         One frequency (rad/s) per mode, ascending.
     """
-    spec = RunSpec(case, "fem", n_elements=n_elements, formulation=formulation, moving=moving)
+    return frequencies_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
+
+
+def frequencies_of(spec, t):
+    """The frozen-time natural frequencies of a fem RunSpec's system at t (s), as
+    :func:`frequencies`: ndarray (4 n_elements,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)

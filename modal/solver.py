@@ -9,7 +9,8 @@ from numpy.typing import NDArray
 
 from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
-from ..arm.spec import DEFAULT_DT, SOLVERS, RunSpec
+from ..arm.solvers import MODAL
+from ..arm.spec import DEFAULT_DT, RunSpec
 from .system import ModalSystem
 
 if TYPE_CHECKING:
@@ -27,15 +28,16 @@ def system(spec: RunSpec) -> ModalSystem:
 def run(spec: RunSpec, kernel: str = "auto", progress: bool = False, every: int = 1) -> Response:
     """Run a modal :class:`~flexarm.arm.RunSpec`; returns its Response (``progress``: a progress
     bar on stderr for a run that takes more than 2 s)."""
-    if spec.solver != "modal":
-        raise ParameterError("spec.solver", spec.solver, "modal (run it with flexarm.run)")
+    if spec.n_modes is None or spec.order is None:          # a spec of another solver's fields
+        raise ParameterError("spec.solver", spec.solver, f"{MODAL.name} (run it with flexarm.run)")
     return run_system(spec, system(spec), kernel=kernel, progress=progress, every=every)
 
 
-def solve(case: CaseLike, n_modes: int = SOLVERS["modal"][1], dt: float = DEFAULT_DT,
-          formulation: str | Formulation = "consistent", integrator: str = "newmark", moving: str = "mass",
-          rho_inf: float | None = None, kernel: str = "auto", progress: bool = False, every: int = 1, order: int = 1,
-          axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
+# the records' resolutions are Parameter | None to mypy; these solvers' have one, an int
+def solve(case: CaseLike, n_modes: int = MODAL.resolution.default,  # type: ignore[union-attr, assignment]
+          dt: float = DEFAULT_DT, formulation: str | Formulation = "consistent", integrator: str = "newmark",
+          moving: str = "mass", rho_inf: float | None = None, kernel: str = "auto", progress: bool = False,
+          every: int = 1, order: int = 1, axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -92,14 +94,14 @@ def solve(case: CaseLike, n_modes: int = SOLVERS["modal"][1], dt: float = DEFAUL
     >>> r2.params.order, r2.params.axial_inertia
     (2, True)
     """
-    spec = RunSpec(case, "modal", n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
+    spec = RunSpec(case, MODAL.name, n_modes=n_modes, dt=dt, formulation=formulation, integrator=integrator,
                    rho_inf=rho_inf, moving=moving, order=order, axial_inertia=axial_inertia,
                    fixed_point=fixed_point)
     return run(spec, kernel, progress, every)
 
 
-def frequencies(case: CaseLike, t: float, n_modes: int = SOLVERS["modal"][1], formulation: str | Formulation = "consistent",
-                moving: str = "mass") -> NDArray[np.float64]:
+def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.default,  # type: ignore[union-attr, assignment]
+                formulation: str | Formulation = "consistent", moving: str = "mass") -> NDArray[np.float64]:
     """Frozen-time natural frequencies of the assumed-mode system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
@@ -121,5 +123,10 @@ def frequencies(case: CaseLike, t: float, n_modes: int = SOLVERS["modal"][1], fo
         One frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
         non-oscillating mode.
     """
-    spec = RunSpec(case, "modal", n_modes=n_modes, formulation=formulation, moving=moving)
+    return frequencies_of(RunSpec(case, MODAL.name, n_modes=n_modes, formulation=formulation, moving=moving), t)
+
+
+def frequencies_of(spec, t):
+    """The frozen-time natural frequencies of a modal RunSpec's system at t (s), as
+    :func:`frequencies`: ndarray (2 n_modes,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)
