@@ -1,11 +1,15 @@
 """The run specification: everything that determines a run's numbers, built and checked before
 the run, recorded with its Response, and enough to recompute it."""
 
+from __future__ import annotations
+
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any
 
 from ..timestep.schemes import generalized_alpha, get as get_scheme
 from . import cases, solvers
-from .cases import Case
+from .cases import Case, CaseLike
 from .errors import ParameterError, checked, one_of
 from .formulation import Formulation
 from .solvers import MAX_CABLES, MAX_ELEMENTS, MAX_MODES
@@ -13,6 +17,9 @@ from .system import MOVING
 from .terms import check_order
 
 __all__ = ["RunSpec", "DEFAULT_DT", "MAX_MODES", "MAX_ELEMENTS", "MAX_CABLES", "resolution", "option"]
+
+if TYPE_CHECKING:
+    from ..timestep.schemes import Scheme
 
 #: The default largest time step (s) and modal resolution. Measured on every registered case
 #: (consistent formulation, Newmark, against a Richardson extrapolation of 20 modes at dt =
@@ -25,15 +32,15 @@ DEFAULT_DT = 1.25e-4
 #: flexarm's own solvers' resolutions as (name, default, high, why), read from their records
 #: (:mod:`flexarm.arm.solvers`, which has every solver's whole record).
 SOLVERS = {s.name: (s.resolution.name, s.resolution.default, s.resolution.high, s.resolution.why)
-           for s in solvers.BUILTIN}
+           for s in solvers.BUILTIN if s.resolution is not None}
 
 
-def resolution(solver, value):
+def resolution(solver: str, value: object) -> int:
     """``value`` checked as the solver's resolution (n_modes or n_elements): the int, or ParameterError."""
     return solvers.get(solver).resolution.check(value)
 
 
-def option(solver, name, value):
+def option(solver: str, name: str, value: object) -> float:
     """``value`` checked as the solver's option ``name`` (its record's options): the float, or
     ParameterError."""
     return next(p for p in solvers.get(solver).options if p.name == name).check(value)
@@ -93,6 +100,9 @@ class RunSpec:
     True
     """
 
+    # The fields hold the checked values (a Case, a Formulation); the constructor takes what
+    # __post_init__ resolves, which the __init__ below declares to type checkers. Its parameters
+    # are the fields, in order, with their defaults (tests/test_typing.py holds them to that).
     case: Case
     solver: str = solvers.DEFAULT
     n_modes: int | None = None
@@ -107,6 +117,14 @@ class RunSpec:
     order: int | None = None
     axial_inertia: bool | None = None
     fixed_point: bool | None = None
+
+    if TYPE_CHECKING:
+        def __init__(self, case: CaseLike, solver: str = solvers.DEFAULT, n_modes: int | None = None,
+                     n_elements: int | None = None, grading: float | None = None, tolerance: float | None = None,
+                     dt: float = DEFAULT_DT, formulation: str | Formulation = Formulation(),
+                     integrator: str | None = None, rho_inf: float | None = None, moving: str = "mass",
+                     order: int | None = None, axial_inertia: bool | None = None,
+                     fixed_point: bool | None = None) -> None: ...
 
     def __post_init__(self):
         set_ = lambda name, value: object.__setattr__(self, name, value)
@@ -172,24 +190,24 @@ class RunSpec:
         value = getattr(self, name)
         object.__setattr__(self, name, check(default if value is None else value))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         data = self.to_dict()
         if isinstance(data["case"], dict):          # defined in full: show its name only
             data["case"] = f"<{self.case.name}>"
         return f"RunSpec({', '.join(f'{k}={v!r}' for k, v in data.items())})"
 
     @property
-    def resolution(self):
+    def resolution(self) -> int | None:
         """The solver's resolution (its record's: n_modes for modal, n_elements for fem and
         exudyn), or None for a solver without one."""
         resolution = solvers.get(self.solver).resolution
         return None if resolution is None else getattr(self, resolution.name)
 
-    def scheme(self):
+    def scheme(self) -> Scheme:
         """The integrator as a :class:`~flexarm.timestep.schemes.Scheme`."""
         return get_scheme(self.integrator, self.rho_inf)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready data, the case's included (:func:`flexarm.arm.cases.to_dict`); only the
         solver's own options appear."""
         out = cases.to_dict(self.case)
@@ -200,7 +218,7 @@ class RunSpec:
         return out
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
         """The RunSpec of :meth:`to_dict`'s data."""
         data = dict(data)
         if "case" not in data:

@@ -41,8 +41,8 @@ def thresholds(path=None):
     try:
         text = (resources.files(__package__) / "thresholds.toml").read_text() if path is None else open(path).read()
         data = tomllib.loads(text)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ParameterError("thresholds file", str(where), f"a readable TOML file ({e})") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ParameterError("thresholds file", str(where), f"a readable TOML file ({error})") from None
     unknown = sorted(set(data) - {"run", "agreement"})
     if unknown:
         raise ParameterError(f"{where}: {unknown[0]}", data[unknown[0]], "a [run] table and [[agreement]] entries only")

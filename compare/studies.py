@@ -12,8 +12,12 @@ Each study is a list of run specifications, run by :func:`~flexarm.compare.sweep
     ([2, 4], True)
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -56,14 +60,15 @@ def solvers(study):
     return None if name == "dt" else registry.with_resolution(name)
 
 
-def stable_dt(spec):
+def stable_dt(spec: RunSpec) -> float:
     """The largest dt (s) that flexarm runs with central difference on ``spec``'s discretization
     (its solver's ``system``, :class:`~flexarm.arm.solvers.Solver`)."""
     system = registry.get(spec.solver).load("system")
     return STABILITY_MARGIN * 2.0 / system(spec).highest_frequency(spec.dt)
 
 
-def convergence(base, study, values=None, reference=None, time_check=True, **sweep_options):
+def convergence(base: RunSpec, study: str, values: Sequence[float] | None = None, reference: float | None = None,
+                time_check: bool = True, **sweep_options: Any) -> pd.DataFrame:
     """How the tip deflection converges as the study's parameter is refined.
 
     Parameters
@@ -118,8 +123,10 @@ def convergence(base, study, values=None, reference=None, time_check=True, **swe
     if len(values) < 2:
         raise ParameterError("values", values, "at least two values, coarse to fine")
     reference = default_reference(values, high) if reference is None else reference
-    specs = [replace(base, **{name: v}) for v in values]                  # each value checked by RunSpec
-    ref = replace(base, **{name: reference})
+    # each value checked by RunSpec; the field is named at run time: mypy would hold the value to
+    # every field's type
+    specs = [replace(base, **{name: v}) for v in values]        # type: ignore[arg-type]
+    ref = replace(base, **{name: reference})                    # type: ignore[arg-type]
     _refining(study, [getattr(s, name) for s in specs], getattr(ref, name))
     extra = [replace(ref, dt=ref.dt / 2), replace(specs[-1], dt=ref.dt / 2)] if time_check and study != "dt" else []
     done = sweep(specs + [ref] + extra, **sweep_options)
