@@ -397,14 +397,14 @@ def _check_family(scheme):
                              "beyond first order (their force is lagged on the implicit step's predictor)")
 
 
-def _lagged_force(force, stiffness, x, v, a):
-    """(Q, None), Q = ``force(x, v, a)``; with ``stiffness``, (Q - B x, B), (B, B x) =
-    ``stiffness(x)``: the step adds B to K, and so solves with Q(x) + B (x_{n+1} - x), Q's stiff
-    part linearized at x."""
-    Q = force(x, v, a)
+def _lagged_force(force, stiffness, index, x, v, a):
+    """(Q, None), Q = ``force(*index, x, v, a)``; with ``stiffness``, (Q - B x, B), (B, B x) =
+    ``stiffness(*index, x)``: the step adds B to K, and so solves with Q(x) + B (x_{n+1} - x), Q's
+    stiff part linearized at x. ``index``: () or the step's (i,)."""
+    Q = force(*index, x, v, a)
     if stiffness is None:
         return Q, None
-    B, Bx = stiffness(x)
+    B, Bx = stiffness(*index, x)
     return Q - Bx, B
 
 
@@ -438,25 +438,26 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
     block = ops.block or nt
+    i = j = done = 0
+    terms = kernel = None
+
+    def solve(at):
+        """Step i (the block's j) from ``flat`` with Q at ``at``: in place, or on a copy where the
+        fixed point solves it again; ``done``: the least of the kernel's counts of steps done."""
+        nonlocal done
+        Q, B = _lagged_force(force, stiffness, (i,), *at[:3])
+        y = [s.copy() for s in flat] if fixed_point else flat
+        one = terms.at(j, B, terms.F[j] + Q)
+        done = min(done, kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1]))
+        return y
+
     for a0 in range(0, nt, block):
         terms = ops.terms(a0, min(a0 + block, nt))
         kernel = compiled("newmark", terms)
         for j in range(len(terms.F)):
-            i = a0 + j
-            done = 1
-
-            def solve(at):
-                """The step from ``flat`` with Q at ``at``: in place, or on a copy where the fixed
-                point solves it again; ``done``: the least of the kernel's counts of steps done."""
-                nonlocal done
-                Q, B = _lagged_force(lambda x, v, a: force(i, x, v, a),
-                                     None if stiffness is None else lambda x: stiffness(i, x), *at[:3])
-                y = [s.copy() for s in flat] if fixed_point else flat
-                one = terms.at(j, B, terms.F[j] + Q)
-                done = min(done, kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1]))
-                return y
-
-            flat[:] = _fixed_point(solve, _lagged_guess(scheme, h, *flat), fixed_point, t[i])
+            i, done = a0 + j, 1
+            guess = _lagged_guess(scheme, h, *flat)
+            flat[:] = _fixed_point(solve, guess, fixed_point, t[i]) if fixed_point else solve(guess)
             if done < 0:
                 raise np.linalg.LinAlgError(f"singular matrix at t = {t[i]:.6g} s")
             if i % check == check - 1 and not np.isfinite(X[i]).all():
@@ -479,7 +480,7 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffne
     _check_family(scheme)
 
     def solve(at):
-        Q, B = _lagged_force(force, stiffness, *(y[0, :, 0] for y in at[:3]))
+        Q, B = _lagged_force(force, stiffness, (), *(y[0, :, 0] for y in at[:3]))
         return scheme.step(Forced(ops, Q, B), h, state, 1.0)
 
     guess = _lagged_guess(scheme, h, *(y[0, :, 0] for y in state))
