@@ -19,7 +19,7 @@ import numpy as np
 
 import flexarm
 from flexarm import fem, modal
-from flexarm.arm import RunSpec, cases
+from flexarm.arm import RunSpec, cases, solvers
 
 DT = 1e-3
 #: Central difference within its stability limit: the paper's dt on 4 modes, 2 elements at half of it.
@@ -55,11 +55,8 @@ def specs():
     add("modal case5 8 modes", "case5", "modal", n_modes=8, dt=DT)
     add("fem case5 graded", "case5", "fem", n_elements=8, grading=2.0, dt=DT)
     add("fem case5 32 elements", "case5", "fem", n_elements=32, dt=DT)
-    try:
-        import exudyn  # noqa: F401
+    if solvers.get("exudyn").available():
         add("exudyn case5", cases.get("case5", beam_weight=False), "exudyn", n_elements=4, dt=0.01)
-    except ImportError:
-        pass
     return out
 
 

@@ -94,7 +94,8 @@ def _run(run, where):
         raise ParameterError(f"{where}.{(missing or unknown)[0]}", run.get((missing or unknown)[0], "absent"),
                              "a [run] table of exactly " + ", ".join(RUN_KEYS))
     try:
-        for solver, resolution in (("modal", "n_modes"), ("fem", "n_elements")):
+        for solver in PAIR:
+            resolution = solvers.get(solver).resolution.name
             RunSpec("case5", solver, dt=run["dt"], integrator=run["integrator"], **{resolution: run[resolution]})
     except ParameterError as e:
         raise ParameterError(f"{where}.{e.name}", e.value, e.valid) from None

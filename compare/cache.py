@@ -142,17 +142,17 @@ class Cache:
         self.hits += 1
         return Response(*arrays, params=spec, wall_time=wall_time)
 
-    def check_writable(self):
-        """Refuse, before any work, a cache whose entries cannot be written: a ParameterError
-        naming the folder, or None. Made here if it does not exist."""
-        folder = self.root / fingerprint()
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryFile(dir=folder):
-                pass
-        except OSError as e:
-            raise ParameterError("cache", str(self.root), f"a folder where runs can be stored ({folder}: "
-                                 f"{e.strerror or e}), or no cache (cache=False, --no-cache)") from None
+    def check_writable(self, names=(solvers.DEFAULT,)):
+        """Refuse, before any work, a cache whose entries of the solvers ``names`` cannot be
+        written: a ParameterError naming the folder, or None. Their folders are made here."""
+        for where in dict.fromkeys(self.root / folder(name) for name in names):
+            try:
+                where.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryFile(dir=where):
+                    pass
+            except OSError as e:
+                raise ParameterError("cache", str(self.root), f"a folder where runs can be stored ({where}: "
+                                     f"{e.strerror or e}), or no cache (cache=False, --no-cache)") from None
 
     def put(self, response):
         """Store a Response (its ``params`` is the key); returns the path, or None if not cacheable.

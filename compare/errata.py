@@ -12,6 +12,7 @@ from ..arm import cases
 from ..arm.formulation import SWITCHES
 from ..arm.spec import RunSpec
 from . import measures
+from .agreement import label
 from .sweep import sweep
 
 #: The discretization of the errata studies (RunSpec keywords): the paper's method.
@@ -56,7 +57,6 @@ def impact(names=None, starts=("straight", "static"), ramps=(None, 0.5), moving=
         (``d_peak_tip``, ``d_peak_v``, ``d_peak_w``, ``d_free_v``, ``d_free_w``; +0.1 is 10 % larger) and
         ``tip``, the primary measure of the response against the base's.
     """
-    from .agreement import label
     given = [cases.get(n) for n in (cases.names() if names is None else names)]        # by content, not by name
     given = [(c.name if cases.registered(c) else c, label(c), c.motion.rate_steps) for c in given]
     variants = [(c, name, r, s) for c, name, steps in given for r in ramps if r is None or steps for s in starts]

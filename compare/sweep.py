@@ -16,7 +16,6 @@ stopped when it is run again.
 from __future__ import annotations
 
 import contextvars
-import importlib
 import multiprocessing
 import os
 import signal
@@ -185,13 +184,14 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
     done = {s: r for s, r in hits.items() if r is not None}
     todo = [s for s in counts if s not in done]
     if store is not None and todo:
-        store.check_writable()                       # before the work, not after it
+        store.check_writable({s.solver for s in todo})   # before the work, not after it
     inline = executor is None and (workers == 1 or len(todo) <= 1)
     own = executor is None and not inline
     pool = local_executor(min(workers or os.cpu_count() or 1, len(todo))) if own else executor   # None: inline
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
     futures = {} if pool is None else {pool.submit(_compute, _payload(spec)): spec for spec in todo}
-    log = _Log(desc, len(specs), len(specs) - sum(counts[s] for s in todo)) if progress is True and not _terminal() else None
+    logged = progress is True and not _terminal()
+    log = _Log(desc, len(specs), len(specs) - sum(counts[s] for s in todo)) if logged else None
     try:
         with tqdm(total=len(specs), initial=sum(s in done for s in specs), unit="run", desc=desc,
                   disable=None if progress in (None, True) else True, leave=False) as bar:
@@ -251,7 +251,7 @@ class _Log:
     """A sweep's progress as lines on stderr, for a log that a progress bar would garble."""
 
     def __init__(self, desc, total, cached):
-        self.desc, self.total, self.done, self.cached = desc, total, cached, cached
+        self.desc, self.total, self.done = desc, total, cached
         self.start = self.last = time.monotonic()
         self._line(f"{total} runs, {cached} from the cache" if cached else f"{total} runs")
 

@@ -49,7 +49,7 @@ def test_an_unwritable_cache_is_refused_before_any_work(tmp_path, monkeypatch):
 
 def test_an_unwritable_cache_that_holds_every_run_still_serves_them(tmp_path, monkeypatch):
     (first,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
-    monkeypatch.setattr(Cache, "check_writable", lambda self: pytest.fail("checked with nothing to compute"))
+    monkeypatch.setattr(Cache, "check_writable", lambda self, names: pytest.fail("checked with nothing to compute"))
     (again,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
     np.testing.assert_array_equal(again.tip_w, first.tip_w)
 
