@@ -21,7 +21,7 @@ import numpy as np
 from .errors import ParameterError, one_of, positive
 from .motion import MAX_TIME, Motion, Profile, segments, yau_fung
 from .profiles import PROFILES, RestToRest
-from .properties import PAPER_ARM, Arm
+from .properties import EXTENSIONS, PAPER_ARM, Arm
 from .trajectory import Tabulated, check_resolution, read_csv
 
 if sys.version_info >= (3, 11):
@@ -313,7 +313,7 @@ def _coordinate(m: Mapping[str, Any]) -> Any:
 # -- users' cases in TOML -----------------------------------------------------------------
 
 _TOP = {"name", "description", "t_end", "start", "beam_weight", "ramp", "arm", "initial", "segment", "motion"}
-_ARM = {"E", "rho", "A", "I_y", "I_z", "L", "m", "g"}
+_ARM = {"E", "rho", "A", "I_y", "I_z", "L", "m", "g"} | set(EXTENSIONS)
 _COORDS = ("s", "alpha", "theta")
 _SEGMENT = {"until"} | {f"{c}_{k}" for c in _COORDS for k in ("rate", "accel", "move", "profile", "accel_time")}
 _MOTION = {"file"}
@@ -377,7 +377,14 @@ def load(path: str | os.PathLike[str]) -> Case:
     keys(doc, _TOP, "")
     arm_table = doc.get("arm", {})
     keys(arm_table, _ARM, "arm")
-    arm = within(replace, PAPER_ARM, **{k: number(v, f"arm.{k}") for k, v in arm_table.items()}, prefix="arm.")
+    def arm_value(k, v):
+        if k != "extensible":
+            return number(v, f"arm.{k}")
+        if not isinstance(v, bool):
+            raise ParameterError(f"{where}: arm.extensible", v, "true or false (the axial stretch)")
+        return v
+
+    arm = within(replace, PAPER_ARM, **{k: arm_value(k, v) for k, v in arm_table.items()}, prefix="arm.")
     initial = doc.get("initial", {})
     keys(initial, set(_COORDS), "initial")
     q0 = (number(initial.get("s", 0.0), "initial.s"), number(initial.get("alpha", 0.0), "initial.alpha"),

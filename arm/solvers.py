@@ -35,6 +35,7 @@ import numpy as np
 from ..timestep.schemes import INTEGRATORS
 from .errors import NonFiniteError, ParameterError, checked, integer_in
 from .formulation import Formulation
+from .properties import EXTENSIONS
 from .system import MOVING, ORDERS
 
 #: The entry-point group of solvers from other packages.
@@ -143,6 +144,9 @@ class Solver:
         The moving mass (``mass``) and its weight alone (``load``), or one of them.
     one_stiffness : str
         Non-empty: it needs I_y = I_z, for this reason.
+    arm_properties : tuple of str
+        The properties of an arm of your own (:data:`~flexarm.arm.properties.EXTENSIONS`) it
+        models; a case whose arm has another away from its default is refused.
     small_deflection : bool
         Its model is small-deflection: a run past 20 % of L is warned about.
     snapshots : bool
@@ -179,6 +183,7 @@ class Solver:
     orders_why: str = ""
     movings: tuple[str, ...] = MOVING
     one_stiffness: str = ""
+    arm_properties: tuple[str, ...] = ()
     small_deflection: bool = True
     snapshots: bool = False
     frequencies: str | Callable | None = None
@@ -205,6 +210,8 @@ class Solver:
         if not set(self.orders) <= set(ORDERS) or not set(self.order_options) <= set(ORDER_OPTIONS):
             raise bad("orders", (self.orders, self.order_options), f"orders among {ORDERS} and options among "
                       + ", ".join(ORDER_OPTIONS))
+        if not set(self.arm_properties) <= set(EXTENSIONS):
+            raise bad("arm_properties", self.arm_properties, "some of " + ", ".join(EXTENSIONS))
         if not self.movings or not set(self.movings) <= set(MOVING):
             raise bad("movings", self.movings, "some of " + ", ".join(MOVING))
         for f in self.formulations or ():

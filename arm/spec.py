@@ -12,6 +12,7 @@ from . import cases, solvers
 from .cases import Case, CaseLike
 from .errors import ParameterError, checked, one_of
 from .formulation import Formulation
+from .properties import EXTENSIONS
 from .solvers import MAX_CABLES, MAX_ELEMENTS, MAX_MODES
 from .system import MOVING
 from .terms import check_order
@@ -150,6 +151,12 @@ class RunSpec:
         if solver.one_stiffness and arm.EI_y != arm.EI_z:
             raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", f"I_y = I_z with solver "
                                  f"{self.solver} ({solver.one_stiffness})")
+        missing = [k for k in arm.extensions if k not in solver.arm_properties]
+        if missing:
+            k = missing[0]
+            raise ParameterError(f"case.arm.{k}", getattr(arm, k), f"{EXTENSIONS[k]} with solver {self.solver} (it "
+                                 "models " + (", ".join(solver.arm_properties) or "none of the arm's own properties")
+                                 + ")")
         if self.integrator == "generalized-alpha":        # checked by the scheme itself
             set_("rho_inf", generalized_alpha(0.9 if self.rho_inf is None else self.rho_inf).rho_inf)
         elif self.rho_inf is not None:

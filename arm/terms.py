@@ -44,6 +44,17 @@ PARTS = ("beam", "mass")
 INTEGRATORS = ("newmark", "generalized-alpha")
 
 
+#: The arm's properties (docs/theory.md 9.5) whose terms beyond first order are not derived: (name,
+#: the highest order that carries them, why).
+_BEYOND_FIRST = (
+    ("extensible", 1, "the stretch's own terms beyond first order, its product with the slopes, are not "
+                            "derived; order 2 and 3 foreshorten an inextensible arm"),
+    ("tip_inertia", 1, "the tip body's rotary energy has third-order terms in its tilt that the terms beyond "
+                            "first order do not contain"),
+    ("structural_damping", 2, "the Kelvin-Voigt rate of the third order's curvature term is not derived"),
+)
+
+
 def terms_of(order):
     """The names of :data:`TERMS` that ``order`` keeps: () for 1, (P, Y) for 2, all for 3."""
     return tuple(name for name in TERMS if TERM_ORDER[name] <= order)
@@ -79,6 +90,9 @@ def check_order(order, formulation, arm, integrator=None, fixed_point=None):
         most = max(o for o in ORDERS if not _needs_one_stiffness(arm, terms_of(o)))
         raise ParameterError("order", order, f"at most {most} with I_y = {arm.I_y:g} != I_z = {arm.I_z:g} (the "
                              "third order's curvature term assumes one bending stiffness; otherwise torsion enters)")
+    for name, most, why in _BEYOND_FIRST:
+        if order > most and getattr(arm, name):
+            raise ParameterError("order", order, f"at most {most} with {name} = {getattr(arm, name)} ({why})")
     if order >= 2 and integrator is not None and integrator not in INTEGRATORS:
         raise ParameterError("integrator", integrator, f"{' or '.join(INTEGRATORS)} at order {order} "
                              "(the terms beyond first order are lagged on an implicit step's predictor)")

@@ -45,7 +45,17 @@ ARM_WORDS = {"E": ("Pa", "Young's modulus"), "rho": ("kg/m^3", "density"), "A": 
              "I_z": ("m^4", "second moment of area for bending in the horizontal plane, v (along y)"),
              "L": ("m", "length, root (x = 0, clamped) to tip (x = L, free)"),
              "m": ("kg", "the moving mass, a point mass on the arm's axis at x = s(t)"),
-             "g": ("m/s^2", "gravity, along -Z of the global frame")}
+             "g": ("m/s^2", "gravity, along -Z of the global frame"),
+             "hub_radius": ("m", "the clamp's distance from the point where the rotation axes cross, along the "
+                            "arm's axis: the material point x sits at hub_radius + x"),
+             "tip_mass": ("kg", "a payload fixed at the tip, beside the moving mass"),
+             "tip_inertia": ("kg m^2", "the payload's rotary inertia about the axes through the tip perpendicular "
+                             "to the arm, the same in both bending planes"),
+             "structural_damping": ("s", "Kelvin-Voigt retardation time tau: stress = E (strain + tau strain "
+                                    "rate)"),
+             "viscous_damping": ("N s/m^2", "a force of -c times the deflection rate per unit length, across the "
+                                 "arm"),
+             "extensible": ("true/false", "the axial stretch with its stiffness E A; false: an inextensible arm")}
 
 FRAME = ("The deflections v and w are measured in the frame xyz that turns with the arm's root: x along "
          "the undeformed arm from the root, y and z across it. The global frame XYZ has Z up and gravity "
@@ -281,7 +291,9 @@ def to_toml(case: Case, moving: str = "mass") -> str:
         lines.append(f"ramp = {_number(case.ramp)}                # s: every rate step as a cosine ramp of this duration")
     lines += ["", "[arm]"]
     for k, (unit, words) in ARM_WORDS.items():
-        lines.append(f"{k} = {_number(getattr(case.arm, k))}".ljust(28) + f"# {unit}: {words}")
+        value = getattr(case.arm, k)
+        text = ("true" if value else "false") if isinstance(value, bool) else _number(value)
+        lines.append(f"{k} = {text}".ljust(28) + f"# {unit}: {words}")
     lines += ["", "[initial]"] + [f"{c} = {_number(q)}".ljust(28) + f"# {'m' if c == 's' else 'rad'} at t = 0"
                                   for c, q in zip(COORDS, initial)]
     for until, spec in rows:
