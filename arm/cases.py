@@ -119,6 +119,17 @@ class Case:
         return case
 
 
+    def with_arm(self, **changes: float | bool) -> Case:
+        """The same motion on an arm with ``changes`` (:class:`Arm` fields, e.g. ``hub_radius=0.5,
+        tip_mass=0.5``), each checked as :class:`Arm` checks it, the mass still on the arm. The
+        name stays: a table names a registered case changed so "(user case)"."""
+        known = [f.name for f in fields(Arm)]
+        for k in changes:
+            if k not in known:
+                raise ParameterError("arm property", k, "one of " + ", ".join(known))
+        return replace(self, arm=replace(self.arm, **changes))
+
+
 #: What names a case wherever one is taken: a registered name, a TOML file's path, or a Case.
 CaseLike: TypeAlias = "str | os.PathLike[str] | Case"
 

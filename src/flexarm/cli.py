@@ -55,6 +55,38 @@ def output(flag, path, formats=None):
     return path
 
 
+def _with_arm(case, given):
+    """``case`` with the --arm KEY=VALUE properties of ``given`` (a list of strings, or None)."""
+    from .arm.properties import EXTENSIONS
+    changes = {}
+    for text in given or ():
+        key, eq, value = text.partition("=")
+        key = key.strip()
+        if not eq or key not in case.arm.__dataclass_fields__:
+            raise ParameterError("--arm", text, "KEY=VALUE with KEY a property of the arm: "
+                                 + ", ".join(case.arm.__dataclass_fields__))
+        if isinstance(EXTENSIONS.get(key), bool):
+            if value.strip().lower() not in ("true", "false"):
+                raise ParameterError(f"--arm {key}", value, "true or false")
+            changes[key] = value.strip().lower() == "true"
+            continue
+        try:
+            changes[key] = float(value)
+        except ValueError:
+            raise ParameterError(f"--arm {key}", value, "a number") from None
+    try:
+        return case.with_arm(**changes) if changes else case
+    except ParameterError as e:
+        raise ParameterError(f"--arm {e.name}", e.value, e.valid) from None
+
+
+def _arm_flag(s):
+    s.add_argument("--arm", action="append", metavar="KEY=VALUE",
+                   help="a property of the case's arm changed, repeatable: hub_radius=0.5 (m), tip_mass=0.5 (kg), "
+                   "tip_inertia (kg m^2), structural_damping (s), viscous_damping (N s/m^2), extensible=true, or "
+                   "E, rho, A, I_y, I_z, L, m, g (docs/cases.md)")
+
+
 def cmd_cases(args):
     for name in cases.names():
         c = cases.get(name)
@@ -65,7 +97,7 @@ def cmd_run(args):
     out = output("--out", args.out, ("csv",))
     plot = output("--plot", args.plot, PLOT_FORMATS)
     xdmf = output("--xdmf", args.xdmf, ("xdmf",))
-    case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
+    case = _with_arm(cases.get(args.case, args.ramp, args.start, args.beam_weight), args.arm)
     solver = solvers.get(args.solver)
     if not solver.snapshots:                        # the run's options; RunSpec checks the spec's fields
         for flag in ("--xdmf", "--xdmf-format", "--snapshots"):
@@ -117,7 +149,7 @@ def cmd_stability(args):
     plot = output("--plot", args.plot, PLOT_FORMATS)
     dt_max = None if args.dt_max is None else checked("--dt-max", args.dt_max, lambda v: 0.0 < v <= 1.0, "0 < dt <= 1 s")
     case_only = (("--modes", args.modes), ("--elements", args.elements), ("--solver", args.solver),
-                 ("--formulation", args.formulation), ("--moving", args.moving))
+                 ("--formulation", args.formulation), ("--moving", args.moving), ("--arm", args.arm))
     if args.case is None:
         for flag, value in case_only:
             if value is not None:
@@ -143,7 +175,7 @@ def _case_stability(args):
     """The central-difference limit of a case's discretization over its run."""
     from .arm import RunSpec
     solver = solvers.get(args.solver or solvers.DEFAULT)
-    spec = RunSpec(cases.get(args.case), solver.name, formulation=args.formulation or "consistent",
+    spec = RunSpec(_with_arm(cases.get(args.case), args.arm), solver.name, formulation=args.formulation or "consistent",
                    moving=args.moving or "mass", integrator="central-difference", **_resolution(args))
     system = solver.load("system")(spec)
     omega = system.highest_frequency(spec.dt)
@@ -467,7 +499,7 @@ def cmd_reproduce(args):
 def cmd_export(args):
     from .compare.case_export import EXPORT_DT, FORMATS, export
     out = output("--out", args.out, FORMATS)
-    case = cases.get(args.case, args.ramp, args.start, args.beam_weight)
+    case = _with_arm(cases.get(args.case, args.ramp, args.start, args.beam_weight), args.arm)
     dt = EXPORT_DT if args.dt is None else args.dt
     try:
         data = export(case, out, dt=dt, moving=args.moving)
@@ -605,6 +637,7 @@ def parser():
     s.add_argument("--beam-weight", action=argparse.BooleanOptionalAction, default=None,
                    help="the arm's own weight (--no-beam-weight: a weightless arm, the mass keeps its weight)")
     _add_order_flags(s)
+    _arm_flag(s)
     s.add_argument("--out", help="write the response as CSV")
     s.add_argument("--out-every", type=int, default=1, metavar="K",
                    help="keep every K-th step in the response (CSV, plot, maxima): its memory shrinks K-fold")
@@ -631,6 +664,7 @@ def parser():
     s.add_argument("--moving", choices=("mass", "load"), help="with a case (default mass)")
     s.add_argument("--plot", help="draw the example's spectral radius against dt (paper Fig. 2) to this file")
     s.add_argument("--dt-max", type=float, help="largest dt of the plot, 0 < dt <= 1 s (default 0.04)")
+    _arm_flag(s)
     s.set_defaults(func=cmd_stability)
 
     s = sub.add_parser("compare", help="modal vs FEM agreement on registered cases, with the thresholds",
@@ -726,6 +760,7 @@ def parser():
     s.add_argument("--start", choices=cases.STARTS, help="default: the case's")
     s.add_argument("--beam-weight", action=argparse.BooleanOptionalAction, default=None,
                    help="the arm's own weight (--no-beam-weight: a weightless arm)")
+    _arm_flag(s)
     s.set_defaults(func=cmd_export)
 
     s = sub.add_parser("validate", help="another code's results checked against flexarm's converged answer",
