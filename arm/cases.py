@@ -119,7 +119,7 @@ class Case:
         return case
 
 
-    def with_arm(self, **changes: float | bool) -> Case:
+    def with_arm(self, **changes: Any) -> Case:
         """The same motion on an arm with ``changes`` (:class:`Arm` fields, e.g. ``hub_radius=0.5,
         tip_mass=0.5``), each checked as :class:`Arm` checks it, the mass still on the arm. The
         name stays: a table names a registered case changed so "(user case)"."""
