@@ -33,6 +33,11 @@ BYTES_PER_STEP, BYTES_PER_GRID_STEP = 3 * 8 * 5, 16
 SMALL_DEFLECTION = 0.2
 #: Fewer steps than this per period of the arm's lowest mode are warned about.
 STEPS_PER_PERIOD = 10
+#: The stretch is linear elasticity at small strain (docs/theory.md 9.7): an extensible arm whose
+#: root strain Fx(0)/EA passes this is warned about. The paper's arm at alpha' = 0.4 pi has 1.2e-7;
+#: the published spinning-beam benchmarks (slenderness 70, mu = 50) reach 0.26, a test of the
+#: equations rather than an arm.
+SMALL_STRETCH = 1e-2
 
 
 def _memory() -> int:
@@ -62,10 +67,32 @@ def lowest_period(arm: Arm) -> float:
     return 2 * math.pi / math.sqrt(3 * EI / (arm.L**3 * (arm.m + 0.236 * arm.rho_A * arm.L)))
 
 
+def root_strain(spec: RunSpec, t: np.ndarray) -> np.ndarray:
+    """The axial strain at the root, Fx(0)/EA, at times t (nt,) from both sides: (2, nt).
+
+    Fx(0) is the rigid-arm tension of docs/theory.md 9.2 at x = 0 (tension positive): the beam's,
+    the moving mass's (its weight alone for a moving load) and the tip body's centripetal pull less
+    their weight along the arm, with the kinematics' centripetal factor."""
+    arm, case = spec.case.arm, spec.case
+    m_i = arm.m if spec.moving == "mass" else 0.0
+    g_b = arm.g if case.beam_weight else 0.0
+    out = []
+    for left in (False, True):
+        kin = case.motion.evaluate(t, np.full(t.shape, left))
+        S = np.sin(kin.theta)
+        Wa2 = kin.dtheta**2 + kin.dalpha**2 * np.cos(kin.theta) ** 2
+        r, L = arm.hub_radius, arm.L
+        Fx0 = (arm.rho_A * (Wa2 * (r * L + L * L / 2) - g_b * S * L) + m_i * Wa2 * (r + kin.s) - arm.m * arm.g * S
+               + arm.tip_mass * (Wa2 * (r + L) - arm.g * S))
+        out.append(Fx0 / arm.EA)
+    return np.array(out)
+
+
 def check_model(spec: RunSpec, response: Response) -> None:
     """Warn (:class:`ModelWarning`) when a run is outside the model (a small-deflection
-    solver's deflection past :data:`SMALL_DEFLECTION` of L, its record's ``small_deflection``)
-    or under-resolved in time."""
+    solver's deflection past :data:`SMALL_DEFLECTION` of L, its record's ``small_deflection``;
+    such a solver's extensible arm strained past :data:`SMALL_STRETCH` at the root) or
+    under-resolved in time."""
     arm, period = spec.case.arm, lowest_period(spec.case.arm)
     if spec.dt > period / STEPS_PER_PERIOD:
         warnings.warn(f"dt = {spec.dt:g} s is more than 1/{STEPS_PER_PERIOD} of the period of the arm's lowest "
@@ -75,6 +102,12 @@ def check_model(spec: RunSpec, response: Response) -> None:
         warnings.warn(f"the tip deflects by {tip:.3g} m, {100 * tip / arm.L:.3g} % of the arm's length: past "
                       f"{100 * SMALL_DEFLECTION:g} % the small-deflection model does not describe it", ModelWarning,
                       stacklevel=3)
+    if arm.extensible and solvers.get(spec.solver).small_deflection:
+        strain = np.abs(root_strain(spec, np.asarray(response.t, float)))
+        i = np.unravel_index(np.argmax(strain), strain.shape)
+        if strain[i] > SMALL_STRETCH:
+            warnings.warn(f"the root's axial strain Fx(0)/EA reaches {strain[i]:.3g} (t = {response.t[i[1]]:.4g} s): "
+                          f"past {SMALL_STRETCH:g} the linear stretch does not describe it", ModelWarning, stacklevel=3)
 
 
 def run(spec: RunSpec, system: ArmSystem, scheme: Scheme | None = None, observe: Callable[..., Any] | None = None,

@@ -287,7 +287,7 @@ MODAL = Solver(
                          what="modes per direction", unit="modes", integer=True),
     integrators=("newmark", "central-difference", "generalized-alpha"), orders=ORDERS, order_options=ORDER_OPTIONS,
     frequencies="flexarm.modal.solver:frequencies_of", system="flexarm.modal.solver:system", step_cost=_modal_cost,
-    origin="flexarm")
+    arm_properties=("extensible",), origin="flexarm")
 FEM = Solver(
     "fem", "the independent Hermite-beam FEM", "flexarm.fem:run",
     resolution=Parameter("n_elements", 32, 1, MAX_ELEMENTS, "past 512 elements the round-off of skfem's "

@@ -1,4 +1,5 @@
-"""A case discretized by n cantilever modes per direction: x = [p; q], 2n unknowns."""
+"""A case discretized by n cantilever modes per direction: x = [p; q], 2n unknowns (with the
+axial stretch, z = [p; q; a], 2n + n_a: :mod:`flexarm.modal.axial`)."""
 
 from functools import cached_property
 
@@ -8,6 +9,7 @@ from ..arm.solvers import MODAL
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
 from . import higher_order
+from .axial import Stretch
 from .basis import CantileverModes, integrals
 from .matrices import blocks, paired_ops
 
@@ -17,21 +19,24 @@ class ModalSystem(ArmSystem):
 
     n_modes: cantilever modes per direction (default: the modal solver's, :data:`~flexarm.arm.solvers.MODAL`);
     basis: any basis (:mod:`flexarm.modal.basis`) in place of ``n_modes`` cantilever modes;
+    axial_basis: with ``case.arm.extensible``, any axial basis (:mod:`flexarm.modal.axial`) in place
+    of as many bar modes as bending modes (:class:`~flexarm.modal.axial.Stretch`);
     ``order``, ``axial_inertia``, ``fixed_point``: as :class:`~flexarm.arm.system.ArmSystem`.
     """
 
     limit_scaling = "as modes are added, like 1/n^2"
 
     def __init__(self, case, n_modes=MODAL.resolution.default, formulation="consistent", moving="mass", basis=None,
-                 **order):
+                 axial_basis=None, **order):
         super().__init__(case, formulation, moving, **order)
         if basis is None:
             basis = CantileverModes(MODAL.resolution.check(n_modes), case.arm.L)
         self.basis = basis
         self.integrals = integrals(self.basis)
-        self.n_dof = 2 * self.basis.n
+        self.stretch = Stretch(self.basis, axial_basis) if case.arm.extensible else None
+        self.n_dof = 2 * self.basis.n + (self.stretch.n if self.stretch else 0)
         self._pool = Pool(keep=12)      # the compiled blocks' memory: a batch's seven and Gs, (nt, n, n)
-        self.resolution = f"{self.basis.n} modes"
+        self.resolution = f"{self.basis.n} modes" + (f" and {self.stretch.n} axial modes" if self.stretch else "")
         self._tip = self.basis.evaluate([case.arm.L])[0][0]
 
     def blocks(self, kin, pool=None):
@@ -65,7 +70,11 @@ class ModalSystem(ArmSystem):
 
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns);
-        compiled, in memory reused from batch to batch (the ops's ``release`` hands it back)."""
+        compiled, in memory reused from batch to batch (the ops's ``release`` hands it back).
+        With the stretch, :class:`~flexarm.timestep.operators.DenseOps` of z = [p; q; a]."""
+        if self.stretch:
+            return self.stretch.operators(paired_ops(self.blocks(kin)), self.case.arm, kin, self.moving,
+                                          self.case.beam_weight, self.axial_inertia, self.at_mass(kin.s))
         pool = self._pool if self._compiled() else None
         return paired_ops(self.blocks(kin, pool), pool)
 
@@ -90,8 +99,8 @@ class ModalSystem(ArmSystem):
         return lambda i, x: curvature_band(d1, d2, w, EI, np.ascontiguousarray(x, dtype=float))
 
     def observe(self, t, left, X):
-        """Tip v, tip w, v and w under the mass for displacements X (nt, 2n): (nt, 4)."""
+        """Tip v, tip w, v and w under the mass for displacements X (nt, n_dof): (nt, 4)."""
         n = self.basis.n
-        p, q = X[:, :n], X[:, n:]
+        p, q = X[:, :n], X[:, n:2 * n]
         f = self.at_mass(self.kinematics(t, left).s)[0]
         return np.column_stack([p @ self._tip, q @ self._tip, np.sum(f * p, 1), np.sum(f * q, 1)])
