@@ -223,12 +223,19 @@ def _extensible(case):
     return replace(case, arm=replace(case.arm, extensible=True))
 
 
-def test_the_paper_arm_barely_stretches():
-    """Case 5 on the extensible paper arm (steel: EA = 8.4e7 N): the tip deflections are finite
-    and within 1e-5 of the inextensible arm's (tip-vector measure; measured 1.23e-6 at 5 modes,
-    dt = 1 ms, the stretch's coupling of order (alpha' / omega_axial)^2 and the sag's axial
-    load), but not equal (above 1e-8: the stretch is in the run); no small-stretch warning."""
-    case = cases.get("case5")
+#: (case, start, bound) and the measured change at 5 modes, dt = 1 ms: case5 1.23e-6, from its
+#: static sag 1.7e-7; case1 1.16e-5 (its rate step's impulse sets the axial modes ringing).
+BARELY = [("case5", "straight", 1e-5), ("case5", "static", 1e-6), ("case1", "straight", 5e-5)]
+
+
+@pytest.mark.parametrize("name,start,bound", BARELY, ids=lambda v: str(v))
+def test_the_paper_arm_barely_stretches(name, start, bound):
+    """The extensible paper arm (steel: EA = 8.4e7 N) on case 5 and on case 1 (a rate step, E6's
+    velocity jump of z = [p; q; a]): the tip deflections are finite and within ``bound`` of the
+    inextensible arm's (tip-vector measure; the stretch's coupling is of order
+    (alpha' / omega_axial)^2, with the weight's axial load), but not equal (above 1e-8: the stretch
+    is in the run); no small-stretch warning."""
+    case = cases.get(name, start=start)
     plain = modal.solve(case, n_modes=5, dt=1e-3)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -237,7 +244,7 @@ def test_the_paper_arm_barely_stretches():
     assert np.all(np.isfinite(ext.tip_v)) and np.all(np.isfinite(ext.tip_w))
     peak = np.max(np.hypot(plain.tip_v, plain.tip_w))
     change = np.max(np.hypot(ext.tip_v - plain.tip_v, ext.tip_w - plain.tip_w)) / peak
-    assert 1e-8 < change < 1e-5, change
+    assert 1e-8 < change < bound, change
 
 
 def test_central_difference_sees_the_axial_modes():
