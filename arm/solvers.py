@@ -286,6 +286,7 @@ MODAL = Solver(
     resolution=Parameter("n_modes", 8, 1, MAX_MODES, "the modes are verified to round-off up to 40",
                          what="modes per direction", unit="modes", integer=True),
     integrators=("newmark", "central-difference", "generalized-alpha"), orders=ORDERS, order_options=ORDER_OPTIONS,
+    arm_properties=("hub_radius", "tip_mass", "tip_inertia", "structural_damping", "viscous_damping"),
     frequencies="flexarm.modal.solver:frequencies_of", system="flexarm.modal.solver:system", step_cost=_modal_cost,
     origin="flexarm")
 FEM = Solver(

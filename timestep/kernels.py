@@ -395,10 +395,10 @@ work = _jit(_work)
 
 
 @_jit
-def paired_bands(M, Cv, C1, Kp, K1, K2, Kq, B):
+def paired_bands(M, Cv, Cw, C1, Kp, K1, K2, Kq, B):
     """Fill the zero band stacks B (nt, 3, 2n, 4n - 1; u = 2n - 1) with the coupled M, C, K
     of the paper's blocks (nt, n, n each; :class:`~flexarm.timestep.operators.PairedOps`):
-    [[M, 0], [0, M]], [[Cv, C1], [-C1, Cv]], [[Kp, K1], [K2, Kq]]; entry (i, j) at [t, op, j, u + i - j]."""
+    [[M, 0], [0, M]], [[Cv, C1], [-C1, Cw]], [[Kp, K1], [K2, Kq]]; entry (i, j) at [t, op, j, u + i - j]."""
     nt, n = M.shape[0], M.shape[1]
     u = 2 * n - 1
     for t in range(nt):
@@ -407,7 +407,7 @@ def paired_bands(M, Cv, C1, Kp, K1, K2, Kq, B):
             for i in range(n):
                 d, below, above = u + i - j, u + n + i - j, u - n + i - j
                 BM[j, d], BM[n + j, d] = M[t, i, j], M[t, i, j]
-                BC[j, d], BC[j, below], BC[n + j, above], BC[n + j, d] = Cv[t, i, j], -C1[t, i, j], C1[t, i, j], Cv[t, i, j]
+                BC[j, d], BC[j, below], BC[n + j, above], BC[n + j, d] = Cv[t, i, j], -C1[t, i, j], C1[t, i, j], Cw[t, i, j]
                 BK[j, d], BK[j, below], BK[n + j, above], BK[n + j, d] = Kp[t, i, j], K2[t, i, j], K1[t, i, j], Kq[t, i, j]
 
 

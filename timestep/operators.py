@@ -161,20 +161,22 @@ class PairedOps(Operators):
     """The paper's block form (Eqs. 23-24) for x = [p; q], each block of shape (nt, n, n):
 
         M p'' + Cv p' + Kp p + C1 q' + K1 q + Fp = 0
-        M q'' + Cv q' + Kq q - C1 p' + K2 p + Fq = 0
+        M q'' + Cw q' + Kq q - C1 p' + K2 p + Fq = 0
 
     The coupled 2n x 2n matrices are never formed except to solve with a K term (the
     implicit schemes) or when :meth:`dense` is asked for. ``pool``: a
     :class:`~flexarm.timestep.pool.Pool` the blocks came from, to which :meth:`release` hands
-    them back.
+    them back. ``Cw``: the q-rows' rate block where it differs from Cv (a damping that differs
+    between the planes, docs/theory.md 9.4); None is Cv itself.
     """
 
     paired = True
     block = 128             # times of band stacks formed at once for the compiled kernels: in cache
     _bands = None
 
-    def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq, pool=None):
+    def __init__(self, M, Cv, C1, Kp, K1, K2, Kq, Fp, Fq, pool=None, Cw=None):
         self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq = M, Cv, C1, Kp, K1, K2, Kq
+        self.Cw = Cv if Cw is None else Cw
         self.F = np.concatenate([Fp, Fq], axis=-1)
         self._pool = pool
 
@@ -184,7 +186,8 @@ class PairedOps(Operators):
     def __getitem__(self, i):
         n = self.M.shape[-1]
         return PairedOps(self.M[i], self.Cv[i], self.C1[i], self.Kp[i], self.K1[i], self.K2[i],
-                         self.Kq[i], self.F[i, ..., :n], self.F[i, ..., n:])
+                         self.Kq[i], self.F[i, ..., :n], self.F[i, ..., n:],
+                         Cw=None if self.Cw is self.Cv else self.Cw[i])
 
     @property
     def n(self):
@@ -197,7 +200,7 @@ class PairedOps(Operators):
         if which == "M":
             top, bottom = mv(self.M, p), mv(self.M, q)
         elif which == "C":
-            top, bottom = mv(self.Cv, p) + mv(self.C1, q), mv(self.Cv, q) - mv(self.C1, p)
+            top, bottom = mv(self.Cv, p) + mv(self.C1, q), mv(self.Cw, q) - mv(self.C1, p)
         else:
             top, bottom = mv(self.Kp, p) + mv(self.K1, q), mv(self.K2, p) + mv(self.Kq, q)
         return np.concatenate([top, bottom], axis=1)
@@ -211,41 +214,48 @@ class PairedOps(Operators):
         if self._bands is None or len(self._bands) < b - a:
             self._bands = np.zeros((max(b - a, self.block), 3, 2 * n, 4 * n - 1))
         bands = self._bands[:b - a]
-        blocks = (self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq)
+        blocks = (self.M, self.Cv, self.Cw, self.C1, self.Kp, self.K1, self.K2, self.Kq)
         paired_bands(*(np.ascontiguousarray(A[a:b], float) for A in blocks), bands)
         return Terms.of_bands(bands, self.F[a:b])
 
     def release(self):
         """Hand the blocks back to their pool, if they came from one (the ops is unusable after)."""
         if self._pool is not None:
-            self._pool.give([self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq])
+            self._pool.give([self.M, self.Cv, self.C1, self.Kp, self.K1, self.K2, self.Kq]
+                            + ([] if self.Cw is self.Cv else [self.Cw]))
 
     def dense(self):
         """The coupled M, C, K of shape (nt, 2n, 2n)."""
         zero = np.zeros_like(self.M)
-        return (_blocks(self.M, zero, zero, self.M), _blocks(self.Cv, self.C1, -self.C1, self.Cv),
+        return (_blocks(self.M, zero, zero, self.M), _blocks(self.Cv, self.C1, -self.C1, self.Cw),
                 _blocks(self.Kp, self.K1, self.K2, self.Kq))
 
     def factorize(self, a_m, a_c, a_k):
         if a_k:
             M, C, K = self.dense()
             return _inverse(a_m * M + a_c * C + a_k * K)
-        A, B = a_m * self.M + a_c * self.Cv, a_c * self.C1
-        return _inverse(_blocks(A, B, -B, A))
+        A_v, A_w, B = self._rate_blocks(a_m, a_c)
+        return _inverse(_blocks(A_v, B, -B, A_w))
+
+    def _rate_blocks(self, a_m, a_c):
+        """A_v = a_m M + a_c Cv, A_w = a_m M + a_c Cw (A_v itself where Cw is Cv), B = a_c C1."""
+        A_v = a_m * self.M + a_c * self.Cv
+        A_w = A_v if self.Cw is self.Cv else a_m * self.M + a_c * self.Cw
+        return A_v, A_w, a_c * self.C1
 
     def eliminate(self, a_m, a_c):
-        """Solve [[A, B], [-B, A]] [p; q] = [F1; F2], A = a_m M + a_c Cv, B = a_c C1, as the paper
-        does (Eqs. 29-32)."""
-        A, B = a_m * self.M + a_c * self.Cv, a_c * self.C1
+        """Solve [[A_v, B], [-B, A_w]] [p; q] = [F1; F2], A_v = a_m M + a_c Cv, A_w = a_m M + a_c Cw,
+        B = a_c C1, as the paper does (Eqs. 29-32, where A_w = A_v)."""
+        A, A_w, B = self._rate_blocks(a_m, a_c)
         n = A.shape[-1]
         A_inv = np.linalg.inv(A)
-        K_star_inv = np.linalg.inv(A + B @ A_inv @ B)          # K* = A + B A^-1 B (Eq. 32)
+        K_star_inv = np.linalg.inv(A_w + B @ A_inv @ B)        # K* = A_w + B A_v^-1 B (Eq. 32)
 
         def solve(rhs):
             F1, F2 = rhs[:, :n], rhs[:, n:]
             A_inv_F1 = A_inv @ F1
-            q = K_star_inv @ (F2 + B @ A_inv_F1)                # K* q+ = F2 + B A^-1 F1 (Eq. 32)
-            p = A_inv_F1 - A_inv @ (B @ q)                      # p+ = A^-1 (F1 - B q+) (Eq. 31)
+            q = K_star_inv @ (F2 + B @ A_inv_F1)                # K* q+ = F2 + B A_v^-1 F1 (Eq. 32)
+            p = A_inv_F1 - A_inv @ (B @ q)                      # p+ = A_v^-1 (F1 - B q+) (Eq. 31)
             return np.concatenate([p, q], axis=1)
 
         return solve
