@@ -28,7 +28,8 @@ from flexarm.modal.matrices import blocks
 from test_derivation import PolynomialBasis
 
 REFERENCES = tomllib.loads((Path(__file__).parent / "data" / "arm_references.toml").read_text())
-RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2e-14 on every block
+RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2e-14 on every block (1.6e-15 with
+                # every property on in the implementation's)
 
 
 def _gauss(a, b, n=64):
@@ -195,21 +196,35 @@ def test_the_numpy_bases_are_the_sympy_bases():
 
 
 # ---------------------------------------------------------------------------------------------
-# (a) every new property off: the implementation's blocks
+# (a) the implementation's blocks: every new property off, and every property on
 # ---------------------------------------------------------------------------------------------
-def _project(P, k, moving, beam_weight, axial_inertia):
-    arm = Arm(E=P["EIz"], rho=P["rhoA"], A=1.0, I_y=P["EIy"] / P["EIz"], I_z=1.0, L=P["L"],
-              m=P["m"], g=P["g"])
+def _arm(P):
+    """The Arm of derivation parameters P (E = EI_z, rho = rho A, A = I_z = 1)."""
+    return Arm(E=P["EIz"], rho=P["rhoA"], A=1.0, I_y=P["EIy"] / P["EIz"], I_z=1.0, L=P["L"], m=P["m"], g=P["g"],
+               hub_radius=P["rh"], tip_mass=P["Mt"], tip_inertia=P["Jt"], structural_damping=P["tau"],
+               viscous_damping=P["c"])
+
+
+def _within_the_arm(P):
+    """P with the tip inertia a body's, J_t <= M_t L^2 (the Arm refuses more: docs/theory.md 9.5)."""
+    return {**P, "Jt": min(P["Jt"], 0.5 * P["Mt"] * P["L"] ** 2)}
+
+
+def _project(P, k, moving, beam_weight, axial_inertia, formulation="consistent"):
+    arm = _arm(P)
     kin = Kinematics(**{n: np.array([k[n]]) for n in ("s", "ds", "dds", "alpha", "dalpha",
                                                       "ddalpha", "theta", "dtheta", "ddtheta")})
     basis = PHI(P["L"])
-    b = blocks(basis, integrals(basis), arm, kin, Formulation.parse("consistent"), moving=moving,
+    b = blocks(basis, integrals(basis), arm, kin, Formulation.parse(formulation), moving=moving,
                beam_weight=beam_weight, axial_inertia=axial_inertia)
     z = np.zeros_like(b.M[0])
     return {("p", "p", 2): b.M[0], ("p", "p", 1): b.Cv[0], ("p", "p", 0): b.Kp[0],
             ("p", "q", 2): z, ("p", "q", 1): b.C1[0], ("p", "q", 0): b.K1[0], ("p", None, None): b.Fp[0],
-            ("q", "q", 2): b.M[0], ("q", "q", 1): b.Cv[0], ("q", "q", 0): b.Kq[0],
+            ("q", "q", 2): b.M[0], ("q", "q", 1): b.Cw[0], ("q", "q", 0): b.Kq[0],
             ("q", "p", 2): z, ("q", "p", 1): -b.C1[0], ("q", "p", 0): b.K2[0], ("q", None, None): b.Fq[0]}
+
+
+OFF = dict(rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -218,7 +233,7 @@ def test_with_the_new_properties_off_the_derivation_is_the_implementation(seed, 
     """r_h = 0, M_t = J_t = 0, tau = c = 0 and the stretch ignored (a = 0): the derived p- and
     q-equations equal blocks(..., consistent) for the moving mass, the moving load, the weightless
     arm and the mass tied to the arm (axial_inertia, section 8's term A)."""
-    P = random_params(seed, rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
+    P = random_params(seed, **OFF)
     k = random_state(seed, P["L"])
     evaluate, _, _ = D.piece_blocks()
     derived = evaluate(P, k, D.pieces_for(moving, beam_weight, drive))
@@ -228,17 +243,83 @@ def test_with_the_new_properties_off_the_derivation_is_the_implementation(seed, 
     assert not bad, f"blocks disagreeing with the derivation: {bad}"
 
 
-def test_the_comparison_with_the_implementation_can_fail():
-    """With a hub radius or a tip mass the derived blocks leave the implementation's (which has
-    neither): (a) compares blocks that carry the new terms."""
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("moving,beam_weight,drive", VARIANTS, ids=str)
+def test_with_the_new_properties_on_the_derivation_is_the_implementation(seed, moving, beam_weight, drive):
+    """Hub radius, tip mass and rotary inertia, Kelvin-Voigt and viscous damping at random values
+    (EI_y != EI_z, so Cw is not Cv) and the stretch ignored (a = 0): the derived p- and q-equations
+    equal blocks(..., consistent) for every variant."""
+    P = _within_the_arm(random_params(seed))
+    k = random_state(seed, P["L"])
     evaluate, _, _ = D.piece_blocks()
-    base = random_params(1, rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
-    k = random_state(1, base["L"])
-    project = _project(base, k, "mass", True, False)
-    for change, hit in (({"rh": 0.3}, ("p", "p", 0)), ({"Mt": 0.2}, ("p", "p", 2)),
-                        ({"Jt": 0.1}, ("q", "q", 2)), ({"c": 0.4}, ("p", "p", 1))):
-        derived = evaluate({**base, **change}, k, D.pieces_for())
-        assert block_errors(derived, project, keys=[hit])[hit] > 1e-3, change
+    derived = evaluate(P, k, D.pieces_for(moving, beam_weight, drive))
+    project = _project(P, k, moving, beam_weight, axial_inertia=not drive)
+    errors = block_errors(derived, project, keys=list(project))
+    bad = {key: e for key, e in errors.items() if not e <= RTOL}
+    assert not bad, f"blocks disagreeing with the derivation: {bad}"
+
+
+def _slipped(project, P, k):
+    """Copies of the implementation's blocks, each with one deliberate slip: {name: (blocks, key)}."""
+    basis = PHI(P["L"])
+    xg, wg = _gauss(0.0, P["L"])
+    F1 = basis.evaluate(xg)[1]
+    fL, gL, _ = (a[0] for a in basis.evaluate(P["L"]))
+    W2 = k["dtheta"] ** 2 + k["dalpha"] ** 2 * np.cos(k["theta"]) ** 2
+    ev = 2 * k["dalpha"] * k["dtheta"] * np.sin(k["theta"]) - k["ddalpha"] * np.cos(k["theta"])
+    changes = {
+        "the tip's pull dropped from Fx": (("p", "p", 0), -P["Mt"] * W2 * (P["rh"] + P["L"]) * _gram(F1, F1, wg)),
+        "the hub's share of Fx as r_h L": (("q", "q", 0), P["rhoA"] * W2 * P["rh"] * _gram(F1, F1, wg * xg)),
+        "the propeller moment dropped": (("q", "q", 0), -P["Jt"] * (W2 - k["dalpha"] ** 2 * np.sin(k["theta"]) ** 2
+                                                                      - k["dtheta"] ** 2) * np.outer(gL, gL)),
+        "the tip's rotary inertia out of M": (("p", "p", 2), -P["Jt"] * np.outer(gL, gL)),
+        "the tip's tilt moment dropped from Fp": (("p", None, None), -P["Jt"] * ev * gL),
+        "the hub radius dropped from the tip's Euler force": (("p", None, None), -P["Mt"] * ev * P["rh"] * fL),
+    }
+    out = {name: ({**project, key: project[key] + change}, key) for name, (key, change) in changes.items()}
+    out["Cw with the v-plane's EI_z"] = ({**project, ("q", "q", 1): project[("p", "p", 1)]}, ("q", "q", 1))
+    return out
+
+
+def test_the_comparison_with_the_implementation_can_fail():
+    """(a) compares blocks that carry the new terms: the derivation with every property on leaves
+    the implementation's with any one of them off, and a copy of the implementation's blocks with
+    one deliberate slip (a share of Fx, a tip term, the planes' damping) disagrees with it."""
+    evaluate, _, _ = D.piece_blocks()
+    P = _within_the_arm(random_params(1))
+    k = random_state(1, P["L"])
+    derived = evaluate(P, k, D.pieces_for())
+    for off, hit in (({"rh": 0.0}, ("p", "p", 0)), ({"Mt": 0.0, "Jt": 0.0}, ("p", "p", 2)),
+                     ({"Jt": 0.0}, ("q", "q", 2)), ({"tau": 0.0}, ("q", "q", 1)), ({"c": 0.0}, ("p", "p", 1))):
+        project = _project({**P, **off}, k, "mass", True, False)
+        assert block_errors(derived, project, keys=[hit])[hit] > 1e-3, off
+    project = _project(P, k, "mass", True, False)
+    assert max(block_errors(derived, project, keys=list(project)).values()) <= RTOL
+    for name, (slipped, key) in _slipped(project, P, k).items():
+        assert block_errors(derived, slipped, keys=[key])[key] > 1e-3, name
+
+
+@pytest.mark.parametrize("formulation", ["paper", "paper+E1", "paper+E2", "paper+E3+E4", "consistent-E5"])
+def test_the_tip_body_and_the_damping_enter_every_formulation_alike(formulation):
+    """docs/theory.md 9.5: the tip body's inertia, rotary terms and forcing and the damping are
+    those of 9.4 in every formulation; what the tip adds to a formulation's blocks (at r_h = 0, so
+    that E3 and E4 act on no new share but the tip's pull, whose E4 factor is removed here) is what
+    it adds to the consistent ones, to round-off (measured <= 1e-15)."""
+    P = _within_the_arm(random_params(3, rh=0.0))
+    k = {**random_state(3, P["L"]), "dtheta": 0.0}           # Wa^2 = alpha'^2 cos^2: E4 differs
+    added = {}
+    for form in (formulation, "consistent"):
+        on, off = _project(P, k, "mass", True, False, form), _project({**P, **OFF}, k, "mass", True, False, form)
+        added[form] = {key: on[key] - off[key] for key in on}
+    basis = PHI(P["L"])
+    xg, wg = _gauss(0.0, P["L"])
+    F1 = basis.evaluate(xg)[1]
+    if not Formulation.parse(formulation).E4:     # the printed factor alpha'^2 in the tip's pull
+        pull = P["Mt"] * (P["L"] * k["dalpha"] ** 2 * np.sin(k["theta"]) ** 2) * _gram(F1, F1, wg)
+        for key in (("p", "p", 0), ("q", "q", 0)):
+            added[formulation][key] = added[formulation][key] - pull
+    errors = block_errors(added[formulation], added["consistent"])
+    assert max(errors.values()) <= 1e-12, errors
 
 
 # ---------------------------------------------------------------------------------------------
