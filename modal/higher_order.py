@@ -11,6 +11,10 @@ the terms of :data:`~flexarm.arm.terms.TERMS`:
 * C1: the u''^2 part of the curvature; C2: the 1/sqrt(1 - a) of du under the axial force
   N0; C3: the axial force N2 of the foreshortening's own accelerations (8.4).
 
+An arm of your own (docs/theory.md 9.5) enters through the hub radius in C2's N0 (the
+zeroth-order tension of 9.2) and the tip mass, whose terms are the moving mass's at s = L,
+s' = s'' = 0 (with the mass's part); its damping needs nothing here.
+
 Each term is written once, for one time, in :func:`flexarm.modal.kernels.step_force`; this
 module gives it what it reads: the basis's integrals (:func:`tables`), the kinematics-only
 pieces of each time (:func:`kinematics`, :func:`layout`), the constants and switches
@@ -43,7 +47,8 @@ class Tables:
     derivatives at x (nq, n; 1, 1/m, 1/m^2); G: ``int_0^x phi'^T phi'`` at x (nq, n, n; 1/m); H: the
     tensor ``H_j = int_0^L Psi_j phi'^T phi' dx``, ``Psi_j(x) = int_x^L phi_j`` (n, n, n; dimensionless);
     ends, order: the pieces of [0, L] (cut at the basis's breakpoints) and the Gauss order on
-    each, for the rules on [0, s].
+    each, for the rules on [0, s]; FL: phi, phi', phi'' at the tip (3, n; 1, 1/m, 1/m^2) and GL:
+    ``int_0^L phi'^T phi'`` (n, n; 1/m), the tip body's point values (docs/theory.md 9.5).
     """
 
     x: np.ndarray
@@ -55,6 +60,8 @@ class Tables:
     H: np.ndarray
     ends: np.ndarray
     order: int
+    FL: np.ndarray
+    GL: np.ndarray
 
 
 def tables(basis):
@@ -67,7 +74,8 @@ def tables(basis):
     phi, d1, d2 = basis.evaluate(x)
     G = partial_gram(basis, x)
     H = np.einsum("q,qj,qkl->jkl", w, phi, G)        # docs/theory.md 8.3: H_j = int Psi_j phi'^T phi'
-    return Tables(x, w, phi, d1, d2, G, H, ends, order)
+    FL = np.stack([a[0] for a in basis.evaluate([basis.L])])
+    return Tables(x, w, phi, d1, d2, G, H, ends, order, FL, partial_gram(basis, [basis.L])[0])
 
 
 def _rule_to(tab, s):
@@ -135,7 +143,7 @@ def switches(system, terms, parts, inertia):
     arm = system.case.arm
     c = dict(rA=arm.rho_A, m_i=arm.m if system.moving == "mass" else 0.0, m=arm.m, g=arm.g,
              g_b=arm.g if system.case.beam_weight else 0.0, L=arm.L, EI=arm.EI_z,
-             chi=1.0 if system.axial_inertia else 0.0)
+             chi=1.0 if system.axial_inertia else 0.0, rh=arm.hub_radius, Mt=arm.tip_mass)
     on = {name: name in terms for name in TERMS}
     on.update(beam="beam" in parts, mass="mass" in parts, inertia=inertia)
     return np.array([c[name] for name in CONSTANTS], float), np.array([on[name] for name in SWITCHES], np.int64)
@@ -151,7 +159,7 @@ def _protocol(system, kin, terms, parts, compiled=True):
     terms, parts = _terms(system, terms, parts)
     tab, upper = system.tables, np.triu_indices(system.basis.n)
     fixed = tuple(np.ascontiguousarray(t, dtype=float)
-                  for t in (tab.H, tab.G[:, upper[0], upper[1]], tab.d1, tab.d2, tab.w, tab.x))
+                  for t in (tab.H, tab.G[:, upper[0], upper[1]], tab.d1, tab.d2, tab.w, tab.x, tab.FL, tab.GL))
     inertia = "Gs" in kinematics(system, protocol.rows(kin, 0, 1), terms, parts)
     fixed = fixed + switches(system, terms, parts, inertia)
     pieces = lambda k: layout(kinematics(system, k, terms, parts))

@@ -20,21 +20,80 @@ from ..timestep.kernels import lagged, newmark, newmark_fixed
 _jit = jit(fastmath=REASSOCIATE)
 #: The compiled lagged step: IEEE semantics, as the time loops'.
 plain_jit, inline_jit = jit, jit(inline="always")
+#: A point body's share of :func:`step_force`, inlined there with its fastmath.
+_point_jit = jit(fastmath=REASSOCIATE, inline="always")
 
 
 #: Columns of the per-time rates (:func:`~flexarm.modal.higher_order.layout`): omega, omega'
 #: (8.1), Wa^2, sin(theta), s, s', s''.
 RATES = ("wx", "wy", "wz", "dwy", "dwz", "Wa2", "S", "s", "ds", "dds")
 #: Entries of the constants: rho A, the mass's inertia (0 for a moving load), the mass's weight's
-#: m and g, the beam's g (0 for a weightless beam), L, EI, chi_A.
-CONSTANTS = ("rA", "m_i", "m", "g", "g_b", "L", "EI", "chi")
-#: Entries of the switches (1 on, 0 off): the terms, the parts, and whether the mass's point
-#: values (the rows F and Gs at s) are given.
+#: m and g, the beam's g (0 for a weightless beam), L, EI, chi_A, the hub radius and the tip mass
+#: (docs/theory.md 9.5).
+CONSTANTS = ("rA", "m_i", "m", "g", "g_b", "L", "EI", "chi", "rh", "Mt")
+#: Entries of the switches (1 on, 0 off): the terms, the parts (the mass's holds the tip body's
+#: terms too), and whether the mass's point values (the rows F and Gs at s) are given.
 SWITCHES = ("P", "Y", "C1", "C2", "C3", "beam", "mass", "inertia")
 
 
+@_point_jit
+def _point_rows(Fj, Gj, Z, at, GZ, quad):
+    """A point body's values for :func:`step_force`, into the zero arrays ``at`` (3, 6), the rows
+    f, f1, f2 (3, n) of the basis at the point on every row of Z (6, n); GZ (6, n), Gj Z with Gj
+    (n, n) the partial Gram matrix up to the point; ``quad`` (6, 6), z_r^T Gj z_r2."""
+    n = Z.shape[1]
+    for r in range(6):
+        for k in range(n):
+            for l in range(n):
+                GZ[r, k] += Gj[k, l] * Z[r, l]                # Gs Z
+            for e in range(3):
+                at[e, r] += Fj[e, k] * Z[r, k]                        # f Z, f1 Z, f2 Z
+    for r in range(6):
+        for r2 in range(6):
+            for k in range(n):
+                quad[r, r2] += Z[r, k] * GZ[r2, k]                    # z_r^T Gs z_r2
+
+
+@_point_jit
+def _point_P(Q, mass, at, GZ, ds, wx, wy, wz, dwy, dwz):
+    """P's point term (8.3), ``-mass a_m1 Gs z``, into Q (2, n), for a body on the path s(t) (rate ds)."""
+    vs, ws, v1, w1 = at[0, 0], at[0, 1], at[1, 0], at[1, 1]
+    Dv, Dw = at[0, 2] + ds * v1, at[0, 3] + ds * w1
+    a_m1 = 2.0 * (wy * Dw - wz * Dv) + dwy * ws - dwz * vs + wx * (wy * vs + wz * ws)
+    for e in range(2):
+        for k in range(Q.shape[1]):
+            Q[e, k] -= mass * a_m1 * GZ[e, k]
+
+
+@_point_jit
+def _point_Y(Q, mass, at, quad, f, ds, wx, wy, wz, dwy, dwz):
+    """Y's point term (8.3), the transverse accelerations of u(s) on the rows f (n,), into Q (2, n)."""
+    v1, w1 = at[1, 0], at[1, 1]
+    us = -0.5 * (quad[0, 0] + quad[1, 1])                             # u(s), 8.3
+    Du = -(quad[2, 0] + quad[3, 1]) - 0.5 * ds * (v1**2 + w1**2)
+    yp = mass * (2.0 * wz * Du + (dwz + wx * wy) * us)
+    yq = mass * (-2.0 * wy * Du + (wx * wz - dwy) * us)
+    for k in range(Q.shape[1]):
+        Q[0, k] += yp * f[k]
+        Q[1, k] += yq * f[k]
+
+
+@_point_jit
+def _point_C3(Q, mass, at, GZ, quad, ds, dds, Wa2):
+    """C3's point term (8.4), ``-mass (D^2 u(s) - Wa^2 u(s)) Gs z``, into Q (2, n)."""
+    v1, w1, v2, w2, dv1, dw1 = at[1, 0], at[1, 1], at[2, 0], at[2, 1], at[1, 2], at[1, 3]
+    us = -0.5 * (quad[0, 0] + quad[1, 1])
+    u_tt = -(quad[4, 0] + quad[5, 1] + quad[2, 2] + quad[3, 3])
+    D2u = (u_tt - 2.0 * ds * (v1 * dv1 + w1 * dw1) - 0.5 * dds * (v1**2 + w1**2)
+           - ds**2 * (v1 * v2 + w1 * w2))                          # D^2 u_s, 8.4
+    a_m2 = D2u - Wa2 * us
+    for e in range(2):
+        for k in range(Q.shape[1]):
+            Q[e, k] -= mass * a_m2 * GZ[e, k]
+
+
 @_jit
-def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
+def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x, v, a):
     """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.3-8.4).
 
     Per time of the block (leading axis): R the :data:`RATES` (nt, 10); F the rows f, f1, f2 of
@@ -42,13 +101,16 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
     [0, s]'s weights and the basis's slopes there (nt, nqs), (nt, nqs, n), read with C2's mass part.
     The basis tables (:class:`~flexarm.modal.higher_order.Tables`): H (n, n, n), G's upper
     triangles Gu (nq, n (n + 1) / 2; row by row, ``G[i, k, l]`` for k <= l), d1, d2 (nq, n), the
-    rule w, xq (nq,). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES`
-    (int64). The state x, v, a (2n,): z = [p; q], z', z''.
+    rule w, xq (nq,), the rows at the tip FL (3, n) and G there GL (n, n), read where the tip mass
+    is not 0 (with the mass's part: the moving mass's terms at s = L, s' = s'' = 0, docs/theory.md
+    9.5). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64). The state x, v, a (2n,):
+    z = [p; q], z', z''.
     """
     n = x.shape[0] // 2
-    rA, m_i, m, g, g_b, L, EI, chi = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    rA, m_i, m, g, g_b, L, EI, chi, rh, Mt = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
     P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0
     beam, mass, inertia = on[5] != 0, on[6] != 0, on[7] != 0
+    tip = mass and Mt > 0.0
     wx, wy, wz, dwy, dwz, Wa2 = R[j, 0], R[j, 1], R[j, 2], R[j, 3], R[j, 4], R[j, 5]
     S, s, ds, dds = R[j, 6], R[j, 7], R[j, 8], R[j, 9]
     # the state as rows Z = [p, q, p', q', p'', q''] (6, n); Q = [Qp, Qq] (2, n)
@@ -57,23 +119,13 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
         Z[0, k], Z[1, k], Z[2, k], Z[3, k], Z[4, k], Z[5, k] = x[k], x[n + k], v[k], v[n + k], a[k], a[n + k]
     Q = np.zeros((2, n))
     at, GZ, quad, HZ = np.zeros((3, 6)), np.zeros((6, n)), np.zeros((6, 6)), np.zeros((2, n, n))
-    vs = ws = v1 = w1 = v2 = w2 = dv1 = dw1 = us = 0.0
+    at_t, GZ_t, quad_t = at, GZ, quad
 
     if inertia:                         # the mass's point values (8.3): rows f, f1, f2 and Gs on every row of Z
-        Fj, Gj = F[j], Gs[j]
-        for r in range(6):
-            for k in range(n):
-                for l in range(n):
-                    GZ[r, k] += Gj[k, l] * Z[r, l]                # Gs Z
-                for e in range(3):
-                    at[e, r] += Fj[e, k] * Z[r, k]                        # f Z, f1 Z, f2 Z
-        vs, ws, v1, w1, v2, w2 = at[0, 0], at[0, 1], at[1, 0], at[1, 1], at[2, 0], at[2, 1]   # v(s), w(s), ...
-        dv1, dw1 = at[1, 2], at[1, 3]                                     # v_t'(s), w_t'(s)
-        for r in range(6):
-            for r2 in range(6):
-                for k in range(n):
-                    quad[r, r2] += Z[r, k] * GZ[r2, k]                    # z_r^T Gs z_r2
-        us = -0.5 * (quad[0, 0] + quad[1, 1])                             # u(s), 8.3
+        _point_rows(F[j], Gs[j], Z, at, GZ, quad)
+    if tip:                             # the tip body's: a mass at rest at s = L
+        at_t, GZ_t, quad_t = np.zeros((3, 6)), np.zeros((6, n)), np.zeros((6, 6))
+        _point_rows(FL, GL, Z, at_t, GZ_t, quad_t)
     if beam and (P or Y):               # (H_j z)_k = sum_l H[j, k, l] z_l for z = p, q
         for jj in range(n):
             for k in range(n):
@@ -92,11 +144,9 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
                     for k in range(n):
                         Q[e, k] -= rA * b * HZ[e, jj, k]
         if inertia:
-            Dv, Dw = at[0, 2] + ds * v1, at[0, 3] + ds * w1
-            a_m1 = 2.0 * (wy * Dw - wz * Dv) + dwy * ws - dwz * vs + wx * (wy * vs + wz * ws)
-            for e in range(2):
-                for k in range(n):
-                    Q[e, k] -= m_i * a_m1 * GZ[e, k]
+            _point_P(Q, m_i, at, GZ, ds, wx, wy, wz, dwy, dwz)
+        if tip:
+            _point_P(Q, Mt, at_t, GZ_t, 0.0, wx, wy, wz, dwy, dwz)
 
     if Y:                # docs/theory.md 8.3: a_y2 = 2 wz u_t + (wz' + wx wy) u, a_z2 = -2 wy u_t + (wx wz - wy') u
         if beam:
@@ -109,14 +159,12 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
                 Q[0, jj] += rA * (2.0 * wz * Ut + (dwz + wx * wy) * U)
                 Q[1, jj] += rA * (-2.0 * wy * Ut + (wx * wz - dwy) * U)
         if inertia:
-            Du = -(quad[2, 0] + quad[3, 1]) - 0.5 * ds * (v1**2 + w1**2)
-            yp = m_i * (2.0 * wz * Du + (dwz + wx * wy) * us)
-            yq = m_i * (-2.0 * wy * Du + (wx * wz - dwy) * us)
-            for k in range(n):
-                Q[0, k] += yp * F[j, 0, k]
-                Q[1, k] += yq * F[j, 0, k]
+            _point_Y(Q, m_i, at, quad, F[j, 0], ds, wx, wy, wz, dwy, dwz)
+        if tip:
+            _point_Y(Q, Mt, at_t, quad_t, FL[0], 0.0, wx, wy, wz, dwy, dwz)
 
-    if beam and (C1 or C2):             # v', w' (and v'', w'') at the rule's points
+    if (beam and (C1 or C2)) or (tip and C2):       # v', w' (and v'', w'') at the rule's points
+        N0_tip = Mt * (Wa2 * (rh + L) - g * S) if tip else 0.0       # the tip's pull on all of [0, L] (9.2)
         for i in range(w.shape[0]):
             s1v, s1w, s2v, s2w = 0.0, 0.0, 0.0, 0.0
             for k in range(n):
@@ -124,20 +172,26 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
                 s1w += d1[i, k] * Z[1, k]
                 s2v += d2[i, k] * Z[0, k]
                 s2w += d2[i, k] * Z[1, k]
-            if C1:   # docs/theory.md 8.4: EI (v'v'' + w'w'')(v'' dv' + v' dv'' + w'' dw' + w' dw'')
+            if C1 and beam:   # docs/theory.md 8.4: EI (v'v'' + w'w'')(v'' dv' + v' dv'' + w'' dw' + w' dw'')
                 cc = EI * w[i] * (s1v * s2v + s1w * s2w)
                 for k in range(n):
                     Q[0, k] += d1[i, k] * (cc * s2v) + d2[i, k] * (cc * s1v)
                     Q[1, k] += d1[i, k] * (cc * s2w) + d2[i, k] * (cc * s1w)
-            if C2:   # docs/theory.md 8.4: 1/2 int N0 a (v' dv' + w' dw'), N0 = Fx (3.1's, the beam's)
-                N0 = rA * (Wa2 * 0.5 * (L * L - xq[i] * xq[i]) - g_b * S * (L - xq[i]))
+            if C2:   # docs/theory.md 8.4: 1/2 int N0 a (v' dv' + w' dw'), N0 = Fx (3.1's and 9.2's, the beam's and the tip's)
+                N0 = N0_tip
+                if beam:
+                    N0 += rA * (Wa2 * 0.5 * (L * L - xq[i] * xq[i]) - g_b * S * (L - xq[i]))
+                    if rh != 0.0:       # the hub's share rho A Wa^2 r_h (L - x)
+                        N0 += rA * Wa2 * rh * (L - xq[i])
                 cc = 0.5 * w[i] * N0 * (s1v * s1v + s1w * s1w)
                 for k in range(n):
                     Q[0, k] += d1[i, k] * (cc * s1v)
                     Q[1, k] += d1[i, k] * (cc * s1w)
 
-    if C2 and mass:      # docs/theory.md 8.4: the mass's N0 = m (Wa^2 s - chi_A s'') - m g S, on [0, s]
+    if C2 and mass:      # docs/theory.md 8.4: the mass's N0 = m (Wa^2 (r_h + s) - chi_A s'') - m g S, on [0, s]
         N0 = m_i * (Wa2 * s - chi * dds) - m * g * S
+        if rh != 0.0:
+            N0 += m_i * Wa2 * rh
         for i in range(rule_s.shape[1]):
             s1v, s1w = 0.0, 0.0
             for k in range(n):
@@ -184,13 +238,9 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a):
                         mz += M[k, l] * Z[e, l]
                     Q[e, k] += rA * mz
         if inertia:
-            u_tt = -(quad[4, 0] + quad[5, 1] + quad[2, 2] + quad[3, 3])
-            D2u = (u_tt - 2.0 * ds * (v1 * dv1 + w1 * dw1) - 0.5 * dds * (v1**2 + w1**2)
-                   - ds**2 * (v1 * v2 + w1 * w2))                          # D^2 u_s, 8.4
-            a_m2 = D2u - Wa2 * us
-            for e in range(2):
-                for k in range(n):
-                    Q[e, k] -= m_i * a_m2 * GZ[e, k]
+            _point_C3(Q, m_i, at, GZ, quad, ds, dds, Wa2)
+        if tip:
+            _point_C3(Q, Mt, at_t, GZ_t, quad_t, 0.0, 0.0, Wa2)
     return Q.reshape(2 * n)
 
 
@@ -239,8 +289,8 @@ def curvature_band(d1, d2, w, EI, x):
 def _step_of(j, pieces, fixed, x, v, a):
     """:func:`step_force` on its pieces and fixed arrays as tuples (what the lagged loop calls)."""
     R, Fs, Gs, rule_s, d1s = pieces
-    H, Gu, d1, d2, w, xq, c, on = fixed
-    return step_force(j, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on, x, v, a)
+    H, Gu, d1, d2, w, xq, FL, GL, c, on = fixed
+    return step_force(j, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x, v, a)
 
 
 @plain_jit
@@ -252,23 +302,23 @@ def _tangent_of(fixed, x):
 
 @plain_jit
 def lagged_newmark(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c, on):
+                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on):
     """The modal solver's compiled lagged step, for any half-bandwidth of the step's matrix:
     :func:`flexarm.timestep.kernels.lagged` (its arguments first) with :func:`step_force` (its
     pieces and fixed arrays, as there) and C1's tangent :func:`curvature_band`
     (EI = c[6]; the band of the paired operators' stacks, 4n - 1 wide for x (2n,))."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X, newmark,
-                  _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, c, on), _tangent_of, (d1, d2, w, c[6]),
+                  _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, FL, GL, c, on), _tangent_of, (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)
 
 
 @plain_jit
 def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, c,
-                         on):
+                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL,
+                         c, on):
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
     (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
-                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, c, on),
+                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, FL, GL, c, on),
                   _tangent_of, (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)
