@@ -75,7 +75,7 @@ def test_the_tip_body_frequencies_at_rest(mu, j):
 
 def test_rotary_inertia_lowers_the_modal_frequencies():
     """With the same tip mass, J_t lowers each of the first three modal frequencies (16 modes;
-    measured 0.9 %, 26 % and 47 % at j = 0.01), as the closed form says it lowers the exact ones."""
+    measured 1.4 %, 20 % and 34 % at j = 0.01), as the closed form says it lowers the exact ones."""
     mass = replace(BARE, tip_mass=0.5 * BARE.rho_A * BARE.L)
     body = replace(mass, tip_inertia=0.01 * BARE.rho_A * BARE.L**3)
     low, high = (_plane_frequencies(ModalSystem(_at_rest(a), 16), 0.5, "flapwise")[:3] for a in (body, mass))
@@ -171,8 +171,9 @@ def test_a_hub_radius_raises_the_spinning_frequencies(plane):
     """The arm spinning at 10 rad/s about Z: its first two frequencies (16 modes) are those of 9.3's
     differential equation and tip conditions (shooting, tests/test_derivation_arm.py) with r_h = 0,
     0.5 and 1 m and with a tip body, within :data:`SPIN_RTOL`; and they rise with the hub radius
-    (the centrifugal tension grows by rho A Omega^2 r_h (L - x); measured +2.4 % and +2.4 % for the
-    first per 0.5 m, flapwise), as Southwell's rule says they rise with the speed."""
+    (the centrifugal tension grows by rho A Omega^2 r_h (L - x); the first, measured: +2.4 % flapwise
+    and +2.7 % chordwise at r_h = 0.5 m, about as much again at 1 m), as Southwell's rule says they
+    rise with the speed."""
     Omega = 10.0
     first = []
     for rh, Mt, Jt in ((0.0, 0.0, 0.0), (0.5, 0.0, 0.0), (1.0, 0.0, 0.0), (0.5, 0.5, 0.01)):
@@ -204,7 +205,7 @@ def _tip_and_parked(Mt=0.7, **arm):
 def test_a_tip_mass_is_the_moving_mass_parked_at_the_tip():
     """The first-order blocks of a tip mass (hub radius 0.3 m) equal the moving mass's of the same
     mass at s = L at rest on the arm, every block to round-off (measured 4e-16 of the largest
-    entry): its inertia, its pull on the whole arm, its forcing."""
+    entry; measured 1.3e-16): its inertia, its pull on the whole arm, its forcing."""
     tip, kin, parked, kin_parked = _tip_and_parked(hub_radius=0.3)
     a, b = tip.blocks(kin), parked.blocks(kin_parked)
     for name in ("M", "Cv", "Cw", "Kp", "Kq", "C1", "K1", "K2", "Fp", "Fq"):
@@ -236,7 +237,7 @@ def test_beyond_first_order_a_tip_mass_is_the_parked_moving_mass(terms):
 def test_the_hub_radius_in_the_second_tension():
     """Beyond first order the hub radius enters only C2's zeroth-order tension (docs/theory.md
     9.5): Q(r_h) - Q(0) is C2's 1/2 int N a (v' dv' + w' dw') with N = rho A Omega^2 r_h (L - x) +
-    [x < s] m Wa^2 r_h, computed here by its own quadrature (relative 1e-10; measured 3e-15); P,
+    [x < s] m Wa^2 r_h, computed here by its own quadrature (relative 1e-10; measured 1.1e-14); P,
     Y and C3 do not change."""
     case = cases.get("case5")
     kin = case.motion.evaluate(np.array([2.0, 5.0]))
@@ -271,7 +272,8 @@ def test_the_hub_radius_in_the_second_tension():
 def test_the_paired_operators_carry_their_own_Cw(rng):
     """PairedOps with Cw != Cv: mv, dense, the band stacks of the compiled kernels, factorize and
     the paper's elimination (Eqs. 29-32 with A_w = a_m M + a_c Cw) all solve the same coupled system
-    (relative 1e-12; measured 3e-15), and slicing keeps Cw; taking Cw for Cv changes the solution."""
+    (relative 1e-12; measured 4e-17 of the largest entry), and slicing keeps Cw; taking Cw for Cv
+    changes the solution."""
     nt, n = 4, 3
     M = rng.normal(size=(nt, n, n)) + 5 * np.eye(n)
     Cv, Cw, C1, Kp, K1, K2, Kq = rng.normal(size=(7, nt, n, n))
@@ -328,7 +330,7 @@ CHANGES = [({"hub_radius": 0.5}, 2.5e-2), ({"tip_mass": 0.5}, 1.19), ({"tip_mass
 def test_each_property_in_a_run(paper_run, props, change):
     """Case 5 with each property through flexarm.run (the modal record lists it, RunSpec takes
     it): finite, different from the paper's arm by about the measured amount (:data:`CHANGES`), and
-    central difference (dt = 1 ms) within 2 % of the run's peak of Newmark (measured <= 0.8 %)."""
+    central difference (dt = 1 ms) within 2 % of the run's peak of Newmark (measured <= 0.25 %)."""
     case = cases.get("case5")
     case = replace(case, arm=replace(case.arm, **props))
     r = flexarm.run(RunSpec(case, "modal", n_modes=5, dt=2e-3))
@@ -352,11 +354,11 @@ def test_damping_decays_the_residual_vibration(paper_run, props):
 
 def test_order_two_carries_the_hub_radius_and_the_tip_mass():
     """Case 5 at order 2 with a hub radius and a tip mass (and viscous damping): finite, close to the
-    first order (the terms beyond it are small on the paper's arm: measured 1.4e-2 of the peak) and
+    first order (the terms beyond it are small on the paper's arm: measured 4.8e-3 of the peak) and
     not equal to it."""
     case = cases.get("case5")
     case = replace(case, arm=replace(case.arm, hub_radius=0.5, tip_mass=0.5, viscous_damping=2.0))
     first = flexarm.run(RunSpec(case, "modal", n_modes=5, dt=2e-3))
     second = flexarm.run(RunSpec(case, "modal", n_modes=5, dt=2e-3, order=2))
     diff = np.sqrt((first.tip_v - second.tip_v) ** 2 + (first.tip_w - second.tip_w) ** 2).max() / _peak(first)
-    assert np.isfinite(second.tip_v).all() and 1e-4 < diff < 5e-2, diff
+    assert np.isfinite(second.tip_v).all() and 1e-3 < diff < 2e-2, diff
