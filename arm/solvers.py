@@ -286,8 +286,9 @@ MODAL = Solver(
     resolution=Parameter("n_modes", 8, 1, MAX_MODES, "the modes are verified to round-off up to 40",
                          what="modes per direction", unit="modes", integer=True),
     integrators=("newmark", "central-difference", "generalized-alpha"), orders=ORDERS, order_options=ORDER_OPTIONS,
+    arm_properties=("hub_radius", "tip_mass", "tip_inertia", "structural_damping", "viscous_damping", "extensible"),
     frequencies="flexarm.modal.solver:frequencies_of", system="flexarm.modal.solver:system", step_cost=_modal_cost,
-    arm_properties=("extensible",), origin="flexarm")
+    origin="flexarm")
 FEM = Solver(
     "fem", "the independent Hermite-beam FEM", "flexarm.fem:run",
     resolution=Parameter("n_elements", 32, 1, MAX_ELEMENTS, "past 512 elements the round-off of skfem's "

@@ -267,7 +267,8 @@ def test_the_small_stretch_warning():
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             modal.solve(replace(case, t_end=0.01), n_modes=3, dt=1e-3)
-        return [str(w.message) for w in caught if issubclass(w.category, ModelWarning) and "axial strain" in str(w.message)]
+        return [str(w.message) for w in caught
+                if issubclass(w.category, ModelWarning) and "axial strain" in str(w.message)]
 
     fired = strain_warnings(spinning(50.0))
     assert len(fired) == 1 and "0.255" in fired[0] and "past 0.01" in fired[0]
