@@ -187,16 +187,18 @@ def operators(paired, b):
     """
     M2, C2, K2 = paired.dense()
     nt, n2 = M2.shape[:2]
-    na = b.Mu.shape[-1]
-    zero = np.zeros((nt, n2, na))
-    join = lambda top, side, below, corner: np.concatenate(
-        [np.concatenate([top, side], -1), np.concatenate([below, corner], -1)], -2)
-    stack = lambda p_, q_: np.concatenate([p_, q_], -2)          # the p- and q-rows' a-columns
-    beside = lambda ap, aq: np.concatenate([ap, aq], -1)         # the a-row's p- and q-columns
-    M = join(M2, zero, np.swapaxes(zero, -1, -2), b.Mu)
-    C = join(C2, stack(b.C_pa, b.C_qa), beside(b.C_ap, b.C_aq), b.C_aa)
-    K = join(K2, stack(b.K_pa, b.K_qa), beside(b.K_ap, b.K_aq), b.K_aa)
-    return DenseOps(M, C, K, np.concatenate([paired.F, b.Fu], -1))
+    n, N = n2 // 2, n2 + b.Mu.shape[-1]
+    p, q, a = slice(0, n), slice(n, n2), slice(n2, N)
+    out = []
+    for A2, (pa, qa, ap, aq, aa) in ((M2, (None,) * 4 + (b.Mu,)), (C2, (b.C_pa, b.C_qa, b.C_ap, b.C_aq, b.C_aa)),
+                                     (K2, (b.K_pa, b.K_qa, b.K_ap, b.K_aq, b.K_aa))):
+        A = np.zeros((nt, N, N))
+        A[:, :n2, :n2], A[:, a, a] = A2, aa
+        for rows, cols, block in ((p, a, pa), (q, a, qa), (a, p, ap), (a, q, aq)):
+            if block is not None:
+                A[:, rows, cols] = block
+        out.append(A)
+    return DenseOps(*out, np.concatenate([paired.F, b.Fu], -1))
 
 
 class Stretch:

@@ -71,8 +71,8 @@ class ModalSystem(ArmSystem):
 
     def _compiled_blocks(self):
         """:mod:`flexarm.modal.compiled` where it forms this case's blocks (cantilever modes, the
-        paper's arm), else None."""
-        return None if self.case.arm.extensions else self._compiled()
+        paper's arm, or the paper's arm extensible: the stretch leaves the p/q rows alone), else None."""
+        return None if set(self.case.arm.extensions) - {"extensible"} else self._compiled()
 
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns);

@@ -2,9 +2,10 @@
 
 (a) The stretch's blocks (the a-columns of the p- and q-rows and the a-row) are the sympy
     derivation's (derivation_arm.py) on its polynomial bases, with random values of every new
-    property and in every variant; the whole system z = [p; q; a] of ModalSystem is the derivation's
-    where the other properties are off.
-(b) Physics: the bar modes are the bare arm's axial modes; Hamza-Cherif and Houmat's chordwise
+    property and in every variant; so is the whole system z = [p; q; a] of ModalSystem, with the
+    stretch alone and with every other property.
+(b) Physics: the bar modes are the bare arm's axial modes, Kelvin-Voigt damps them as the bending
+    modes; Hamza-Cherif and Houmat's chordwise
     frequencies of a spinning cantilever with the stretch (tests/data/arm_references.toml), which
     the inextensible model misses; the paper's steel arm barely stretches; central difference's
     limit includes the axial modes; the small-stretch warning.
@@ -28,6 +29,7 @@ from flexarm.arm.motion import Kinematics, segments
 from flexarm.arm.properties import PAPER_ARM
 from flexarm.modal import ModalSystem
 from flexarm.modal.axial import BarModes, axial_blocks, axial_integrals
+from flexarm.timestep import frozen
 from flexarm.timestep.operators import PairedOps
 from test_derivation_arm import CHI, PHI, SEEDS, VARIANTS, block_errors, random_params, random_state
 
@@ -115,13 +117,18 @@ def _system_blocks(system, P, k):
     return out
 
 
+#: The new properties off but the stretch, and all of them on (random values).
+OTHERS = {"stretch alone": dict(rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0), "every property": {}}
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("moving,beam_weight,drive", VARIANTS, ids=str)
-def test_the_extensible_modal_system_is_the_derived_equations(seed, moving, beam_weight, drive):
-    """ModalSystem on the derivation's bases with extensible = true and the other new properties
-    off: every block of the (2n + n_a) system, the inertia couplings between families (zero)
-    included, is the derivation's."""
-    P = params(seed, rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
+@pytest.mark.parametrize("others", OTHERS, ids=str)
+def test_the_extensible_modal_system_is_the_derived_equations(seed, moving, beam_weight, drive, others):
+    """ModalSystem on the derivation's bases with extensible = true, alone or with every other new
+    property (random values): every block of the (2n + n_a) system, the inertia couplings between
+    families (zero) included, is the derivation's, for every variant."""
+    P = params(seed, **OTHERS[others])
     k = random_state(seed, P["L"])
     arm = arm_of(P)
     case = Case("at rest", arm, segments([(1.0, {})], (0.5 * arm.L, 0.0, 0.0)), 1.0, beam_weight=beam_weight)
@@ -163,6 +170,19 @@ def test_the_bar_modes_are_the_bare_arms_axial_modes():
     basis = BarModes(3, arm.L)
     chi, d1, _ = basis.evaluate([0.0, arm.L])
     assert np.all(chi[0] == 0) and np.max(np.abs(d1[1])) < 1e-12 * basis.wavenumber
+
+
+def test_kelvin_voigt_damps_the_stretch_as_the_bending():
+    """Kelvin-Voigt damping is tau times the stiffness, axial (tau EA Chi1) as bending: on the bare
+    arm at rest, horizontal and weightless, every mode of z = [p; q; a] has zeta = tau omega / 2
+    (docs/theory.md 9.6; measured to 2e-13), the axial ones included (the first at 4065 rad/s)."""
+    tau = 1e-5
+    arm = replace(PAPER_ARM, m=0.0, g=0.0, structural_damping=tau, extensible=True)
+    rest = Case("rest", arm, segments([(1.0, {})], (1.0, 0.0, 0.0)), 1.0)
+    lam = frozen.eigenvalues(ModalSystem(rest, 4).operators([0.5]))[0]
+    omega, zeta = np.abs(lam), -lam.real / np.abs(lam)
+    assert np.max(np.abs(zeta / (tau * omega / 2) - 1)) < 1e-10
+    assert np.any(np.abs(omega / 4065.5 - 1) < 1e-4)
 
 
 def spinning(mu, extensible=True, slenderness=HC["slenderness"]):
