@@ -22,15 +22,17 @@ import pytest
 
 import derivation_arm as D
 from flexarm import modal
-from flexarm.arm import Arm, cases
+from flexarm.arm import Arm, RunSpec, cases
 from flexarm.arm.cases import Case
 from flexarm.arm.errors import ModelWarning, ParameterError
 from flexarm.arm.motion import Kinematics, segments
 from flexarm.arm.properties import PAPER_ARM
+from flexarm.arm.run import root_strain
 from flexarm.modal import ModalSystem
 from flexarm.modal.axial import BarModes, axial_blocks, axial_integrals
 from flexarm.timestep import frozen
 from flexarm.timestep.operators import PairedOps
+from test_derivation import PolynomialBasis
 from test_derivation_arm import CHI, PHI, SEEDS, VARIANTS, block_errors, random_params, random_state
 
 REFERENCES = tomllib.loads((Path(__file__).parent / "data" / "arm_references.toml").read_text())
@@ -277,6 +279,24 @@ def test_central_difference_sees_the_axial_modes():
     assert ModalSystem(ext, 5).highest_frequency(1e-3) > 9 * 4065.0
     with pytest.raises(ParameterError, match="axial modes"):
         modal.solve(ext, n_modes=5, dt=1e-3, integrator="central-difference")
+
+
+@pytest.mark.parametrize("Omega,bound", [(5.0, 1e-5), (20.0, 1e-4)])
+def test_the_root_strain_is_the_stretch_of_the_spinning_arm(Omega, bound):
+    """The warning's root strain Fx(0)/EA (hub radius, the moving mass at the tip, a tip mass) is
+    EA u'(0) of the stretch in steady spin (K z = -F at a constant alpha', horizontal and
+    weightless) on an axial basis that holds it (x^1..x^4: every load is at the tip or smooth): they
+    differ by the stretch's own centrifugal softening, of order (Omega / omega_axial)^2 (measured
+    2.4e-6 at Omega = 5 rad/s, 3.8e-5 at 20)."""
+    arm = replace(PAPER_ARM, m=1.0, g=0.0, hub_radius=0.5, tip_mass=0.8, extensible=True)
+    case = Case("spin", arm, segments([(1.0, {"alpha": ("rate", Omega)})], (arm.L, 0.0, 0.0)), 1.0)
+    monomials = PolynomialBasis(arm.L, [[0] * k + [1] + [0] * (4 - k) for k in range(1, 5)])
+    ops = ModalSystem(case, 3, axial_basis=monomials).operators(np.array([0.5]))
+    z = np.linalg.solve(ops.dense()[2][0], -ops.F[0])
+    assert np.max(np.abs(z[:6])) <= 1e-12 * abs(z[6])     # no bending in a horizontal steady spin
+    stretch = z[6] / arm.L                                # u'(0): only x^1 has a slope at the root
+    strain = root_strain(RunSpec(case, "modal", n_modes=3, dt=1e-3), np.array([0.5]))
+    assert abs(stretch / strain[0, 0] - 1) < bound and strain[1, 0] == strain[0, 0]
 
 
 def test_the_small_stretch_warning():
