@@ -22,8 +22,9 @@ from .matrices import Blocks
 #: Columns of the per-time motion R: s, s', s'', alpha', alpha'', theta', theta'', sin(theta), cos(theta).
 MOTION = ("s", "ds", "dds", "dalpha", "ddalpha", "dtheta", "ddtheta", "S", "C")
 #: Entries of the constants: rho A, g, EI_y, EI_z, the mass's inertia (0 for a moving load), its
-#: weight's m, the beam's g (0 for a weightless beam).
-CONSTANTS = ("rA", "g", "EIy", "EIz", "m_i", "m_g", "g_b")
+#: weight's m, the beam's g (0 for a weightless beam); an arm of your own's hub radius, tip mass and
+#: rotary inertia, Kelvin-Voigt and viscous damping (docs/theory.md 9.4), and L.
+CONSTANTS = ("rA", "g", "EIy", "EIz", "m_i", "m_g", "g_b", "rh", "Mt", "Jt", "tau", "c", "L")
 
 
 @_jit
@@ -87,19 +88,26 @@ def _rules(basis):
 
 
 @_jit
-def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, M, Cv, Kp, Kq, C1, K1, K2, Fp, Fq):
+def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, tip, G0, M, Cv, Cw, Kp, Kq, C1, K1, K2, Fp, Fq):
     """The blocks of Eqs. 23-24 at every time of R (nt, 9; :data:`MOTION`) into M ... Fq, from
-    the rows phi, phi', phi'' (nt, n each) and Gs (nt, n, n) at s; c the :data:`CONSTANTS`;
-    on: E1..E5 and the axial inertia, 1 or 0 (int64). matrices.blocks's terms in its order."""
+    the rows phi, phi', phi'' (nt, n each) and Gs (nt, n, n) at s, the rows phi, phi' at the tip
+    (2, n) and G0 = int_0^L phi'^T phi' (n, n); c the :data:`CONSTANTS`; on: E1..E5, the axial
+    inertia and whether Cw is apart from Cv (else the same array, not written), 1 or 0 (int64).
+    matrices.blocks's terms in its order, the tip body's and the damping after the rest."""
     rA, g, EIy, EIz, m_i, m_g, g_b = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+    rh, Mt, Jt, tau, cvis, L = c[7], c[8], c[9], c[10], c[11], c[12]
     E1, E2, E3, E4, E5, axial = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0, on[5] != 0
+    split, has_tip, damped = on[6] != 0, Mt > 0.0, tau != 0.0 or cvis != 0.0
     n = Phi0.shape[0]
     for t in range(R.shape[0]):
         s, ds, dds, da, dda, dth, ddth, S, Cs = R[t, 0], R[t, 1], R[t, 2], R[t, 3], R[t, 4], R[t, 5], R[t, 6], R[t, 7], R[t, 8]
         f, f1, f2 = F0[t], F1[t], F2[t]
+        s_h = s + rh                                                          # the mass's distance from the axes
         Wa2 = dth**2 + da**2 * (Cs**2 if E4 else 1.0)                         # Eq. 9 (E4)
         a2, a1 = rA * Wa2, -rA * g_b * S
-        a_s = m_i * Wa2 * s - m_g * g * S - (m_i * dds if axial else 0.0)
+        if rh != 0.0:                                                         # the hub's share rho A Wa^2 r_h (L - x)
+            a1 += rA * Wa2 * rh
+        a_s = m_i * Wa2 * s_h - m_g * g * S - (m_i * dds if axial else 0.0)
         w_v, w_w = da**2, da**2 * S**2 + dth**2                                # rotational softening
         c1 = 2.0 * da * S
         if E2:
@@ -124,14 +132,39 @@ def _fill(R, c, on, Phi0, Phi2, G2, G1, Phix, Phi1, F0, F1, F2, Gs, M, Cv, Kp, K
                 K1[t, i, j] = k1_m * Mij + k1_b * Mb + k1_f * ff1
                 K2[t, i, j] = k2_m * Mij - k1_f * ff1
         euler = 1.0 if E3 else 2.0
-        p_b, p_m = rA * (2.0 * da * dth * S - euler * dda * Cs), m_i * (2.0 * s * da * dth * S - s * dda * Cs - 2.0 * ds * da * Cs)
+        p_b, p_m = rA * (2.0 * da * dth * S - euler * dda * Cs), m_i * (2.0 * s_h * da * dth * S - s_h * dda * Cs - 2.0 * ds * da * Cs)
         q_b = rA * (da**2 * S * Cs + ddth)
-        q_m = m_i * (2.0 * ds * dth + s * da**2 * S * Cs + s * ddth) + m_g * g * Cs
+        q_m = m_i * (2.0 * ds * dth + s_h * da**2 * S * Cs + s_h * ddth) + m_g * g * Cs
         q_w = rA * g_b * Cs if E5 else 0.0
-        p_1, q_1 = (0.0, 0.0) if E1 else (m_i * s * ds * da * Cs, -m_i * s * ds * dth)
+        p_1, q_1 = (0.0, 0.0) if E1 else (m_i * s_h * ds * da * Cs, -m_i * s_h * ds * dth)
         for i in range(n):
-            Fp[t, i] = p_b * Phix[i] + p_m * f[i] + p_1 * f1[i]
-            Fq[t, i] = q_b * Phix[i] + q_m * f[i] + q_w * Phi1[i] + q_1 * f1[i]
+            Phix_i = Phix[i] + rh * Phi1[i]                                   # int (r_h + x) phi
+            Fp[t, i] = p_b * Phix_i + p_m * f[i] + p_1 * f1[i]
+            Fq[t, i] = q_b * Phix_i + q_m * f[i] + q_w * Phi1[i] + q_1 * f1[i]
+        if has_tip:          # the tip body (9.4): Mtip + Jr in M, C1, K1, K2; its softening, pull and propeller moment
+            W2 = dth**2 + da**2 * Cs**2                                       # the kinematics' Wa^2, whatever E4 says
+            a_t = Mt * (Wa2 * (rh + L) - g * S)
+            k1 = k1_m + k1_b                  # both forms of K1 carry the tip's Mtip + Jr (9.5)
+            for i in range(n):
+                for j in range(n):
+                    Mtip, Jr = Mt * tip[0, i] * tip[0, j], Jt * tip[1, i] * tip[1, j]
+                    dM = Mtip + Jr
+                    M[t, i, j] += dM
+                    C1[t, i, j] += c1 * dM
+                    K1[t, i, j] += k1 * dM
+                    K2[t, i, j] += k2_m * dM
+                    Kp[t, i, j] += a_t * G0[i, j] - w_v * Mtip + (W2 - w_v) * Jr
+                    Kq[t, i, j] += a_t * G0[i, j] - w_w * Mtip + (W2 - w_w) * Jr
+            e_v, e_w = 2.0 * da * dth * S - dda * Cs, da**2 * S * Cs + ddth
+            for i in range(n):
+                Fp[t, i] += Mt * e_v * (rh + L) * tip[0, i] + Jt * e_v * tip[1, i]
+                Fq[t, i] += Mt * (e_w * (rh + L) + g * Cs) * tip[0, i] + Jt * e_w * tip[1, i]
+        if damped:           # Kelvin-Voigt tau EI Phi2 and viscous c Phi0 (9.4), the q-rows' with EI_y
+            for i in range(n):
+                for j in range(n):
+                    if split:
+                        Cw[t, i, j] = Cv[t, i, j] + (tau * EIy * Phi2[i, j] + cvis * Phi0[i, j])
+                    Cv[t, i, j] += tau * EIz * Phi2[i, j] + cvis * Phi0[i, j]
 
 
 @_jit
@@ -176,12 +209,30 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
     R = np.column_stack([s, kin.ds, kin.dds, kin.dalpha, kin.ddalpha, kin.dtheta, kin.ddtheta,
                          np.sin(kin.theta), np.cos(kin.theta)])
     m_i = arm.m if moving == "mass" else 0.0
-    c = np.array([arm.rho_A, arm.g, arm.EI_y, arm.EI_z, m_i, arm.m, arm.g if beam_weight else 0.0])
-    on = np.array([formulation.E1, formulation.E2, formulation.E3, formulation.E4, formulation.E5, axial_inertia],
-                  np.int64)
-    out = [take((nt, n, n)) for _ in range(7)] + [np.empty((nt, n)) for _ in range(2)]
+    c = np.array([arm.rho_A, arm.g, arm.EI_y, arm.EI_z, m_i, arm.m, arm.g if beam_weight else 0.0, arm.hub_radius,
+                  arm.tip_mass, arm.tip_inertia, arm.structural_damping, arm.viscous_damping, basis.L])
+    split = arm.structural_damping != 0.0 and arm.EI_y != arm.EI_z          # Cw apart from Cv
+    on = np.array([formulation.E1, formulation.E2, formulation.E3, formulation.E4, formulation.E5, axial_inertia,
+                   split], np.int64)
+    M, Cv, Kp, Kq, C1, K1, K2 = (take((nt, n, n)) for _ in range(7))
+    Cw = take((nt, n, n)) if split else Cv
+    Fp, Fq = np.empty((nt, n)), np.empty((nt, n))
     I = integrals
-    _fill(R, c, on, I.Phi0, I.Phi2, I.G2, I.G1, I.Phix, I.Phi1, f, f1, f2, Gs, *out)
+    _fill(R, c, on, I.Phi0, I.Phi2, I.G2, I.G1, I.Phix, I.Phi1, f, f1, f2, Gs, *_tip(basis, arm.tip_mass > 0.0),
+          M, Cv, Cw, Kp, Kq, C1, K1, K2, Fp, Fq)
     if pool is not None:
         pool.give([Gs])
-    return Blocks(*out)
+    return Blocks(M, Cv, Kp, Kq, C1, K1, K2, Fp, Fq, Cw)
+
+
+@lru_cache(maxsize=16)
+def _tip_of(basis):
+    L = np.array([basis.L])
+    f, f1, _ = rows(basis, L)
+    return np.ascontiguousarray(np.stack([f[0], f1[0]])), partial_gram(basis, L)[0]
+
+
+def _tip(basis, needed):
+    """The rows phi, phi' at the tip (2, n) and int_0^L phi'^T phi' (n, n) for :func:`_fill` where
+    an arm carries a tip body, else empty arrays of those shapes' kind (not read)."""
+    return _tip_of(basis) if needed else (np.zeros((2, basis.n)), np.zeros((basis.n, basis.n)))

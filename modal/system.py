@@ -36,10 +36,9 @@ class ModalSystem(ArmSystem):
 
     def blocks(self, kin, pool=None):
         """The paper-notation :class:`~flexarm.modal.matrices.Blocks` for kinematics ``kin``:
-        compiled on cantilever modes for the paper's arm (:func:`flexarm.modal.compiled.blocks`,
-        the blocks taken from ``pool`` if given), else :func:`flexarm.modal.matrices.blocks`
-        (an arm of your own, docs/theory.md 9.4)."""
-        fast = self._compiled_blocks()
+        compiled on cantilever modes (:func:`flexarm.modal.compiled.blocks`, the blocks taken
+        from ``pool`` if given), else :func:`flexarm.modal.matrices.blocks`."""
+        fast = self._compiled()
         args = (self.basis, self.integrals, self.case.arm, kin, self.formulation, self.moving, self.case.beam_weight,
                 self.axial_inertia, self.at_mass(kin.s))
         return fast.blocks(*args, pool) if fast else blocks(*args)
@@ -64,15 +63,10 @@ class ModalSystem(ArmSystem):
         from . import compiled
         return compiled
 
-    def _compiled_blocks(self):
-        """:mod:`flexarm.modal.compiled` where it forms this case's blocks (cantilever modes, the
-        paper's arm), else None."""
-        return None if self.case.arm.extensions else self._compiled()
-
     def coefficients(self, kin):
         """The blocks as :class:`~flexarm.timestep.operators.PairedOps` (nt times, 2n unknowns);
         compiled, in memory reused from batch to batch (the ops's ``release`` hands it back)."""
-        pool = self._pool if self._compiled_blocks() else None
+        pool = self._pool if self._compiled() else None
         return paired_ops(self.blocks(kin, pool), pool)
 
     @cached_property

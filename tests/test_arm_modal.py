@@ -267,6 +267,49 @@ def test_the_hub_radius_in_the_second_tension():
 
 
 # ---------------------------------------------------------------------------------------------
+# the compiled blocks carry every property
+# ---------------------------------------------------------------------------------------------
+#: The compiled blocks against the numpy reference with every property on, relative to each block's
+#: largest entry: measured <= 2.9e-16, 1.3 eps (the tip's and the damping's terms are added after the rest,
+#: in another order than the reference's); the bound of test_modal's comparison, 4 eps.
+COMPILED_RTOL = 4 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("split", [True, False], ids=["Cw apart", "Cw is Cv"])
+def test_the_compiled_blocks_carry_every_property(rng, split):
+    """flexarm.modal.compiled.blocks (what ModalSystem forms on cantilever modes) with a hub radius,
+    a tip body and both dampings (I_y = 2 I_z, or viscous damping alone so that Cw is Cv) equals
+    flexarm.modal.matrices.blocks for every switch of the formulation and every variant, within
+    :data:`COMPILED_RTOL`; and its new terms are not zero (the arm's blocks leave the paper arm's)."""
+    import itertools
+
+    from flexarm.arm import Formulation
+    from flexarm.arm.motion import Kinematics
+    from flexarm.modal import compiled
+    from flexarm.modal.matrices import blocks
+    props = (dict(I_y=2 * PAPER_ARM.I_z, structural_damping=1e-3, viscous_damping=3.0) if split
+             else dict(viscous_damping=3.0))
+    arm = replace(PAPER_ARM, hub_radius=0.4, tip_mass=0.6, tip_inertia=0.05, **props)
+    system = ModalSystem(Case("own", arm, Motion(), 1.0), 6)
+    nt = 7
+    kin = Kinematics(rng.uniform(0, arm.L, nt), *rng.normal(size=(8, nt)))
+    for bits in itertools.product([False, True], repeat=5):
+        for moving, beam_weight, axial in itertools.product(["mass", "load"], [True, False], [False, True]):
+            args = (system.basis, system.integrals, arm, kin, Formulation(*bits), moving, beam_weight, axial)
+            ref, new = blocks(*args), compiled.blocks(*args)
+            assert (new.Cw is new.Cv) == (ref.Cw is ref.Cv) == (not split)
+            for name in ref.__dataclass_fields__:
+                A, B = getattr(ref, name), getattr(new, name)
+                assert np.all(np.abs(B - A) <= COMPILED_RTOL * np.max(np.abs(A))), (bits, moving, beam_weight, axial,
+                                                                                    name)
+    paper = compiled.blocks(system.basis, system.integrals, PAPER_ARM, kin, Formulation())
+    mine = system.blocks(kin)
+    for name in ("M", "Cv", "Cw", "Kp", "Kq", "C1", "K1", "K2", "Fp", "Fq"):
+        A, B = getattr(paper, name), getattr(mine, name)
+        assert np.abs(B - A).max() > 1e-6 * np.abs(A).max(), name
+
+
+# ---------------------------------------------------------------------------------------------
 # the paired operators with the q-rows' own damping
 # ---------------------------------------------------------------------------------------------
 def test_the_paired_operators_carry_their_own_Cw(rng):
