@@ -1,7 +1,8 @@
 """docs/theory.md section 9 (the arm of your own) against its sympy derivation (derivation_arm.py).
 
 (a) With every new property off, the derived equations are the implementation's
-    :func:`flexarm.modal.matrices.blocks` (consistent formulation), as test_derivation.py checks.
+    :func:`flexarm.modal.matrices.blocks` (consistent formulation), as test_derivation.py checks;
+    with the hub radius, the tip body and both dampings on (the stretch ignored), too.
 (b) With every property on, the derived equations are the Galerkin matrices of section 9, evaluated
     here by :func:`section9_blocks`, an independent numpy transcription of the section's formulas:
     a slip in the section shows as a disagreement.
