@@ -227,6 +227,7 @@ def blocks(basis, integrals, arm, kin, formulation, moving="mass", beam_weight=T
 
 @lru_cache(maxsize=16)
 def _tip_of(basis):
+    """:func:`_tip`'s arrays for a basis, computed once."""
     L = np.array([basis.L])
     f, f1, _ = rows(basis, L)
     return np.ascontiguousarray(np.stack([f[0], f1[0]])), partial_gram(basis, L)[0]
@@ -234,5 +235,5 @@ def _tip_of(basis):
 
 def _tip(basis, needed):
     """The rows phi, phi' at the tip (2, n) and int_0^L phi'^T phi' (n, n) for :func:`_fill` where
-    an arm carries a tip body, else empty arrays of those shapes' kind (not read)."""
+    an arm carries a tip body, else zeros of those shapes (not read)."""
     return _tip_of(basis) if needed else (np.zeros((2, basis.n)), np.zeros((basis.n, basis.n)))
