@@ -37,6 +37,8 @@ class ModalSystem(ArmSystem):
         self.n_dof = 2 * self.basis.n + (self.stretch.n if self.stretch else 0)
         self._pool = Pool(keep=12)      # the compiled blocks' memory: a batch's seven and Gs, (nt, n, n)
         self.resolution = f"{self.basis.n} modes" + (f" and {self.stretch.n} axial modes" if self.stretch else "")
+        if self.stretch:            # the bar modes' frequencies grow like their number, the bending's like its square
+            self.limit_scaling = "as modes are added, like 1/n^2 (bending) or 1/n (axial)"
         self._tip = self.basis.evaluate([case.arm.L])[0][0]
 
     def blocks(self, kin, pool=None):

@@ -272,12 +272,13 @@ def test_the_paper_arm_barely_stretches(name, start, bound):
 def test_central_difference_sees_the_axial_modes():
     """The central-difference limit includes the axial modes: with 5 modes the paper arm's highest
     bending frequency (about 1490 rad/s) allows dt = 1 ms, the first axial mode (4065 rad/s, and
-    the fifth at 9 times it) does not: refused before any work."""
+    the fifth at 9 times it) does not: refused before any work, the message saying the axial
+    modes' limit shrinks like 1/n."""
     case = cases.get("case5")
     assert ModalSystem(case, 5).highest_frequency(1e-3) < 0.9 * 2 / 1e-3
     ext = _extensible(case)
     assert ModalSystem(ext, 5).highest_frequency(1e-3) > 9 * 4065.0
-    with pytest.raises(ParameterError, match="axial modes"):
+    with pytest.raises(ParameterError, match=r"5 modes and 5 axial modes.*1/n \(axial\)"):
         modal.solve(ext, n_modes=5, dt=1e-3, integrator="central-difference")
 
 
