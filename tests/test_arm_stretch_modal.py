@@ -5,10 +5,10 @@
     property and in every variant; so is the whole system z = [p; q; a] of ModalSystem, with the
     stretch alone and with every other property.
 (b) Physics: the bar modes are the bare arm's axial modes, Kelvin-Voigt damps them as the bending
-    modes; Hamza-Cherif and Houmat's chordwise
-    frequencies of a spinning cantilever with the stretch (tests/data/arm_references.toml), which
-    the inextensible model misses; the paper's steel arm barely stretches; central difference's
-    limit includes the axial modes; the small-stretch warning.
+    modes; Hamza-Cherif and Houmat's chordwise frequencies of a spinning cantilever with the
+    stretch (tests/data/arm_references.toml), which the inextensible model misses; the paper's
+    steel arm barely stretches; central difference's limit includes the axial modes; the
+    small-stretch warning and its root strain.
 """
 
 import math
@@ -37,7 +37,7 @@ from test_derivation_arm import CHI, PHI, SEEDS, VARIANTS, block_errors, random_
 
 REFERENCES = tomllib.loads((Path(__file__).parent / "data" / "arm_references.toml").read_text())
 HC = REFERENCES["hamza_cherif_houmat_2004"]
-RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2.3e-15 on every block
+RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2.8e-15 on every block
 STATE = ("s", "ds", "dds", "alpha", "dalpha", "ddalpha", "theta", "dtheta", "ddtheta")
 
 
