@@ -8,6 +8,7 @@ from ..arm.solvers import FEM
 from ..arm.system import ArmSystem
 from ..timestep.pool import Pool
 from . import higher_order, layout, points
+from .axial import Stretch
 from .assembly import Distributed, ElementTerms, FormedOps, Forms, Prefix
 from .layout import CLAMPED, HALF_BAND
 from .mesh import Mesh
@@ -19,7 +20,8 @@ class FemSystem(ArmSystem):
     default RunSpec's, :data:`flexarm.arm.solvers.FEM`).
 
     The unknowns x (n_dof,) are (v, w, v', w') node by node, the clamped root's removed
-    (:mod:`flexarm.fem.layout`). ``order``, ``axial_inertia``, ``fixed_point``: as
+    (:mod:`flexarm.fem.layout`); on an extensible arm also the stretch u, in the order of
+    :class:`~flexarm.fem.axial.Stretch` (``stretch``, else None). ``order``, ``axial_inertia``, ``fixed_point``: as
     :class:`~flexarm.arm.system.ArmSystem`.
     """
 
@@ -30,14 +32,15 @@ class FemSystem(ArmSystem):
                  **order):
         super().__init__(case, formulation, moving, **order)
         self.mesh = Mesh(case.arm.L, n_elements, grading)
-        self.n_dof = self.mesh.n
+        self.stretch = Stretch(self.mesh) if case.arm.extensible else None
+        self.n_dof = self.mesh.n if self.stretch is None else self.stretch.n
         self.resolution = f"{self.mesh.n_elements} elements"
         self._pool, self._assembled = Pool(), {}
 
     @property
     def step_bytes(self):
-        """Per time of a batch: F, X and the element matrices."""
-        return 8 * (2 * self.n_dof + 400)
+        """Per time of a batch: F, X and the element matrices (with the stretch, its bands)."""
+        return 8 * (2 * self.n_dof + 400) if self.stretch is None else self.stretch.step_bytes
 
     def weak_form(self, kin):
         """The :class:`~flexarm.fem.terms.WeakForm` of the case for kinematics ``kin``."""
@@ -75,7 +78,8 @@ class FemSystem(ArmSystem):
         Returns
         -------
         FormedOps
-            M, C, K (n_dof x n_dof, half-bandwidth 7) and F (n_dof,) at the nt times.
+            M, C, K (n_dof x n_dof, half-bandwidth 7) and F (n_dof,) at the nt times; on an
+            extensible arm the combined BandedOps of :meth:`~flexarm.fem.axial.Stretch.operators`.
         """
         wf = self.weak_form(kin)
         nt, mesh = len(kin.s), self.mesh
@@ -113,7 +117,10 @@ class FemSystem(ArmSystem):
         limit = np.full((nt, len(names)), mesh.n_dir, np.int64)
         limit[:, -1] = columns // 2 + 2
         forms = Forms(self._forms(names), coef, limit)
-        return FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool, forms)
+        ops = FormedOps(distributed, prefix, elements, F, HALF_BAND, self._pool, forms)
+        if self.stretch is None:
+            return ops
+        return self.stretch.operators(ops, kin, self.case.arm, self.moving, self.case.beam_weight, self.axial_inertia)
 
     def nonlinear(self, kin):
         """The terms beyond first order (docs/theory.md 8.3-8.4) at the kinematics ``kin`` of nt
@@ -133,6 +140,7 @@ class FemSystem(ArmSystem):
 
     def field(self, X):
         """Nodal v and w of displacements X (nt, n_dof): two arrays (nt, n_nodes), root included."""
+        X = self._bending(X)
         nt = X.shape[0]
         full = np.concatenate([np.zeros((nt, CLAMPED)), X], axis=1)
         return full[:, 0::4], full[:, 1::4]
@@ -140,11 +148,16 @@ class FemSystem(ArmSystem):
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass for displacements X (nt, n_dof): (nt, 4)."""
         s = self.kinematics(t, left).s
+        X = self._bending(X)
         cells, N, _, _ = points.at_mass(self.mesh, s)
         idx = layout.element_rows(cells)                     # the element's v DOFs
         rows = np.arange(len(s))[:, None]
         under = [np.sum(N * np.where(idx >= 0, X[rows, np.maximum(idx + d, 0)], 0.0), 1) for d in (0, 1)]
         return np.column_stack([X[:, -4], X[:, -3]] + under)
+
+    def _bending(self, X):
+        """The bending unknowns (nt, mesh.n) of displacements X (nt, n_dof)."""
+        return X if self.stretch is None else X[:, self.stretch.bending]
 
 
 def _summed(terms, n_slots):
