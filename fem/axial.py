@@ -27,9 +27,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from scipy import sparse
 from skfem import Basis, BilinearForm, ElementLineP1, ElementLineP2, LinearForm
 from skfem.helpers import grad
 
+from ..arm.errors import ParameterError
 from ..timestep.banded import BandedOps
 from ..timestep.layout import band_from_coo
 from . import points
@@ -205,6 +207,7 @@ class Stretch:
         local = self.element_index(np.arange(mesh.n_elements))
         spread = [np.ptp(row[row >= 0]) for row in local]
         self.half_band = int(max(spread))
+        self._placements = {}
 
     def element_index(self, cells):
         """The combined index of the unknowns of each element in cells (k,): (k, 8 + n_local),
@@ -280,6 +283,13 @@ class Stretch:
         I, J = self.bending[i[ok]], self.bending[j[ok]]
         return (j * width + k)[ok], J * (2 * self.half_band + 1) + self.half_band + I - J
 
+    def _placed(self, names):
+        """The pieces ``names`` as the columns of a sparse matrix (n (2 half_band + 1), len(names)):
+        a time's band is its product with the pieces' coefficients (most of a band is zero)."""
+        if names not in self._placements:
+            self._placements[names] = sparse.csr_matrix(np.stack([self.pieces[name].ravel() for name in names], 1))
+        return self._placements[names]
+
     @property
     def step_bytes(self):
         """Per time of a batch: the bending bands, the combined ones and their solver's."""
@@ -298,7 +308,7 @@ class Stretch:
         nt, n, width = len(kin.s), self.n, 2 * self.half_band + 1
         source, target = self._bending_scatter
         names = tuple(dict.fromkeys(name for _, name, _ in terms.distributed))
-        pieces = np.stack([self.pieces[name] for name in names]).reshape(len(names), -1)
+        placed = self._placed(names)
         cells = points.elements_at(self.mesh, kin.s)
         index = self.element_index(cells)                            # (nt, 8 + n_local)
         local = self._at_mass(terms.mass, kin.s, cells)
@@ -311,7 +321,7 @@ class Stretch:
             for o, name, c in terms.distributed:
                 if o == op:
                     coef[:, names.index(name)] += c
-            band = (coef @ pieces).reshape(nt, n, width)
+            band = np.ascontiguousarray((placed @ coef.T).T).reshape(nt, n, width)
             band.reshape(nt, -1)[:, target] += bending.matrix(op).reshape(nt, -1)[:, source]
             np.add.at(band.reshape(-1), flat, local[op][ok])
             out.append(band)
@@ -343,5 +353,4 @@ class Stretch:
 
 
 def _coo(A):
-    from scipy import sparse
     return sparse.coo_matrix(A)
