@@ -297,7 +297,8 @@ FEM = Solver(
                        what="last/first element length"),),
     integrators=("newmark", "central-difference", "generalized-alpha"), orders=ORDERS, order_options=ORDER_OPTIONS,
     snapshots=True, frequencies="flexarm.fem.solver:frequencies_of", system="flexarm.fem.solver:system",
-    step_cost=_fem_cost, origin="flexarm")
+    step_cost=_fem_cost, origin="flexarm",
+    arm_properties=("hub_radius", "tip_mass", "tip_inertia", "structural_damping", "viscous_damping"))
 EXUDYN = Solver(
     "exudyn", "the geometrically exact multibody model (the flexarm[exudyn] extra; consistent physics only)",
     "flexarm.multibody:run",

@@ -7,7 +7,8 @@ forces N1 (P) and N2 (C3) as running integrals from the tip; then
 
     int (N1 + N2 + N0 a/2) (v' dv' + w' dw') + int rho A (a_y2 dv + a_z2 dw) + C1's bending
 
-with the mass's share of N1, N2, N0 on [0, s] and its rows at s. Each element carries
+with the mass's share of N1, N2, N0 on [0, s] and its rows at s, and a tip mass's the same at
+s = L (docs/theory.md 9.5; the hub radius enters through N0 alone). Each element carries
 :data:`GAUSS` points, and a running integral inside an element is the exact integral of the
 polynomial through its values there (:attr:`Quadrature.to_point`): for the cubic Hermite fields
 the integrands are of degree <= 10 and the running integrands of degree <= 5, all exact.
@@ -98,11 +99,14 @@ class Pieces(NamedTuple):
     Wa2, ds, dds : (nt,)
         omega_y^2 + omega_z^2 (1/s^2), s' (m/s), s'' (m/s^2).
     N0 : (nt, 2)
-        The beam's share of N0 = Fx - chi_A [x < s] m s'' (8.4): rho A Wa^2 and rho A g sin(theta)
-        (N/m^2, N/m), the factors of :attr:`Quadrature.axial`.
+        The beam's share of N0 = Fx - chi_A [x < s] m s'' (8.4, 9.2): rho A Wa^2 and rho A (g
+        sin(theta) - Wa^2 r_h) (N/m^2, N/m), the factors of :attr:`Quadrature.axial` ((L^2 - x^2)/2
+        and -(L - x): the hub radius's share rho A Wa^2 r_h (L - x) is of the weight's shape).
     N0_mass : (nt,)
-        The mass's share on [0, s] (N): m (Wa^2 s - chi_A s'') - m g sin(theta), its inertia
+        The mass's share on [0, s] (N): m (Wa^2 (r_h + s) - chi_A s'') - m g sin(theta), its inertia
         dropped for a moving load.
+    N0_tip : (nt,)
+        The tip mass's share on the whole arm (N): M_t (Wa^2 (r_h + L) - g sin(theta)).
     cells : (nt,)
         The element holding the mass (:func:`flexarm.fem.points.at_mass`).
     at : (nt, 3 + GAUSS, 4)
@@ -119,6 +123,7 @@ class Pieces(NamedTuple):
     dds: np.ndarray
     N0: np.ndarray
     N0_mass: np.ndarray
+    N0_tip: np.ndarray
     cells: np.ndarray
     at: np.ndarray
     dy: np.ndarray
@@ -136,15 +141,17 @@ def pieces(system, kin):
     m_i = arm.m if system.moving == "mass" else 0.0          # the mass's inertia; its weight stays
     chi_A = 1.0 if system.axial_inertia else 0.0
     g_b = arm.g if system.case.beam_weight else 0.0
-    N0 = arm.rho_A * np.stack([Wa2, g_b * S], 1)                                          # 3.1 Fx, beam
-    N0_mass = m_i * (Wa2 * kin.s - chi_A * kin.dds) - arm.m * arm.g * S                                 # 8.4 C2
+    r_h = arm.hub_radius
+    N0 = arm.rho_A * np.stack([Wa2, g_b * S - Wa2 * r_h], 1)                              # 9.2 Fx, beam
+    N0_mass = m_i * (Wa2 * (kin.s + r_h) - chi_A * kin.dds) - arm.m * arm.g * S                         # 8.4 C2
+    N0_tip = arm.tip_mass * (Wa2 * (r_h + arm.L) - arm.g * S)
     cells, f, f1, f2 = points.at_mass(mesh, kin.s)
     start = mesh.nodes[cells]
     y = start[:, None] + (kin.s - start)[:, None] * quad.rule
     part = points.shape(mesh, y.ravel(), np.repeat(cells, GAUSS))[1].reshape(len(cells), GAUSS, 4)
     at = np.concatenate([f[:, None], f1[:, None], f2[:, None], part], 1)
     dy = (kin.s - start)[:, None] * quad.weights
-    return Pieces(axial, transverse, Wa2, kin.ds, kin.dds, N0, N0_mass, cells, at, dy)
+    return Pieces(axial, transverse, Wa2, kin.ds, kin.dds, N0, N0_mass, N0_tip, cells, at, dy)
 
 
 def forces(system, kin, X, V, A, terms=None, parts=PARTS, compiled=True):
@@ -161,8 +168,9 @@ def forces(system, kin, X, V, A, terms=None, parts=PARTS, compiled=True):
     terms : sequence of str, optional
         Any of :data:`flexarm.arm.terms.TERMS`; default ``system.terms``.
     parts : sequence of {'beam', 'mass'}
-        The beam's integrals (rho A, and C1's EI; C2 with N0's beam share), and the mass's
-        rows at s and share on [0, s] (C2 with N0's [x < s] share).
+        The beam's integrals (rho A, and C1's EI; C2 with N0's beam share), and the point bodies':
+        the mass's rows at s and share on [0, s] (C2 with N0's [x < s] share), and the tip mass's,
+        the same at s = L on the whole arm (docs/theory.md 9.5).
     compiled : bool
         The compiled :func:`~flexarm.fem.kernels.step_force`, or (False) the same function
         interpreted by Python (numpy arithmetic; for debugging, and the tests' check of the
@@ -200,11 +208,11 @@ def _terms(system, terms, parts):
 def layout(pc):
     """The :class:`Pieces` ``pc`` (nt times) as the contiguous arrays that
     :func:`~flexarm.fem.kernels.step_force` takes: the rates (nt, 14) in the order of
-    :data:`~flexarm.fem.kernels.RATES`, the cells (nt,, int64), ``at`` (nt, 3 + GAUSS, 4) and
+    :data:`~flexarm.fem.kernels.RATES` (nt, 15), the cells (nt,, int64), ``at`` (nt, 3 + GAUSS, 4) and
     ``dy`` (nt, GAUSS)."""
     nt = len(pc.cells)
     rates = np.column_stack([pc.axial.reshape(nt, 4), pc.transverse.reshape(nt, 4), pc.Wa2, pc.ds, pc.dds,
-                             pc.N0, pc.N0_mass])
+                             pc.N0, pc.N0_mass, pc.N0_tip])
     flat = lambda y: np.ascontiguousarray(y, dtype=float)
     return flat(rates), np.ascontiguousarray(pc.cells, dtype=np.int64), flat(pc.at), flat(pc.dy)
 
@@ -216,7 +224,7 @@ def switches(system, terms, parts):
     from .kernels import CONSTANTS, SWITCHES
 
     arm = system.case.arm
-    c = dict(rA=arm.rho_A, EI=arm.EI_z, m_i=arm.m if system.moving == "mass" else 0.0)
+    c = dict(rA=arm.rho_A, EI=arm.EI_z, m_i=arm.m if system.moving == "mass" else 0.0, M_t=arm.tip_mass)
     on = {name: name in terms for name in TERMS}
     on.update(beam="beam" in parts, mass="mass" in parts)
     return np.array([c[name] for name in CONSTANTS], float), np.array([on[name] for name in SWITCHES], np.int64)

@@ -21,9 +21,9 @@ from ..timestep.kernels import lagged, newmark, newmark_fixed
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
 #: Wa^2, s', s'', the beam's N0 factors (rho A Wa^2, rho A g sin(theta)) and the mass's N0 on [0, s].
 RATES = ("ax00", "ax01", "ax10", "ax11", "tr00", "tr01", "tr10", "tr11", "Wa2", "ds", "dds", "N0_Wa2", "N0_g",
-         "N0_mass")
-#: Entries of the constants: rho A, EI, the mass's inertia (0 for a moving load).
-CONSTANTS = ("rA", "EI", "m_i")
+         "N0_mass", "N0_tip")
+#: Entries of the constants: rho A, EI, the mass's inertia (0 for a moving load), the tip mass.
+CONSTANTS = ("rA", "EI", "m_i", "M_t")
 #: Entries of the switches (1 on, 0 off): the terms and the parts.
 SWITCHES = ("P", "Y", "C1", "C2", "C3", "beam", "mass")
 
@@ -32,21 +32,25 @@ SWITCHES = ("P", "Y", "C1", "C2", "C3", "beam", "mass")
 def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x, v, a):
     """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.2-8.4).
 
-    Per time of the block (leading axis): R the :data:`RATES` (nt, 14), cells the element
+    Per time of the block (leading axis): R the :data:`RATES` (nt, 15), cells the element
     holding the mass (nt,), at its Hermite functions at s and their slopes on [x_c, s]
     (nt, 3 + q, 4), dy those points' weights (nt, q) (:class:`~flexarm.fem.higher_order.Pieces`).
     The mesh's tables (:class:`~flexarm.fem.higher_order.Quadrature`): B (n_e, 3 q, 4), BT
     (n_e, 4, 3 q), axial (2, n_e, q), to_point, from_point (n_e, q + 1, q). c: the
     :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64). The state x, v, a (n_dof,).
+
+    The tip mass M_t (docs/theory.md 9.5) is the mass's terms at s = L, s' = s'' = 0, counted in the
+    part ``mass`` (the point bodies): its axial force on the whole arm and its rows at the tip's
+    value DOFs.
     """
     n_e, q = axial.shape[1], axial.shape[2]
     n = x.shape[0]
-    rA, EI, m_i = c[0], c[1], c[2]
+    rA, EI, m_i, M_t = c[0], c[1], c[2], c[3]
     P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0
     beam, mass = on[5] != 0, on[6] != 0
     ax00, ax01, ax10, ax11 = R[j, 0], R[j, 1], R[j, 2], R[j, 3]
     tr00, tr01, tr10, tr11 = R[j, 4], R[j, 5], R[j, 6], R[j, 7]
-    Wa2, ds, dds, N0_Wa2, N0_g, N0_mass = R[j, 8], R[j, 9], R[j, 10], R[j, 11], R[j, 12], R[j, 13]
+    Wa2, ds, dds, N0_Wa2, N0_g, N0_mass, N0_tip = R[j, 8], R[j, 9], R[j, 10], R[j, 11], R[j, 12], R[j, 13], R[j, 14]
     cell = cells[j]
     # the state, root included: Z[4 e + 2 k + d, x/v/a] is element e's DOF k in direction d
     Z = np.zeros((n + 4, 3))
@@ -90,9 +94,9 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     # u, u_t (and u_tt) from the root (8.1, 8.4): run[r, e, i], and int_0^s (to_s)
     run = np.zeros((3, n_e, q))
     to_s = np.zeros(3)
+    before = np.zeros(3)                                  # at the end: int_0^L, u(L) and its rates
     if running:
         f = np.zeros((3, q))
-        before = np.zeros(3)
         for e in range(n_e):
             for i in range(q):
                 f[0, i] = sl[0, 0, e, i] * sl[0, 0, e, i] + sl[0, 1, e, i] * sl[0, 1, e, i]
@@ -166,6 +170,23 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
             D2u = -to_s[2] + 2.0 * ds * u_xt - 0.5 * dds * a_s + ds * ds * u_xx
             cm -= m_i * (D2u - Wa2 * u_s)
 
+    # the tip mass's axial force on the whole arm: (ct + cat a) (v' dv' + w' dw'); its rows at the
+    # tip's value DOFs (Z rows n, n + 1): the mass's at s = L with s' = s'' = 0
+    tipped = mass and M_t != 0.0
+    ct, cat = 0.0, 0.0
+    tip_v, tip_w = 0.0, 0.0
+    if tipped:
+        u_L, ut_L, utt_L = -0.5 * before[0], -before[1], -before[2]
+        if P:
+            ct -= M_t * (ax00 * Z[n, 0] + ax01 * Z[n + 1, 0] + ax10 * Z[n, 1] + ax11 * Z[n + 1, 1])
+        if Y:
+            tip_v = M_t * (tr00 * u_L + tr10 * ut_L)
+            tip_w = M_t * (tr01 * u_L + tr11 * ut_L)
+        if C2:
+            cat += 0.5 * N0_tip
+        if C3:
+            ct -= M_t * (utt_L - Wa2 * u_L)
+
     # the densities at the Gauss points, assembled: E[k, d] = sum over the points of BT times them
     out = np.zeros(n + 4)
     E = np.zeros((4, 2))
@@ -180,6 +201,8 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
                 gi += 0.5 * (N0_Wa2 * axial[0, e, i] + N0_g * axial[1, e, i]) * aa
             if left:
                 gi += cm + ca * aa
+            if tipped:
+                gi += ct + cat * aa
             dSv, dSw = gi * s1v, gi * s1w
             dVv, dVw, dCv, dCw = 0.0, 0.0, 0.0, 0.0
             if C1 and beam:
@@ -209,6 +232,8 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
         for k in range(4):
             out[4 * e + 2 * k] += E[k, 0]
             out[4 * e + 2 * k + 1] += E[k, 1]
+    out[n] += tip_v
+    out[n + 1] += tip_w
     return out[4:].copy()
 
 

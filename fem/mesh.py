@@ -4,6 +4,7 @@
 from functools import cached_property
 
 import numpy as np
+from scipy import sparse
 from skfem import Basis, ElementLineHermite, MeshLine
 
 from ..arm.spec import option, resolution
@@ -61,6 +62,40 @@ class Mesh:
     def vectors(self):
         """The per-direction load vectors {name: (n_dir,)} of :data:`forms.VECTORS`."""
         return {k: f.assemble(self.basis) for k, f in forms.VECTORS.items()}
+
+    @cached_property
+    def tip_dofs(self):
+        """The tip node's Hermite DOFs per direction: {"tip_value": its value's, "tip_slope": its
+        slope's} (indices into n_dir). They are the tip's value and slope exactly, so the tip body's
+        terms (docs/theory.md 9.3, its natural boundary conditions) act on them alone."""
+        tip = int(np.argmax(self.mesh.p[0]))
+        value, slope = self.basis.nodal_dofs[:, tip]
+        return {"tip_value": int(value), "tip_slope": int(slope)}
+
+    @cached_property
+    def tip_matrices(self):
+        """The tip body's per-direction matrices {name: CSR (n_dir, n_dir)}: one unit entry at the
+        tip's value DOF (``tip_value``, its translation: N(L)^T N(L)) or slope DOF (``tip_slope``,
+        its tilt: N'(L)^T N'(L))."""
+        unit = lambda k: sparse.csr_matrix(([1.0], ([k], [k])), shape=(self.n_dir, self.n_dir))
+        return {name: unit(k) for name, k in self.tip_dofs.items()}
+
+    @cached_property
+    def tip_vectors(self):
+        """The tip body's per-direction load vectors {name: (n_dir,)}: N(L) (``tip_value``) and
+        N'(L) (``tip_slope``), unit vectors at the tip's DOFs."""
+        out = {name: np.zeros(self.n_dir) for name in self.tip_dofs}
+        for name, k in self.tip_dofs.items():
+            out[name][k] = 1.0
+        return out
+
+    def matrix(self, name):
+        """The per-direction matrix of the form ``name``: :attr:`matrices` or :attr:`tip_matrices`."""
+        return self.matrices[name] if name in forms.MATRICES else self.tip_matrices[name]
+
+    def vector(self, name):
+        """The per-direction load vector ``name``: :attr:`vectors` or :attr:`tip_vectors`."""
+        return self.vectors[name] if name in forms.VECTORS else self.tip_vectors[name]
 
     @cached_property
     def slope_elements(self):

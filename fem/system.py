@@ -46,13 +46,14 @@ class FemSystem(ArmSystem):
     @cached_property
     def _loads(self):
         """The coupled load vectors {(form, direction): (n,)}."""
-        return {(f, d): layout.coupled_vector(b, d) for f, b in self.mesh.vectors.items() for d in (0, 1)}
+        vectors = {**self.mesh.vectors, **self.mesh.tip_vectors}
+        return {(f, d): layout.coupled_vector(b, d) for f, b in vectors.items() for d in (0, 1)}
 
     def _bands(self, terms):
         """The coupled bands (P, n, 15) of distributed terms ((form, pattern), ...), assembled once."""
         if terms not in self._assembled:
             mesh = self.mesh
-            self._assembled[terms] = np.stack([layout.coupled(mesh.matrices[f], p, mesh.n) for f, p in terms])
+            self._assembled[terms] = np.stack([layout.coupled(mesh.matrix(f), p, mesh.n) for f, p in terms])
         return self._assembled[terms]
 
     def _forms(self, names):
@@ -60,7 +61,7 @@ class FemSystem(ArmSystem):
         entry [f, k, J] = A_f[J + k - p, J], p = 3 (an element spans 4 DOFs)."""
         key = ("forms",) + names
         if key not in self._assembled:
-            self._assembled[key] = np.stack([layout.diagonals(self.mesh.matrices[f], layout.DIRECTION_BAND)
+            self._assembled[key] = np.stack([layout.diagonals(self.mesh.matrix(f), layout.DIRECTION_BAND)
                                              for f in names])
         return self._assembled[key]
 

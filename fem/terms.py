@@ -11,6 +11,13 @@ D^2 v = v_tt + 2 s' v_xt + s'' v_x + s'^2 v_xx, and the Coriolis force of its ra
 speed, 2 wz s' and -2 wy s'. With bending, the axial force Fx u' psi' and gravity, the weak
 form is the sum of the terms listed by :func:`weak_form`; the printed paper differs from it
 by the switches E1..E5 (E6 acts in time: :meth:`flexarm.arm.system.ArmSystem.velocity_jump`).
+
+The arm of your own (docs/theory.md section 9) adds, each only where its property is not zero:
+the hub radius r_h, which moves every position x to r_h + x (the rigid loads, the mass at
+r_h + s, the axial force's share rho A Wa^2 r_h (L - x)); the tip body, the natural boundary
+conditions of 9.3 as terms on the tip node's value DOFs (its mass M_t, like the mass's at s = L,
+s' = 0) and slope DOFs (its rotary inertia J_t, with b_v, b_w of 9.3), and its pull on the whole
+arm; and the damping, tau times the bending form and c times the inertia form in C.
 """
 
 from dataclasses import dataclass
@@ -116,6 +123,8 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True, axial_iner
     rigid_v, rigid_w = dwz + wx * wy, wx * wz - dwy                   # accelerations of the undeformed arm
     Wa2 = wy**2 + wz**2 if formulation.E4 else dtheta**2 + dalpha**2   # centripetal factor along the arm
     one = np.ones_like(s)
+    r_h = arm.hub_radius
+    x_m = s + r_h                                                    # the mass's distance from the axes
 
     distributed = [
         Term("M", "inertia", BOTH, rA * one),
@@ -130,6 +139,13 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True, axial_iner
     loads = [Load("moment_arm", 0, rA * euler_v), Load("moment_arm", 1, rA * rigid_w)]
     if formulation.E5:
         loads.append(Load("weight", 1, rA * g_b * C))
+    if r_h:                 # the beam's points at r_h + x: its share of Fx, rho A Wa^2 r_h (L - x), and the rigid loads
+        distributed.append(Term("K", "axial_weight", BOTH, rA * Wa2 * r_h))
+        loads += [Load("weight", 0, rA * euler_v * r_h), Load("weight", 1, rA * rigid_w * r_h)]
+    distributed += _damping(arm, one)
+    tip = _tip_body(arm, S, C, wx, wy, wz, Wa2, soft_v, soft_w, couple_vw, couple_wv, rigid_v, rigid_w, one)
+    distributed += tip.distributed
+    loads += tip.loads
 
     N, N1, N2 = VALUE, SLOPE, CURVATURE
     point = [
@@ -147,9 +163,60 @@ def weak_form(kin, arm, formulation, moving="mass", beam_weight=True, axial_iner
     if formulation.E2:      # the mass's own share of the cross terms, and the convective part of -2 wx D w
         point += [PointTerm("K", N, N, V_ON_W, couple_vw * m_i),
                   PointTerm("K", N, N1, V_ON_W, -2 * wx * ds * m_i), PointTerm("K", N, N1, W_ON_V, 2 * wx * ds * m_i)]
-    point_loads = [PointLoad(N, 0, m_i * (rigid_v * s + 2 * wz * ds)),
-                   PointLoad(N, 1, m_i * (rigid_w * s - 2 * wy * ds) + m_g * g * C)]
+    point_loads = [PointLoad(N, 0, m_i * (rigid_v * x_m + 2 * wz * ds)),
+                   PointLoad(N, 1, m_i * (rigid_w * x_m - 2 * wy * ds) + m_g * g * C)]
     if not formulation.E1:
-        point_loads += [PointLoad(N1, 0, m_i * s * ds * dalpha * C), PointLoad(N1, 1, -m_i * s * ds * dtheta)]
-    axial_to_s = m_i * Wa2 * s - m_g * g * S - (m_i * dds if axial_inertia else 0.0)
+        point_loads += [PointLoad(N1, 0, m_i * x_m * ds * dalpha * C), PointLoad(N1, 1, -m_i * x_m * ds * dtheta)]
+    axial_to_s = m_i * Wa2 * x_m - m_g * g * S - (m_i * dds if axial_inertia else 0.0)
     return WeakForm(distributed, axial_to_s, point, loads, point_loads)
+
+
+def _damping(arm, one):
+    """The damping's terms of C (docs/theory.md 9.2, Rayleigh's D): Kelvin-Voigt tau EI on the
+    bending form (each direction its EI), viscous c on the inertia form; none where both are 0."""
+    tau, c = arm.structural_damping, arm.viscous_damping
+    out = []
+    if tau:
+        out.append(Term("C", "bending", ((tau * arm.EI_z, 0.0), (0.0, tau * arm.EI_y)), one))
+    if c:
+        out.append(Term("C", "inertia", BOTH, c * one))
+    return out
+
+
+class TipTerms(NamedTuple):
+    """The tip body's distributed terms (:class:`Term`, on the tip forms and the whole arm's
+    slope_product) and loads (:class:`Load`)."""
+
+    distributed: list
+    loads: list
+
+
+def _tip_body(arm, S, C, wx, wy, wz, Wa2, soft_v, soft_w, couple_vw, couple_wv, rigid_v, rigid_w, one):
+    """The tip body's terms (docs/theory.md 9.3's tip conditions): M_t times the acceleration of the
+    point r_h + L on the tip's value DOFs (``tip_value``) with its weight, J_t times b_v, b_w on its
+    slope DOFs (``tip_slope``: the tilt's inertia, its gyroscopic, Euler and propeller moments), and
+    its pull M_t (Wa^2 (r_h + L) - g S) on the whole arm's slopes. Wa2 is the formulation's
+    centripetal factor of Fx (E4); the propeller moment's is the kinematics' wy^2 + wz^2. The same in
+    every formulation (9.5): the paper has no tip body. None where M_t = J_t = 0."""
+    M_t, J_t = arm.tip_mass, arm.tip_inertia
+    distributed, loads = [], []
+    if not (M_t or J_t):
+        return TipTerms(distributed, loads)
+    x_t = arm.hub_radius + arm.L                                     # the tip's distance from the axes
+    for form, inertia, spin_v, spin_w, rigid in (
+            ("tip_value", M_t, -soft_v, -soft_w, x_t),
+            # b_v, b_w: (Wa^2 - wx^2 - wz^2) v', (Wa^2 - wx^2 - wy^2) w', the tilt's rigid rate (1 - u') = 1
+            ("tip_slope", J_t, wy**2 - wx**2, wz**2 - wx**2, 1.0)):
+        if not inertia:
+            continue
+        distributed += [
+            Term("M", form, BOTH, inertia * one),
+            Term("C", form, GYRO, -2 * wx * inertia),
+            Term("K", form, V_ONLY, spin_v * inertia), Term("K", form, W_ONLY, spin_w * inertia),
+            Term("K", form, V_ON_W, couple_vw * inertia), Term("K", form, W_ON_V, couple_wv * inertia),
+        ]
+        loads += [Load(form, 0, inertia * rigid_v * rigid), Load(form, 1, inertia * rigid_w * rigid)]
+    if M_t:
+        loads.append(Load("tip_value", 1, M_t * arm.g * C))      # its weight
+        distributed.append(Term("K", "slope_product", BOTH, M_t * (Wa2 * x_t - arm.g * S)))
+    return TipTerms(distributed, loads)
