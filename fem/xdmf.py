@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import meshio
 
-from ..arm.errors import ParameterError
+from ..arm.errors import ParameterError, checked
+from ..arm.properties import LIMITS
 from ..arm.files import atomic_path
 
 #: Snapshots x points above which ``data_format="auto"`` writes HDF, not inline XML. Inline XML is
@@ -87,13 +88,14 @@ class _Writer(meshio.xdmf.TimeSeriesWriter):
                 self.h5_file.close()            # a no-op after meshio's own
 
 
-def write_xdmf(snapshots, path, data_format="auto"):
+def write_xdmf(snapshots, path, data_format="auto", hub_radius=0.0):
     """Write the deflected arm as an XDMF time series.
 
-    The mesh is the undeformed arm along X (points padded to 3-D); point data per time: v, w
-    (m), shape (n_points,), and ``displacement`` (m), shape (n_points, 3), the deformed
-    centreline A(t) (x, v, w) minus the mesh point, so that Warp By Vector plays the whole
-    motion, rotation included.
+    The mesh is the undeformed arm along X, its points at r_h + x from the point where the
+    rotation axes cross (docs/theory.md 9.1; padded to 3-D); point data per time: v, w (m), shape
+    (n_points,), and ``displacement`` (m), shape (n_points, 3), the deformed centreline
+    A(t) (r_h + x, v, w) minus the mesh point, so that Warp By Vector plays the whole motion,
+    rotation included.
 
     Parameters
     ----------
@@ -107,6 +109,8 @@ def write_xdmf(snapshots, path, data_format="auto"):
     data_format : {"auto", "XML", "HDF"}, any case
         "XML": the data inline, one file; "HDF": in the .h5 file; "auto" (default): HDF past
         :data:`HDF_ABOVE` snapshots x points, where the inline XML gets slow and large to read.
+    hub_radius : float
+        The clamp's distance r_h (m) from the rotation axes, >= 0: the run's ``arm.hub_radius``.
 
     Returns
     -------
@@ -114,9 +118,11 @@ def write_xdmf(snapshots, path, data_format="auto"):
     """
     if snapshots is None:
         raise ParameterError("snapshots", None, "a run with snapshots (fem.solve(..., snapshots=0.05))")
+    r_h = checked("hub_radius", hub_radius, lambda v: 0.0 <= v <= LIMITS["hub_radius"][0],
+                  f"a finite number >= 0 and <= {LIMITS['hub_radius'][0]:g} (m), the arm's hub_radius")
     fmt = chosen_format(snapshots, data_format)
     h5 = h5_path(path) if fmt == "HDF" else None
-    x = snapshots.x
+    x = r_h + snapshots.x                       # the material points' distance from the axes
     points = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
     cells = [("line", np.column_stack([np.arange(len(x) - 1), np.arange(1, len(x))]))]
     A = rotation(snapshots.alpha, snapshots.theta)
