@@ -296,6 +296,25 @@ def test_the_errata_switches_act_on_the_positions_from_the_axes(rng):
     assert np.allclose(diff, want, rtol=0, atol=1e-12 * np.abs(want).max()) and np.abs(want).max() > 0
 
 
+@pytest.mark.parametrize("switch", ["E2", "E5"])
+def test_the_moving_mass_and_weight_switches_leave_the_tip_body_alone(rng, switch):
+    """9.5: E2 printed drops the moving mass's share of the p-q coupling, not the tip body's; E5
+    printed drops the beam's weight across the arm, not the tip's. So what the switch changes is the
+    same with every property on as on the paper's arm (to the round-off of the operators, 1e-14 of
+    each one's largest entry; measured 0 and, E5's F, 7e-17), and it changes something."""
+    kin = random_kinematics(rng, [0.83])
+    motion = cases.get("case1").motion
+    change = {}
+    for name, arm in (("paper", PAPER_ARM), ("own", replace(PAPER_ARM, **OWN))):
+        ops = {f: FemSystem(Case("c", arm, motion, 1.0), 5, f).coefficients(kin)
+               for f in ("consistent", f"consistent-{switch}")}
+        change[name] = [b - a for a, b in zip(*(o.dense() + (o.F,) for o in ops.values()))]
+        scale = [np.abs(A).max() for A in ops["consistent"].dense() + (ops["consistent"].F,)]
+    for a, b, size in zip(change["paper"], change["own"], scale):
+        assert np.abs(a - b).max() <= 1e-14 * size
+    assert max(np.abs(a).max() for a in change["own"]) > 0
+
+
 # ---------------------------------------------------------------------------------------------
 # (d) beyond first order
 # ---------------------------------------------------------------------------------------------
