@@ -1,6 +1,8 @@
 """An independent scikit-fem discretization of the arm: Hermite beam elements (value and slope
 DOFs) for v and w, weak forms in the rotating frame's own terms, the moving mass as point
-terms. It shares only the problem definition, the integrators and the Response with modal."""
+terms, the arm's own properties (docs/theory.md section 9: hub radius, tip body on the tip node's
+DOFs, damping) as terms of their own. It shares only the problem definition, the integrators and
+the Response with modal."""
 
 from ..arm.response import Snapshots
 from . import forms, higher_order, layout, points

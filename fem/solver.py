@@ -130,7 +130,8 @@ def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.defau
     """Frozen-time natural frequencies of the FEM system.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
-    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included.
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included, and the case's
+    arm with its own properties (docs/theory.md section 9: hub radius, tip body and, in C, damping).
 
     Parameters
     ----------
