@@ -1,9 +1,9 @@
 """The FEM's axial stretch (docs/theory.md 9.1-9.4, 9.6, 9.7; flexarm.fem.axial): extensible = true.
 
 (a) The combined operators are section 9.4's Galerkin matrices on the FEM's own bases (the Hermite
-    functions and the quadratic Lagrange ones), every block involving the stretch, with every
-    property on, and every block with the other properties off: test_derivation_arm's numpy
-    transcription of 9.4, its quadratures split at the nodes (so exact).
+    functions and the quadratic Lagrange ones), every block with every property on:
+    test_derivation_arm's numpy transcription of 9.4, its quadratures split at the nodes (so
+    exact); a slip in one of the stretch's terms is caught.
 (b) Published values: Hamza-Cherif and Houmat's chordwise frequencies of a spinning cantilever
     with the stretch (tests/data/arm_references.toml), converging with the mesh; the bar's axial
     frequencies.
@@ -119,27 +119,13 @@ def _stretch_keys(keys):
 
 @pytest.mark.parametrize("seed", T.SEEDS)
 @pytest.mark.parametrize("moving,beam_weight,drive", T.VARIANTS, ids=str)
-def test_the_stretch_blocks_are_section9(seed, moving, beam_weight, drive, monkeypatch):
-    """Every block of the stretch's rows and columns (and its forcing) with all four properties on,
-    random values, for every variant: the FEM's operators equal 9.4's on the FEM's bases (relative
-    1e-10 of each block's largest entry; measured <= 3e-14)."""
+def test_the_combined_operators_are_section9(seed, moving, beam_weight, drive, monkeypatch):
+    """Every block of the combined operators (the stretch's rows and columns, the bending's placed
+    among them) and every forcing, with all four properties on, random values, for every variant:
+    the FEM's operators equal 9.4's on the FEM's bases (relative 1e-10 of each block's largest
+    entry; measured <= 1.8e-14)."""
     P = T.random_params(seed)
     P["Jt"] = min(P["Jt"], P["Mt"] * P["L"] ** 2)
-    k = T.random_state(seed, P["L"])
-    mine, phi, chi, nodes = fem_blocks(P, k, moving=moving, beam_weight=beam_weight, drive=drive)
-    monkeypatch.setattr(T, "_gauss", _composite(nodes))
-    want = T.section9_blocks(phi, chi, P, k, moving, beam_weight, drive)
-    errors = T.block_errors(want, mine, keys=_stretch_keys(want))
-    bad = {key: e for key, e in errors.items() if not e <= 1e-10}
-    assert not bad, f"blocks of the stretch disagreeing with section 9.4: {bad}"
-
-
-@pytest.mark.parametrize("seed", T.SEEDS)
-@pytest.mark.parametrize("moving,beam_weight,drive", T.VARIANTS, ids=str)
-def test_with_the_other_properties_off_every_block_is_section9(seed, moving, beam_weight, drive, monkeypatch):
-    """No hub radius, tip body or damping: every block of the combined operators, the bending's
-    placed among the stretch's included, is 9.4's (relative 1e-10; measured <= 3e-14)."""
-    P = T.random_params(seed, rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
     k = T.random_state(seed, P["L"])
     mine, phi, chi, nodes = fem_blocks(P, k, moving=moving, beam_weight=beam_weight, drive=drive)
     monkeypatch.setattr(T, "_gauss", _composite(nodes))
