@@ -35,7 +35,7 @@ from ..arm.errors import ParameterError
 from ..timestep.banded import BandedOps
 from ..timestep.layout import band_from_coo
 from . import points
-from .layout import CLAMPED
+from .layout import CLAMPED, HALF_BAND
 
 #: The elements u can have, by name. Quadratic is the default (:data:`ELEMENT`): on Hamza-Cherif
 #: and Houmat's spinning cantilever at mu = 50 (tests/test_arm_stretch_fem.py) the chordwise
@@ -189,7 +189,7 @@ class Stretch:
 
     def __init__(self, mesh, element=ELEMENT):
         if element not in ELEMENTS:
-            raise ValueError(f"element {element!r}: one of {', '.join(ELEMENTS)}")
+            raise ParameterError("element", element, "one of " + ", ".join(ELEMENTS) + " (the Lagrange element of u)")
         self.mesh, self.element = mesh, element
         self.basis = Basis(mesh.mesh, ELEMENTS[element](), intorder=8)
         n_b, root = mesh.n, self.basis.nodal_dofs[0, 0]        # u(0) = 0: the DOF at the root node
@@ -275,7 +275,6 @@ class Stretch:
     def _bending_scatter(self):
         """Where the bending band's entries go in the combined band: (source, target) flat indices
         into (n_b (2 HALF_BAND + 1)) and (n (2 half_band + 1))."""
-        from .layout import HALF_BAND
         n_b, width = self.mesh.n, 2 * HALF_BAND + 1
         j, k = np.meshgrid(np.arange(n_b), np.arange(width), indexing="ij")
         i = j + k - HALF_BAND

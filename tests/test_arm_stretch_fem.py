@@ -347,3 +347,11 @@ def test_the_stretch_beyond_first_order_is_refused():
     from flexarm.arm.errors import ParameterError
     with pytest.raises(ParameterError, match="extensible"):
         fem.solve(_extensible(cases.get("case5")), order=2)
+
+
+def test_an_unknown_element_for_the_stretch_is_refused():
+    """Stretch takes the Lagrange elements it has, else a ParameterError naming them."""
+    from flexarm.arm.errors import ParameterError
+    from flexarm.fem import Mesh
+    with pytest.raises(ParameterError, match="P1, P2"):
+        axial.Stretch(Mesh(1.0, 4), "P3")
