@@ -34,6 +34,7 @@ from skfem.helpers import grad
 from ..arm.errors import ParameterError
 from ..timestep.banded import BandedOps
 from ..timestep.layout import band_from_coo
+from ..timestep.operators import Terms
 from . import points
 from .layout import CLAMPED, HALF_BAND
 
@@ -283,10 +284,13 @@ class Stretch:
         return (j * width + k)[ok], J * (2 * self.half_band + 1) + self.half_band + I - J
 
     def _placed(self, names):
-        """The pieces ``names`` as the columns of a sparse matrix (n (2 half_band + 1), len(names)):
-        a time's band is its product with the pieces' coefficients (most of a band is zero)."""
+        """The pieces ``names`` where any of them is not zero (most of a band is): the flat band
+        positions (k,) and the pieces' values there (len(names), k); a time's band there is the
+        pieces' coefficients times these."""
         if names not in self._placements:
-            self._placements[names] = sparse.csr_matrix(np.stack([self.pieces[name].ravel() for name in names], 1))
+            pieces = np.stack([self.pieces[name].ravel() for name in names])
+            where = np.flatnonzero(np.any(pieces != 0.0, axis=0))
+            self._placements[names] = where, np.ascontiguousarray(pieces[:, where])
         return self._placements[names]
 
     @property
@@ -294,13 +298,14 @@ class Stretch:
         """Per time of a batch: the bending bands, the combined ones and their solver's."""
         return 8 * (self.n * (7 * (2 * self.half_band + 1) + 3 * self.half_band + 1) + 45 * self.mesh.n + 400)
 
-    def operators(self, bending, kin, arm, moving="mass", beam_weight=True, axial_inertia=False):
-        """The combined operators: the bending's (``bending``, the FEM's operators of (v, w, v', w')
-        at the kinematics ``kin``) and the stretch's terms (:func:`axial_terms`).
+    def operators(self, bending_ops, kin, arm, moving="mass", beam_weight=True, axial_inertia=False):
+        """The combined operators: the bending's (``bending_ops``, the FEM's operators of (v, w, v',
+        w') at the kinematics ``kin``, handed back to their pool here) and the stretch's terms
+        (:func:`axial_terms`).
 
         Returns
         -------
-        BandedOps
+        CombinedOps
             M, C, K (n x n, half-bandwidth :attr:`half_band`) and F (n,) at the nt times.
         """
         terms = axial_terms(kin, arm, moving, beam_weight, axial_inertia)
@@ -313,19 +318,19 @@ class Stretch:
         local = self._at_mass(terms.mass, kin.s, cells)
         rows, cols = index[:, :, None], index[:, None, :]
         ok = (rows >= 0) & (cols >= 0)
-        flat = (np.arange(nt)[:, None, None] * (n * width) + cols * width + self.half_band + rows - cols)[ok]
-        out = []
-        for op in "MCK":
+        flat = (np.arange(nt)[:, None, None] * (3 * n * width) + cols * width + self.half_band + rows - cols)[ok]
+        bands = np.zeros((nt, 3, n, width))             # M, C, K at each time, as the compiled kernels read them
+        flat_bands = bands.reshape(nt, 3, n * width)
+        for i, op in enumerate("MCK"):
             coef = np.zeros((nt, len(names)))
             for o, name, c in terms.distributed:
                 if o == op:
                     coef[:, names.index(name)] += c
-            band = np.ascontiguousarray((placed @ coef.T).T).reshape(nt, n, width)
-            band.reshape(nt, -1)[:, target] += bending.matrix(op).reshape(nt, -1)[:, source]
-            np.add.at(band.reshape(-1), flat, local[op][ok])
-            out.append(band)
+            flat_bands[:, i, placed[0]] = coef @ placed[1]
+            flat_bands[:, i, target] += bending_ops.matrix(op).reshape(nt, -1)[:, source]
+            np.add.at(bands.reshape(-1), flat + i * n * width, local[op][ok])
         F = np.zeros((nt, n))
-        F[:, self.bending] = bending.F
+        F[:, self.bending] = bending_ops.F
         for name, coef in terms.loads:
             F += coef[:, None] * self.vectors[name]
         value = shape(self.element, self.mesh, kin.s, cells)[0]
@@ -333,8 +338,8 @@ class Stretch:
         keep = u_index >= 0
         np.add.at(F, (np.broadcast_to(np.arange(nt)[:, None], u_index.shape)[keep], u_index[keep]),
                   (terms.mass_load[:, None] * value)[keep])
-        bending.release()
-        return BandedOps(*out, F, self.half_band)
+        bending_ops.release()
+        return CombinedOps(bands, F, self.half_band)
 
     def _at_mass(self, mass, s, cells):
         """The moving mass's element matrices {op: (nt, m, m)} in :meth:`element_index`'s order."""
@@ -349,6 +354,18 @@ class Stretch:
             b = (lagrange if col == "u" else hermite)[trial]
             out[op][:, place[row], place[col]] += coef[:, None, None] * a[:, :, None] * b[:, None, :]
         return out
+
+
+class CombinedOps(BandedOps):
+    """:class:`~flexarm.timestep.banded.BandedOps` of M, C, K held as one stack ``bands`` (nt, 3, n,
+    2u + 1), so that the compiled kernels read a block of times without a copy; F (nt, n)."""
+
+    def __init__(self, bands, F, u):
+        super().__init__(bands[:, 0], bands[:, 1], bands[:, 2], F, u)
+        self._stack = bands
+
+    def terms(self, a, b):
+        return Terms.of_bands(self._stack[a:b], self.F[a:b])
 
 
 def _coo(A):
