@@ -355,3 +355,28 @@ def test_an_unknown_element_for_the_stretch_is_refused():
     from flexarm.fem import Mesh
     with pytest.raises(ParameterError, match="P1, P2"):
         axial.Stretch(Mesh(1.0, 4), "P3")
+
+
+def _eigenvalues(ops):
+    """l of (l^2 M + l C + K) z = 0 at the first time of ops: (2n,)."""
+    M, C, K = (A[0] for A in ops.dense())
+    n = len(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    return np.linalg.eigvals(A)
+
+
+def test_kelvin_voigt_damps_the_stretch_like_the_bending():
+    """The paper's steel arm at rest, weightless, tau = 1e-5 s: the damping is tau times the
+    stiffness in the stretch (tau EA) as in the bending (tau EI), so every mode, the axial ones
+    included, has zeta = tau omega / 2 (docs/theory.md 9.6; relative 1e-9 on the first two axial
+    modes, measured 9e-13). Without tau EA the axial modes are not damped at all (zeta 1e-15)."""
+    from flexarm.arm import PAPER_ARM
+    tau = 1e-5
+    arm = replace(PAPER_ARM, m=0.0, g=0.0, extensible=True, structural_damping=tau)
+    case = Case("resting", arm, segments([(1.0, {"s": ("rate", 0.0)})], (1.0, 0.0, 0.0)), 1.0)
+    lam = _eigenvalues(FemSystem(case, 16).operators(np.array([0.5])))
+    first = math.pi / (2 * arm.L) * math.sqrt(arm.E / arm.rho)
+    for k in (1, 2):
+        l = lam[np.argmin(np.abs(np.abs(lam) - (2 * k - 1) * first))]
+        zeta = -l.real / abs(l)
+        assert abs(zeta / (tau * abs(l) / 2) - 1) < 1e-9, (k, zeta, tau * abs(l) / 2)
