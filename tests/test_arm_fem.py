@@ -152,7 +152,7 @@ TIP_BODY_ERROR_16 = {0.0: np.array([1e-8, 5e-6, 5.2e-5, 2.3e-4]), 0.01: np.array
 def test_tip_body_frequencies_converge_to_the_frequency_equation(j):
     """A cantilever at rest with a tip body: the FEM's frequencies converge from above like h^4
     to the roots of 9.6's frequency equation, in both bending planes; rotary inertia lowers
-    them (j = 0.01: the third by 26 %)."""
+    them (mu = 1, j = 0.01: the third frequency by 37 %)."""
     rA, L, EI = BARE.rho_A, BARE.L, BARE.EI_z
     arm = replace(BARE, tip_mass=rA * L, tip_inertia=j * rA * L**3)
     want = tip_body_frequencies(4, EI, rA, L, arm.tip_mass, arm.tip_inertia)
@@ -168,7 +168,7 @@ def test_tip_body_frequencies_converge_to_the_frequency_equation(j):
         assert np.all(error[8, d][1:] / error[16, d][1:] > 12)          # h^4: measured 15.5-16
     if j:       # rotary inertia adds kinetic energy only
         without = tip_body_frequencies(4, EI, rA, L, arm.tip_mass, 0.0)
-        assert np.all(want < without) and want[2] / without[2] < 0.8
+        assert np.all(want < without) and want[2] / without[2] < 0.7
 
 
 @pytest.mark.parametrize("beam_weight", [True, False])
