@@ -218,6 +218,13 @@ class Stretch:
         bending = np.where(rows >= 0, self.bending[np.maximum(rows, 0)], -1)
         return np.concatenate([bending, self.axial[self.basis.element_dofs[:, cells].T]], axis=1)
 
+    def field(self, X):
+        """The stretch u (m) at the nodes of combined displacements X (nt, n): (nt, n_nodes), the
+        root's 0 included."""
+        X = np.asarray(X, float)
+        nodal = self.axial[self.basis.nodal_dofs[0]]
+        return np.where(nodal >= 0, X[:, np.maximum(nodal, 0)], 0.0)
+
     # -- the combined index of a family's DOF: 'v', 'w' (per-direction Hermite DOF) or 'u'
     def _index(self, family, dof):
         dof = np.asarray(dof)

@@ -243,9 +243,9 @@ def _extensible(case, **arm):
 
 def test_the_static_stretch_of_an_inclined_arm():
     """At rest at theta = pi/4 (start = 'static'), the stretch under the weights along the arm: the
-    beam's, the mass's at s = 1 m (a node) and a tip body's, u(L) = -g S (rho A L^2 / 2 + m s + M_t L)
-    / EA. Quadratic elements hold it exactly (relative 1e-9; measured 6.4e-13); the bending's sag is
-    the inextensible arm's (at rest nothing couples them)."""
+    beam's, the mass's at s = 1 m (a node) and a tip body's, EA u(x) = -g S (rho A (L x - x^2 / 2)
+    + m min(x, s) + M_t x). Quadratic elements hold it exactly at the nodes (relative 1e-9 of u(L);
+    measured 6.4e-13); the bending's sag is the inextensible arm's (at rest nothing couples them)."""
     from flexarm.arm import PAPER_ARM
     arm = replace(PAPER_ARM, tip_mass=0.3)
     case = Case("inclined", arm, segments([(1.0, {"s": ("rate", 0.0)})], (1.0, 0.0, math.pi / 4)), 1.0,
@@ -253,10 +253,11 @@ def test_the_static_stretch_of_an_inclined_arm():
     system = FemSystem(_extensible(case), 32)
     x = system.static_state()
     st = system.stretch
-    S = math.sin(math.pi / 4)
-    want = -arm.g * S * (arm.rho_A * arm.L**2 / 2 + arm.m * 1.0 + arm.tip_mass * arm.L) / arm.EA
-    tip = st.axial[st.basis.nodal_dofs[0, -1]]
-    assert abs(x[tip] / want - 1) < 1e-9, (x[tip], want)
+    X = system.mesh.nodes
+    want = -arm.g * math.sin(math.pi / 4) * (arm.rho_A * (arm.L * X - X**2 / 2) + arm.m * np.minimum(X, 1.0)
+                                             + arm.tip_mass * X) / arm.EA
+    u = st.field(x[None])[0]
+    assert u[0] == 0.0 and np.abs(u - want).max() < 1e-9 * abs(want[-1]), np.abs(u - want).max() / abs(want[-1])
     sag = FemSystem(replace(case, arm=replace(arm, tip_mass=0.0)), 32).static_state()
     x0 = FemSystem(_extensible(case, tip_mass=0.0), 32).static_state()
     assert np.allclose(x0[st.bending], sag, rtol=0, atol=1e-12 * np.abs(sag).max())
