@@ -179,10 +179,27 @@ class ArmSystem(System):
         return x0, np.zeros(self.n_dof)
 
     def frequencies(self, t):
-        """Frozen-time natural frequencies (rad/s) at time t (the limit from after t at a
-        break), gyroscopic terms included: shape (n_dof,), ascending."""
-        t = checked("t", t, lambda v: 0.0 <= v <= self.case.t_end, f"0 <= t <= t_end = {self.case.t_end:g} s")
-        return frozen.frequencies(self.operators([t]))[0]
+        """Frozen-time frequencies (rad/s) at time t (the limit from after t at a break),
+        gyroscopic terms included: the damped frequencies ``|Im l|`` of :func:`frozen.frequencies`,
+        shape (n_dof,), ascending; 0 marks a mode that does not oscillate. Undamped with the mass
+        at rest on the arm they are the natural frequencies; :meth:`modes` gives both."""
+        return frozen.frequencies(self.operators([self._frozen_time(t)]))[0]
+
+    def modes(self, t):
+        """Frozen-time modes at time t (the limit from after t at a break): natural frequencies
+        (rad/s), damping ratios and damped frequencies (rad/s), each of shape (n_dof,), ascending
+        in the natural frequency (:func:`frozen.modes`, docs/theory.md 9.6).
+
+        Returns
+        -------
+        Modes
+            ``omega``, ``zeta``, ``omega_d``, each (n_dof,).
+        """
+        return frozen.Modes(*(a[0] for a in frozen.modes(self.operators([self._frozen_time(t)]))))
+
+    def _frozen_time(self, t):
+        """t (s) checked against the run, 0 <= t <= t_end."""
+        return checked("t", t, lambda v: 0.0 <= v <= self.case.t_end, f"0 <= t <= t_end = {self.case.t_end:g} s")
 
     def highest_frequency(self, dt):
         """The highest frequency (rad/s) of the symmetric pencil over a run with steps <= dt:

@@ -5,10 +5,10 @@ terms. It shares only the problem definition, the integrators and the Response w
 from ..arm.response import Snapshots
 from . import forms, higher_order, layout, points
 from .mesh import Mesh
-from .solver import frequencies, run, solve
+from .solver import frequencies, modes, run, solve
 from .system import FemSystem
 from .terms import weak_form
 from .xdmf import write_xdmf
 
-__all__ = ["solve", "run", "frequencies", "FemSystem", "Mesh", "Snapshots", "weak_form", "write_xdmf", "forms",
+__all__ = ["solve", "run", "frequencies", "modes", "FemSystem", "Mesh", "Snapshots", "weak_form", "write_xdmf", "forms",
            "layout", "points", "higher_order"]

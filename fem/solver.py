@@ -1,4 +1,4 @@
-"""fem.solve and fem.frequencies: the Hermite-beam discretization run on a case."""
+"""fem.solve, fem.frequencies and fem.modes: the Hermite-beam discretization run on a case."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from ..arm.run import run as run_system
 from ..arm.solvers import FEM
 from ..arm.spec import DEFAULT_DT, RunSpec
 from ..timestep.driver import times
+from ..timestep.frozen import Modes
 from .system import FemSystem
 
 if TYPE_CHECKING:
@@ -127,10 +128,14 @@ def solve(case: CaseLike, n_elements: int = FEM.resolution.default,  # type: ign
 
 def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.default,  # type: ignore[union-attr, assignment]
                 formulation: str | Formulation = "consistent", moving: str = "mass") -> NDArray[np.float64]:
-    """Frozen-time natural frequencies of the FEM system.
+    """Frozen-time frequencies of the FEM system: the damped frequencies ``|Im l|``.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
-    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included.
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included. Undamped and
+    with the mass at rest on the arm (s' = 0) they are the natural frequencies ``|l|``; with the
+    mass moving its frozen C is not skew and they differ a little (docs/theory.md 9.6); with
+    damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies and
+    damping ratios.
 
     Parameters
     ----------
@@ -145,12 +150,43 @@ def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.defau
     Returns
     -------
     ndarray, shape (4 n_elements,)
-        One frequency (rad/s) per mode, ascending.
+        One damped frequency (rad/s) per mode, ascending; 0 marks a non-oscillating mode.
     """
     return frequencies_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
 
 
 def frequencies_of(spec, t):
-    """The frozen-time natural frequencies of a fem RunSpec's system at t (s), as
+    """The frozen-time damped frequencies of a fem RunSpec's system at t (s), as
     :func:`frequencies`: ndarray (4 n_elements,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)
+
+
+def modes(case: CaseLike, t: float, n_elements: int = FEM.resolution.default,  # type: ignore[union-attr, assignment]
+          formulation: str | Formulation = "consistent", moving: str = "mass") -> Modes:
+    """Frozen-time modes of the FEM system: natural frequencies, damping ratios and damped
+    frequencies (docs/theory.md 9.6, :func:`flexarm.timestep.frozen.modes`).
+
+    Parameters
+    ----------
+    case : str, path or Case
+    t : float
+        The time (s), 0 <= t <= t_end (the limit from after t at a break).
+    n_elements : int
+        Hermite elements, 1 to 512 (a dense eigenproblem of 4 n_elements unknowns, with its
+        eigenvectors).
+    formulation, moving
+        As :func:`flexarm.modal.solve`.
+
+    Returns
+    -------
+    Modes
+        ``omega`` (rad/s, ``|l|``), ``zeta`` (``-Re(l) / |l|``) and ``omega_d`` (rad/s,
+        ``|Im l|``, 0 for an overdamped mode), each of shape (4 n_elements,), ascending in
+        ``omega``. An arm's own damping ratios are read with the mass at rest on it (s' = 0).
+    """
+    return modes_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
+
+
+def modes_of(spec: RunSpec, t: float) -> Modes:
+    """The frozen-time modes of a fem RunSpec's system at t (s), as :func:`modes`."""
+    return system(spec).modes(t)

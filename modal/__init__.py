@@ -2,7 +2,7 @@
 central-difference scheme and its stability analysis."""
 
 from . import basis, higher_order, matrices, stability
-from .solver import frequencies, run, solve
+from .solver import frequencies, modes, run, solve
 from .system import ModalSystem
 
-__all__ = ["solve", "run", "frequencies", "ModalSystem", "basis", "higher_order", "matrices", "stability"]
+__all__ = ["solve", "run", "frequencies", "modes", "ModalSystem", "basis", "higher_order", "matrices", "stability"]

@@ -1,4 +1,4 @@
-"""modal.solve and modal.frequencies: the assumed-mode method run on a case."""
+"""modal.solve, modal.frequencies and modal.modes: the assumed-mode method run on a case."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from ..arm.errors import ParameterError
 from ..arm.run import run as run_system
 from ..arm.solvers import MODAL
 from ..arm.spec import DEFAULT_DT, RunSpec
+from ..timestep.frozen import Modes
 from .system import ModalSystem
 
 if TYPE_CHECKING:
@@ -102,10 +103,13 @@ def solve(case: CaseLike, n_modes: int = MODAL.resolution.default,  # type: igno
 
 def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.default,  # type: ignore[union-attr, assignment]
                 formulation: str | Formulation = "consistent", moving: str = "mass") -> NDArray[np.float64]:
-    """Frozen-time natural frequencies of the assumed-mode system.
+    """Frozen-time frequencies of the assumed-mode system: the damped frequencies ``|Im l|``.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
-    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included.
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included. Undamped and
+    with the mass at rest on the arm (s' = 0) they are the natural frequencies ``|l|``; with the
+    mass moving its frozen C is not skew and they differ a little (docs/theory.md 9.6); with
+    damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies and damping ratios.
 
     Parameters
     ----------
@@ -120,13 +124,51 @@ def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.defaul
     Returns
     -------
     ndarray, shape (2 n_modes,)
-        One frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
+        One damped frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
         non-oscillating mode.
     """
     return frequencies_of(RunSpec(case, MODAL.name, n_modes=n_modes, formulation=formulation, moving=moving), t)
 
 
 def frequencies_of(spec, t):
-    """The frozen-time natural frequencies of a modal RunSpec's system at t (s), as
+    """The frozen-time damped frequencies of a modal RunSpec's system at t (s), as
     :func:`frequencies`: ndarray (2 n_modes,), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)
+
+
+def modes(case: CaseLike, t: float, n_modes: int = MODAL.resolution.default,  # type: ignore[union-attr, assignment]
+          formulation: str | Formulation = "consistent", moving: str = "mass") -> Modes:
+    """Frozen-time modes of the assumed-mode system: natural frequencies, damping ratios and
+    damped frequencies (docs/theory.md 9.6, :func:`flexarm.timestep.frozen.modes`).
+
+    Parameters
+    ----------
+    case : str, path or Case
+    t : float
+        The time (s), 0 <= t <= t_end (the limit from after t at a break).
+    n_modes : int
+        Modes per direction, 1 to 40.
+    formulation, moving
+        As :func:`solve`.
+
+    Returns
+    -------
+    Modes
+        ``omega`` (rad/s, ``|l|``), ``zeta`` (``-Re(l) / |l|``) and ``omega_d`` (rad/s,
+        ``|Im l|``, 0 for an overdamped mode), each of shape (2 n_modes,), ascending in ``omega``.
+        An arm's own damping ratios are read with the mass at rest on it (s' = 0): its drive
+        makes the frozen ``zeta`` of a moving mass's case slightly negative or positive.
+
+    Examples
+    --------
+    >>> from flexarm import modal
+    >>> m = modal.modes("case5", 0.0, n_modes=3)
+    >>> m.omega.shape, bool(abs(m.zeta).max() < 1e-6)
+    ((6,), True)
+    """
+    return modes_of(RunSpec(case, MODAL.name, n_modes=n_modes, formulation=formulation, moving=moving), t)
+
+
+def modes_of(spec: RunSpec, t: float) -> Modes:
+    """The frozen-time modes of a modal RunSpec's system at t (s), as :func:`modes`."""
+    return system(spec).modes(t)

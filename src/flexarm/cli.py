@@ -150,6 +150,11 @@ def _case_stability(args):
     print(f"{spec.case.name}, {system.resolution}, {spec.formulation}: omega_max = {omega:.6g} rad/s over the run, "
           f"critical dt of central difference 2/omega_max = {2 / omega:.5g} s; flexarm run accepts "
           f"dt <= {STABILITY_MARGIN * 2 / omega:.5g} s with it")
+    arm = spec.case.arm
+    if arm.structural_damping > 0 or arm.viscous_damping > 0:    # the limit is the undamped one: say why
+        zeta = system.modes(0.0).zeta[-1] + 0.0                  # + 0.0: no "-0"
+        print(f"damping: the highest mode's damping ratio at t = 0 is zeta = {zeta:.4g}; it does not shrink the "
+              "limit, as central difference takes C x' centred, (x_n+1 - x_n-1)/(2 dt) (docs/theory.md 9.6)")
 
 
 def _sweep_options(args):
