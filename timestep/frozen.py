@@ -100,11 +100,18 @@ def modes(ops):
         ``omega``, ``zeta``, ``omega_d``, each of shape (nt, n), ascending in ``omega``.
     """
     M, C, K = ops.dense()
-    lam, vectors = np.linalg.eig(_first_order(M, C, K))
+    A = _first_order(M, C, K)
+    lam = np.linalg.eigvals(A)
     nt, n = M.shape[:2]
     out = np.empty((3, nt, n))
     for t in range(nt):
-        out[:, t] = _modes_at(lam[t], vectors[t, :n], 0.5 * (M[t] + M[t].T))
+        shapes = None
+        if np.any(np.asarray(lam[t]).imag == 0):         # real roots to pair: their shapes are needed
+            lam_t, vectors = np.linalg.eig(A[t])
+            lam_t, shapes = np.asarray(lam_t, complex), vectors[:n]
+        else:
+            lam_t = lam[t]
+        out[:, t] = _modes_at(lam_t, shapes, 0.5 * (M[t] + M[t].T))
     order = np.argsort(out[0], axis=-1, kind="stable")
     return Modes(*(np.take_along_axis(a, order, axis=-1) for a in out))
 
@@ -120,8 +127,9 @@ def _first_order(M, C, K):
 
 
 def _modes_at(lam, shapes, Ms):
-    """(omega, zeta, omega_d), each (n,), of the 2n eigenvalues ``lam`` at one time, their
-    shapes (n, 2n) the eigenvectors' displacement parts, Ms the mass's symmetric part (n, n)."""
+    """(omega, zeta, omega_d), each (n,), of the 2n eigenvalues ``lam`` at one time; ``shapes``
+    (n, 2n) the eigenvectors' displacement parts (None if no root is real), Ms the mass's
+    symmetric part (n, n)."""
     lam = np.asarray(lam, complex)
     pair = lam.imag > 0                 # LAPACK gives a real matrix's real roots with Im exactly 0
     omega, zeta, omega_d = [np.abs(lam[pair])], [-lam[pair].real / np.abs(lam[pair])], [lam[pair].imag]
@@ -131,15 +139,16 @@ def _modes_at(lam, shapes, Ms):
         G = X.T @ Ms @ X
         d = np.sqrt(np.abs(np.diag(G)))
         cosine = np.abs(G) / np.outer(d, d)
-        np.fill_diagonal(cosine, -np.inf)
-        l1, l2 = [], []
+        i, j = np.triu_indices(len(real), 1)
         free = np.ones(len(real), bool)
-        for _ in range(len(real) // 2):
-            masked = np.where(np.outer(free, free), cosine, -np.inf)
-            i, j = np.unravel_index(np.argmax(masked), masked.shape)
-            l1.append(lam[real[i]].real)
-            l2.append(lam[real[j]].real)
-            free[[i, j]] = False
+        l1, l2 = [], []
+        for k in np.argsort(-cosine[i, j], kind="stable"):      # the most alike pair first
+            if free[i[k]] and free[j[k]]:
+                l1.append(lam[real[i[k]]].real)
+                l2.append(lam[real[j[k]]].real)
+                free[[i[k], j[k]]] = False
+                if len(l1) == len(real) // 2:
+                    break
         l1, l2 = np.array(l1), np.array(l2)
         w = np.sqrt(np.abs(l1 * l2))
         with np.errstate(divide="ignore", invalid="ignore"):
