@@ -62,6 +62,16 @@ def test_an_overdamped_oscillator_is_one_mode_of_its_two_real_roots(zeta):
     assert frozen.frequencies(oscillator(7.0, zeta))[0, 0] == 0.0      # the damped frequency: none
 
 
+def test_a_divergent_mode_reports_its_rate_and_no_oscillation():
+    """x'' + 0.6 x' - 49 x = 0 (a negative stiffness): roots -0.3 -+ sqrt(49.09), one mode with
+    omega = sqrt(|l1 l2|) = 7, zeta = -(l1 + l2) / (2 omega) = 0.3 / 7, omega_d = 0 (relative 1e-13;
+    measured 2.1e-15 on zeta)."""
+    m = frozen.modes(dense_ops(1.0, 0.6, -49.0))
+    assert m.omega[0, 0] == pytest.approx(7.0, rel=1e-13)
+    assert m.zeta[0, 0] == pytest.approx(0.3 / 7.0, rel=1e-13)
+    assert m.omega_d[0, 0] == 0.0
+
+
 def test_a_critically_damped_oscillator_has_zeta_one():
     """The double root -omega may split by round-off into a pair or two real roots: either way
     omega = 7 and zeta = 1 to 1e-7, the square root of round-off (measured: two real roots, exact)."""
