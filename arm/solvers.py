@@ -309,6 +309,7 @@ EXUDYN = Solver(
     formulations_why="a geometrically exact model of the physics; it has no paper variant",
     orders=(), orders_why="a geometrically exact model: every order is in it",
     one_stiffness="its ANCF cable has one bending stiffness", small_deflection=False, extra="exudyn",
+    arm_properties=("hub_radius", "tip_mass", "tip_inertia", "structural_damping", "viscous_damping", "extensible"),
     requires=("exudyn",), step_cost=_exudyn_cost, origin="flexarm")
 #: flexarm's own solvers, in the order the command line lists them.
 BUILTIN = (MODAL, FEM, EXUDYN)

@@ -1,6 +1,8 @@
 """The arm as an Exudyn multibody model: geometrically exact, extensible ANCF cable elements
-(Euler-Bernoulli bending in both planes) clamped to a root whose direction is prescribed, and
-the moving mass as a point mass tied to the material point under it.
+(Euler-Bernoulli bending in both planes) clamped to a root whose direction is prescribed, the
+moving mass as a point mass tied to the material point under it, and the arm's own properties
+(docs/theory.md section 9): the root at the hub radius, a tip body on the tip node, Kelvin-Voigt
+damping in the cable and the damping relative to the turning frame (:mod:`.frame`).
 
 Everything here is in the global frame of THEORY section 1 (Z up, gravity along -Z); the
 solver (:mod:`flexarm.multibody.solver`) projects the result onto the frame turning with the
@@ -12,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm.errors import ParameterError
+from .frame import FrameForces
 
 INSTALL = 'pip install "flexarm[exudyn]"'
 
@@ -52,11 +55,20 @@ class Model:
     slope : list of int
         The three coordinate constraints that prescribe the root's slope vector (x, y, z): their
         offsets are the slope's displacement from (1, 0, 0), set before each step (:meth:`clamp`).
+    root : list of int
+        The three coordinate constraints that hold the root node at ``hub`` e_x: offsets ``hub``
+        times the slope's (set only for ``hub > 0``).
     points : list of int
         Per element, a body-position marker that is moved to the mass along the element.
     carriers : list of int
         Per element, the spherical joint that ties the mass to ``points[e]`` (a moving mass),
         or the force ``-m g e_Z`` applied there (a moving load); one is active at a time.
+    moving : {'mass', 'load'}
+    hub : float
+        The hub radius r_h (m): the root's distance from the origin along e_x.
+    frame : FrameForces or None
+        The damping relative to the turning frame (viscous, and the Kelvin-Voigt bending
+        damping's frame share), set before each step (:meth:`turn`); None without damping.
     """
 
     mbs: object
@@ -67,11 +79,24 @@ class Model:
     points: list
     carriers: list
     moving: str
+    root: list
+    hub: float = 0.0
+    frame: FrameForces | None = None
 
     def clamp(self, offset):
-        """Prescribe the root slope e_x - (1, 0, 0) = ``offset`` (3,) for the coming step."""
+        """Prescribe the root slope e_x - (1, 0, 0) = ``offset`` (3,) for the coming step (and
+        the root's position r_h e_x, its displacement r_h times ``offset``)."""
         for item, value in zip(self.slope, offset):
             self.mbs.SetObjectParameter(item, "offset", float(value))
+        if self.hub:
+            for item, value in zip(self.root, offset):
+                self.mbs.SetObjectParameter(item, "offset", self.hub * float(value))
+
+    def turn(self, e_x, omega):
+        """Set the damping relative to the turning frame for the coming step: the arm's axis
+        ``e_x`` (3,) and the frame's angular velocity ``omega`` (3,, rad/s), global components."""
+        if self.frame is not None:
+            self.frame.turn(e_x, omega)
 
     def element(self, s):
         """The element holding arc length ``s`` (m) and the local coordinate there: (e, x)."""
@@ -105,9 +130,24 @@ def _element(s, h, n):
 
 
 def build(case, n_elements, moving):
-    """The Exudyn model of a case's arm, clamped at the origin, straight and at rest in the t = 0
-    pose (its reference configuration lies along X, the pose alpha = theta = 0; :meth:`Model.clamp`
-    turns it), with the mass (or load) at s(0).
+    """The Exudyn model of a case's arm, clamped at the hub radius r_h from the origin, straight
+    and at rest in the t = 0 pose (its reference configuration lies along X from (r_h, 0, 0), the
+    pose alpha = theta = 0; :meth:`Model.clamp` turns it), with the mass (or load) at s(0).
+
+    The arm's own properties (docs/theory.md 9.1-9.2):
+
+    * ``hub_radius``: node k at r_h + k h, the root held at r_h e_x(t), the mass at r_h + s;
+    * ``tip_mass``, ``tip_inertia``: a generic body on the tip node's six coordinates with the
+      mass matrix diag(M_t, M_t, M_t, J_t, J_t, J_t) and the weight -M_t g e_Z: the translation
+      of the tip and ``J_t/2 |d r'/dt|^2``, the rotational energy of a body with no inertia about
+      its axis ``e = r'/|r'|`` (``J_t/2 |de/dt|^2``) to within the tip's axial strain (the slope's
+      length 1 + strain, ~1e-7 on the paper's arm);
+    * ``structural_damping`` tau: the cable's bending damping tau EI (its moment EI (kappa + tau
+      kappa_t)) and axial damping tau EA (its force EA (strain + tau strain_t)); the cable takes
+      the curvature's rate in global components, the frame's share of which :mod:`.frame` removes;
+    * ``viscous_damping`` c: :class:`~.frame.FrameForces`;
+    * ``extensible``: the cable always stretches with the arm's EA (an inextensible arm is the
+      same model: its strain, about 1e-7 on the paper's arm, moves the tip by less than that).
 
     Parameters
     ----------
@@ -124,25 +164,40 @@ def build(case, n_elements, moving):
     exu = exudyn()
     from exudyn.itemInterface import (CoordinateConstraint, Force, LoadMassProportional, MarkerBodyMass,
                                       MarkerBodyPosition, MarkerNodeCoordinate, MarkerNodePosition, MassPoint,
-                                      NodePoint, NodePointGround, NodePointSlope1, ObjectANCFCable, SphericalJoint)
+                                      NodePoint, NodePointGround, NodePointSlope1, ObjectANCFCable,
+                                      ObjectGenericODE2, SphericalJoint)
     arm = case.arm
     if arm.EI_y != arm.EI_z:
         raise ParameterError("case.arm", f"I_y = {arm.I_y:g}, I_z = {arm.I_z:g}", "I_y = I_z with solver exudyn "
                              "(its ANCF cable has one bending stiffness)")
     container = exu.SystemContainer()
     mbs = container.AddSystem()
-    h = arm.L / n_elements
+    h, hub, tau = arm.L / n_elements, arm.hub_radius, arm.structural_damping
     start = case.motion.evaluate(0.0)
     turn = axes(start.alpha, start.theta)[0, 0] - [1.0, 0.0, 0.0]   # e_x(0) - e_X: the t = 0 pose's displacement
-    nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=[k * h, 0, 0, 1, 0, 0],
-                                         initialCoordinates=[*(k * h * turn), *turn])) for k in range(n_elements + 1)]
+    reference = [[hub + k * h, 0.0, 0.0, 1.0, 0.0, 0.0] for k in range(n_elements + 1)]
+    nodes = [mbs.AddNode(NodePointSlope1(referenceCoordinates=reference[k],
+                                         initialCoordinates=[*((hub + k * h) * turn), *turn]))
+             for k in range(n_elements + 1)]
+    damping = dict(bendingDamping=tau * arm.EI_y, axialDamping=tau * arm.EA) if tau else {}
     cables = [mbs.AddObject(ObjectANCFCable(length=h, massPerLength=arm.rho_A, bendingStiffness=arm.EI_y,
-                                            axialStiffness=arm.E * arm.A, nodeNumbers=[nodes[k], nodes[k + 1]]))
+                                            axialStiffness=arm.E * arm.A, nodeNumbers=[nodes[k], nodes[k + 1]],
+                                            **damping))
               for k in range(n_elements)]
     ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
     root = [mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=k)) for k in range(6)]
     fixed = [mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, root[k]])) for k in range(6)]
-    slope = fixed[3:]                                      # the root stays at the origin
+    slope = fixed[3:]                                      # the root stays at r_h e_x
+    if hub:
+        for k in range(3):
+            mbs.SetObjectParameter(fixed[k], "offset", hub * float(turn[k]))
+    if arm.tip_mass:                                       # the tip body, rigid on the tip node
+        inertia = np.diag([arm.tip_mass] * 3 + [arm.tip_inertia] * 3)
+        mbs.AddObject(ObjectGenericODE2(nodeNumbers=[nodes[-1]], massMatrix=inertia,
+                                        forceVector=[0.0, 0.0, -arm.tip_mass * arm.g, 0.0, 0.0, 0.0]))
+    frame = None
+    if arm.viscous_damping or tau:
+        frame = FrameForces(mbs, nodes, h, np.concatenate(reference), arm.viscous_damping, tau * arm.EI_y)
     if case.beam_weight and arm.g:
         for c in cables:
             mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=c)),
@@ -153,7 +208,8 @@ def build(case, n_elements, moving):
               for e, c in enumerate(cables)]
     weight = arm.m * arm.g
     if moving == "mass" and arm.m:
-        node = mbs.AddNode(NodePoint(referenceCoordinates=[s0, 0.0, 0.0], initialCoordinates=list(s0 * turn)))
+        node = mbs.AddNode(NodePoint(referenceCoordinates=[hub + s0, 0.0, 0.0],
+                                     initialCoordinates=list((hub + s0) * turn)))
         mbs.AddObject(MassPoint(nodeNumber=node, mass=arm.m))
         at_mass = mbs.AddMarker(MarkerNodePosition(nodeNumber=node))
         if weight:
@@ -164,4 +220,5 @@ def build(case, n_elements, moving):
         carriers = [mbs.AddLoad(Force(markerNumber=p, loadVector=[0.0, 0.0, -weight if e == e0 else 0.0]))
                     for e, p in enumerate(points)]
     mbs.Assemble()
-    return Model(mbs, container, h, cables, slope, points, carriers, "mass" if moving == "mass" and arm.m else "load")
+    return Model(mbs, container, h, cables, slope, points, carriers, "mass" if moving == "mass" and arm.m else "load",
+                 fixed[:3], hub, frame)

@@ -29,12 +29,19 @@ ON_GRID = 1e-6
 
 class Grid:
     """One segment of the run's grid: its times, the mass's positions and the root slope's
-    offsets e_x(t) - (1, 0, 0) there, and the index of a time Exudyn hands over."""
+    offsets e_x(t) - (1, 0, 0) there, and the index of a time Exudyn hands over. With
+    ``turning``, also the frame's angular velocity there (``omega``, rad/s, global components,
+    (k, 3)) and the arm's axis (``e_x``, (k, 3))."""
 
-    def __init__(self, motion, t):
+    def __init__(self, motion, t, turning=False):
         kin = motion.evaluate(t)
         self.t, self.h, self.s = t, t[1] - t[0], kin.s
-        self.offset = axes(kin.alpha, kin.theta)[0] - [1.0, 0.0, 0.0]
+        frame = axes(kin.alpha, kin.theta)
+        self.offset = frame[0] - [1.0, 0.0, 0.0]
+        if turning:                    # docs/theory.md 1: omega = (-alpha' S, -theta', -alpha' Cs) in xyz
+            self.e_x = frame[0]
+            self.omega = (-kin.dalpha * np.sin(kin.theta))[:, None] * frame[0] - kin.dtheta[:, None] * frame[1] \
+                - (kin.dalpha * np.cos(kin.theta))[:, None] * frame[2]
 
     def step(self, t):
         """The index of time t (s) in the segment, or None off it."""
@@ -103,7 +110,9 @@ def run(spec: RunSpec, progress: bool = False, every: int = 1) -> Response:
     ss = settings(exu, spec.rho_inf, spec.tolerance)
     weight = case.arm.m * case.arm.g
     times, tips, masses = [], [], []
-    state: dict[str, Any] = dict(grid=Grid(motion, segments[0][1]), count=0, static=False, t=0.0)   # t: the last step's end
+    turning = model.frame is not None
+    state: dict[str, Any] = dict(grid=Grid(motion, segments[0][1], turning), count=0, static=False,
+                                 t=0.0)   # t: the last step's end
     state["element"] = model.element(float(state["grid"].s[0]))[0]
 
     def record(t, s):
@@ -123,6 +132,8 @@ def run(spec: RunSpec, progress: bool = False, every: int = 1) -> Response:
         state["t"] = float(grid.t[k - 1])
         record(state["t"], float(grid.s[k - 1]))
         model.clamp(grid.offset[k])
+        if turning:
+            model.turn(grid.e_x[k], grid.omega[k])
         state["element"] = model.place(state["element"], float(grid.s[k]), weight)
         bar.update()
         return True
@@ -135,8 +146,10 @@ def run(spec: RunSpec, progress: bool = False, every: int = 1) -> Response:
             state["static"] = True                 # (its load steps are not the run's steps)
             _solve(exu.SolveStatic, model.mbs, ss, state)
             state["static"] = False
+        if turning:                               # the frame's damping at t = 0 (none in the static solve)
+            model.turn(state["grid"].e_x[0], state["grid"].omega[0])
         for h, t in segments:
-            state["grid"], state["t"] = Grid(motion, t), float(t[0])
+            state["grid"], state["t"] = Grid(motion, t, turning), float(t[0])
             ti = ss.timeIntegration
             ti.startTime, ti.endTime, ti.numberOfSteps = float(t[0]), float(t[-1]), len(t) - 1
             _solve(lambda *a, **k: exu.SolveDynamic(*a, solverType=exu.DynamicSolverType.GeneralizedAlpha, **k),
