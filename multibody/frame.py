@@ -92,13 +92,12 @@ class FrameForces:
         n = len(nodes) - 1
         self.mbs, self.size = mbs, 6 * (n + 1)
         self.c, self.bending, self.reference = float(viscous), float(bending), np.asarray(reference, float)
-        self.mass = Kron(assembled(mass, n))
-        parts = [self.mass] * bool(self.c) + [Kron(assembled(bend, n))] * bool(self.bending)
-        self.bend = parts[-1]
+        self.mass, self.bend = Kron(assembled(mass, n)), Kron(assembled(bend, n))
+        parts = [self.mass] * bool(self.c) + [self.bend] * bool(self.bending)
         # the triplets (row, column, value) of D and K, their patterns filled once
         self.D = np.column_stack([self.mass.rows, self.mass.cols, np.zeros(len(self.mass.rows))])
         self.K = np.column_stack([np.concatenate([p.rows for p in parts]), np.concatenate([p.cols for p in parts]),
-                                  np.zeros(sum(len(p.rows) for p in parts))])
+                                  np.zeros(sum(len(p.rows) for p in parts))]) if parts else np.zeros((0, 3))
         self.K_rows, self.K_cols = self.K[:, 0].astype(int), self.K[:, 1].astype(int)
         self.last = None
         f = self.matrices(np.array([1.0, 0.0, 0.0]), np.zeros(3))
@@ -122,7 +121,7 @@ class FrameForces:
             values.append(self.mass.times(-self.c * P @ cross(omega)))
         if self.bending:
             values.append(self.bend.times(-self.bending * float(omega @ e_x) * cross(e_x)))
-        self.K[:, 2] = np.concatenate(values)
+        self.K[:, 2] = np.concatenate(values) if values else 0.0
         return -np.bincount(self.K_rows, self.K[:, 2] * self.reference[self.K_cols], minlength=self.size)
 
     def turn(self, e_x, omega):

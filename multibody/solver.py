@@ -198,7 +198,10 @@ def solve(case: CaseLike, n_elements: int = EXUDYN.resolution.default,  # type: 
     applied there. Time stepping is Exudyn's generalized-alpha with index-3 constraints, fixed
     steps ending exactly at the motion's breaks; a rate step (cases 1-4 unramped) is a kink of
     the prescribed root slope, which the implicit steps take as it comes. The start ``static``
-    solves the equilibrium at the t = 0 pose first (Exudyn's static solver).
+    solves the equilibrium at the t = 0 pose first (Exudyn's static solver). The arm's own
+    properties (docs/theory.md section 9) are all modelled: the root at the hub radius, a tip
+    body on the tip node, the cable's Kelvin-Voigt damping and the viscous drag relative to the
+    turning frame (:func:`flexarm.multibody.model.build`); the cable always stretches.
 
     Parameters
     ----------

@@ -160,6 +160,38 @@ def test_a_damped_release_decays_at_the_closed_forms_ratio(tau, c):
     assert abs(zeta[0] / want - 1) < 2e-4 and abs(got[0] / omega[0] - 1) < 5e-5, (zeta[0] / want - 1, got[0] / omega[0] - 1)
 
 
+def _dense(triplets, n):
+    out = np.zeros((n, n))
+    np.add.at(out, (triplets[:, 0].astype(int), triplets[:, 1].astype(int)), triplets[:, 2])
+    return out
+
+
+def test_the_frame_forces_vanish_on_the_arm_turning_rigidly_with_its_frame():
+    """The drag's and the Kelvin-Voigt share's matrices (multibody.frame) at a turned pose: on the
+    straight arm turning rigidly with the frame (r = (r_h + x) e_x, dr/dt = omega x r) they give no
+    force (to 1e-12 of c times the rate); a rate along the arm none either; a uniform rate across
+    it the drag c L per unit rate, all of it across."""
+    c, hub = 2.0, 0.5
+    arm = replace(PAPER_ARM, m=0.0, hub_radius=hub, viscous_damping=c, structural_damping=1e-3)
+    frame = multibody.build(resting(arm, 0.0), 4, "mass").frame
+    e_x, e_y = multibody.axes(np.array(0.3), np.array(0.4))[:2]
+    omega = np.array([0.7, -1.1, 0.4])
+    f = frame.matrices(e_x, omega)
+    n = frame.size
+    D, K = _dense(frame.D, n), _dense(frame.K, n)
+    x = hub + np.arange(5) * arm.L / 4                                                  # the nodes
+    q = np.concatenate([np.concatenate([xk * e_x, e_x]) for xk in x])                   # total coordinates
+    q_t = np.concatenate([np.concatenate([np.cross(omega, xk * e_x), np.cross(omega, e_x)]) for xk in x])
+    scale = c * np.abs(q_t).max()
+    assert np.abs(D @ q_t + K @ q).max() < 1e-12 * scale
+    assert np.allclose(K @ frame.reference + f, 0.0, rtol=0, atol=1e-12 * scale)        # f = -K q_ref
+    along = np.tile(np.concatenate([e_x, np.zeros(3)]), 5)
+    across = np.tile(np.concatenate([e_y, np.zeros(3)]), 5)
+    assert np.abs(D @ along).max() < 1e-12 * c
+    force = (D @ across).reshape(5, 2, 3)[:, 0].sum(0)                                  # on the nodes' positions
+    assert np.allclose(force, c * arm.L * e_y, rtol=1e-12, atol=0)
+
+
 def _steady_turn(monkeypatch=None, tau=0.0, omega_off=False, correction=True):
     """A bare arm elevated at theta = pi/4 turning steadily at alpha' = 2 rad/s (a 1 s ramp) under
     its weight, with a strong drag (c = 81 N s/m^2: every mode decays as exp(-13 t)): the tip's
