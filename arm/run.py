@@ -62,9 +62,11 @@ def check_cost(spec: RunSpec, system: Any, every: int = 1) -> int:
 def lowest_period(arm: Arm) -> float:
     """An estimate of the period (s) of the arm's lowest bending mode, not rotating: Rayleigh's
     quotient of a cantilever with the mass at the tip (the lowest place for it), the softer
-    plane, ``omega^2 = 3 EI / (L^3 (m + 0.236 rho A L))``."""
+    plane, ``omega^2 = 3 EI / (L^3 (m + M_t + 2.25 J_t / L^2 + 0.236 rho A L))``: the static tip
+    load's shape, whose tip slope is 3/(2L) per unit tip deflection, carries the tip body too."""
     EI = min(arm.EI_y, arm.EI_z)
-    return 2 * math.pi / math.sqrt(3 * EI / (arm.L**3 * (arm.m + 0.236 * arm.rho_A * arm.L)))
+    tip = arm.m + arm.tip_mass + 2.25 * arm.tip_inertia / arm.L**2
+    return 2 * math.pi / math.sqrt(3 * EI / (arm.L**3 * (tip + 0.236 * arm.rho_A * arm.L)))
 
 
 def root_strain(spec: RunSpec, t: np.ndarray) -> np.ndarray:

@@ -150,7 +150,7 @@ def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.defau
 
     Returns
     -------
-    ndarray, shape (4 n_elements,)
+    ndarray, shape (4 n_elements,), or (6 n_elements,) for an extensible arm (its axial modes too)
         One damped frequency (rad/s) per mode, ascending; 0 marks a non-oscillating mode.
     """
     return frequencies_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
@@ -158,7 +158,8 @@ def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.defau
 
 def frequencies_of(spec, t):
     """The frozen-time damped frequencies of a fem RunSpec's system at t (s), as
-    :func:`frequencies`: ndarray (4 n_elements,), rad/s, ascending (the record's ``frequencies``)."""
+    :func:`frequencies`: ndarray (4 n_elements,; 6 n_elements extensible), rad/s, ascending (the
+    record's ``frequencies``)."""
     return system(spec).frequencies(t)
 
 
@@ -182,8 +183,8 @@ def modes(case: CaseLike, t: float, n_elements: int = FEM.resolution.default,  #
     -------
     Modes
         ``omega`` (rad/s, ``|l|``), ``zeta`` (``-Re(l) / |l|``) and ``omega_d`` (rad/s,
-        ``|Im l|``, 0 for an overdamped mode), each of shape (4 n_elements,), ascending in
-        ``omega``. An arm's own damping ratios are read with the mass at rest on it (s' = 0).
+        ``|Im l|``, 0 for an overdamped mode), each of shape (4 n_elements,) (6 n_elements for an
+        extensible arm), ascending in ``omega``. An arm's own damping ratios are read with the mass at rest on it (s' = 0).
     """
     return modes_of(RunSpec(case, FEM.name, n_elements=n_elements, formulation=formulation, moving=moving), t)
 

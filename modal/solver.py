@@ -123,7 +123,7 @@ def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.defaul
 
     Returns
     -------
-    ndarray, shape (2 n_modes,)
+    ndarray, shape (2 n_modes,), or (3 n_modes,) for an extensible arm (its axial modes too)
         One damped frequency (rad/s) per mode of the coupled v-w system, ascending; 0 marks a
         non-oscillating mode.
     """
@@ -132,7 +132,7 @@ def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.defaul
 
 def frequencies_of(spec, t):
     """The frozen-time damped frequencies of a modal RunSpec's system at t (s), as
-    :func:`frequencies`: ndarray (2 n_modes,), rad/s, ascending (the record's ``frequencies``)."""
+    :func:`frequencies`: ndarray (2 n_modes,; 3 n_modes extensible), rad/s, ascending (the record's ``frequencies``)."""
     return system(spec).frequencies(t)
 
 
@@ -155,7 +155,8 @@ def modes(case: CaseLike, t: float, n_modes: int = MODAL.resolution.default,  # 
     -------
     Modes
         ``omega`` (rad/s, ``|l|``), ``zeta`` (``-Re(l) / |l|``) and ``omega_d`` (rad/s,
-        ``|Im l|``, 0 for an overdamped mode), each of shape (2 n_modes,), ascending in ``omega``.
+        ``|Im l|``, 0 for an overdamped mode), each of shape (2 n_modes,) (3 n_modes for an
+        extensible arm), ascending in ``omega``.
         An arm's own damping ratios are read with the mass at rest on it (s' = 0): its drive
         makes the frozen ``zeta`` of a moving mass's case slightly negative or positive.
 

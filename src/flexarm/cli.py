@@ -124,7 +124,9 @@ def cmd_run(args):
     from .compare import plots
     count = (f"{len(response.t) - 1} steps" if args.out_every == 1
              else f"{len(response.t)} samples (every {args.out_every}th step)")
-    print(f"{case.name}: {count} to t = {response.t[-1]:g} s; "
+    own = ", ".join(f"{k} = {v:g}" if not isinstance(v, bool) else f"{k} = {str(v).lower()}"
+                    for k, v in case.arm.extensions.items())
+    print(f"{case.name}{f' (arm: {own})' if own else ''}: {count} to t = {response.t[-1]:g} s; "
           f"max |tip v| = {np.max(np.abs(response.tip_v)):.6g} m, max |tip w| = {np.max(np.abs(response.tip_w)):.6g} m")
     if case.name == "yau-fung":
         L = case.arm.L
@@ -140,7 +142,7 @@ def cmd_run(args):
     if xdmf:
         from .fem import xdmf as xdmf_file
         fmt = xdmf_file.chosen_format(response.snapshots, args.xdmf_format or "auto")
-        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt)
+        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt, hub_radius=case.arm.hub_radius)
         print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots; "
               + ("data inline, XML)" if fmt == "XML" else f"data in HDF5, {xdmf_file.h5_path(xdmf).name} beside it)"))
 
