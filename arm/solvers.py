@@ -269,16 +269,19 @@ class Solver:
 # Per step, relative to the compiled linear modal step: the exact model's 6-10 times the modal
 # one's, and at orders 2 and 3 3-10 times (modal) and 13-24 times (FEM) their linear one's
 # (benchmarks/bench_orders.py).
+# The stretch's dense (modal) and combined-band (fem) operators cost about 8 and 9 times the step
+# of the inextensible arm; damping in the exact model about 1.8 (its frame forces each step).
 def _modal_cost(spec):
-    return (1.0 + (spec.n_modes / 8) ** 2) * (1.0 + 4.0 * (spec.order - 1))
+    return (1.0 + (spec.n_modes / 8) ** 2) * (1.0 + 4.0 * (spec.order - 1)) * (8.0 if spec.case.arm.extensible else 1.0)
 
 
 def _fem_cost(spec):
-    return (1.0 + spec.n_elements / 16) * (1.0 + 11.0 * (spec.order - 1))
+    return (1.0 + spec.n_elements / 16) * (1.0 + 11.0 * (spec.order - 1)) * (9.0 if spec.case.arm.extensible else 1.0)
 
 
 def _exudyn_cost(spec):
-    return 10.0 * spec.n_elements / 16
+    arm = spec.case.arm
+    return 10.0 * spec.n_elements / 16 * (1.8 if arm.structural_damping or arm.viscous_damping else 1.0)
 
 
 MODAL = Solver(
