@@ -3,7 +3,8 @@
 The two discretizations share the equations, not their transcription (DESIGN.md): where they
 agree, neither slipped. Each threshold bounds the primary measure (the tip deflection vector,
 :func:`~flexarm.compare.measures.errors`) of the modal run against the FEM run, both at the
-file's ``[run]`` settings, for one case x formulation x moving x start (x ramp).
+file's ``[run]`` settings, for one case x formulation x moving x start (x ramp) (x arm: the
+case with an arm of your own, :mod:`.arms`).
 """
 
 import itertools
@@ -17,11 +18,13 @@ from ..arm import cases, solvers
 from ..arm.cases import tomllib
 from ..arm.errors import ParameterError
 from ..arm.spec import RunSpec
+from . import arms as arms_
 from . import measures
 from .sweep import Failed, sweep
 
-#: The variants a case is compared in, as the thresholds file names them.
-KEYS = ("case", "ramp", "formulation", "moving", "start")
+#: The variants a case is compared in, as the thresholds file names them (``ramp`` and ``arm``
+#: optional there: None, the case's own motion and arm).
+KEYS = ("case", "ramp", "formulation", "moving", "start", "arm")
 #: The largest margin a threshold may have over the error measured when it was set.
 MAX_MARGIN = 2.0
 #: The two solvers compared: the first's run against the second's, each at its resolution of the
@@ -58,6 +61,8 @@ def thresholds(path=None):
 #: The [run] keys of a thresholds file: the discretization both solvers run at.
 RUN_KEYS = ("n_modes", "n_elements", "dt", "integrator")
 ENTRY_KEYS = ("case", "formulation", "moving", "start", "measured", "limit")
+#: The keys an entry may leave out (None: no ramp, the case's own arm).
+OPTIONAL_KEYS = ("ramp", "arm")
 
 
 def _number(where, value, ok, valid):
@@ -71,9 +76,9 @@ def _entry(e, where):
     missing = [k for k in ENTRY_KEYS if k not in e]
     if missing:
         raise ParameterError(where, e, "an entry with " + ", ".join(missing))
-    unknown = sorted(set(e) - set(ENTRY_KEYS) - {"ramp"})
+    unknown = sorted(set(e) - set(ENTRY_KEYS) - set(OPTIONAL_KEYS))
     if unknown:
-        raise ParameterError(f"{where}.{unknown[0]}", e[unknown[0]], "one of the keys " + ", ".join(ENTRY_KEYS + ("ramp",)))
+        raise ParameterError(f"{where}.{unknown[0]}", e[unknown[0]], "one of the keys " + ", ".join(ENTRY_KEYS + OPTIONAL_KEYS))
     for key in ("case", "formulation", "moving", "start"):
         if not isinstance(e[key], str):
             raise ParameterError(f"{where}.{key}", e[key], "a string")
@@ -83,6 +88,12 @@ def _entry(e, where):
     e.setdefault("ramp", None)
     if e["ramp"] is not None:
         _number(f"{where}.ramp", e["ramp"], lambda v: v > 0, "a duration > 0 (s)")
+    e.setdefault("arm", None)
+    if e["arm"] is not None:
+        try:
+            arms_.check(e["arm"])
+        except ParameterError as error:
+            raise ParameterError(f"{where}.arm", error.value, error.valid) from None
 
 
 def _run(run, where):
@@ -102,22 +113,33 @@ def _run(run, where):
 
 
 def variants(names=None, formulations=("paper", "consistent"), movings=("mass", "load"),
-             starts=("straight", "static"), ramps=(None, 0.5)):
-    """Every (case, ramp, formulation, moving, start) of the given cases (default: all
+             starts=("straight", "static"), ramps=(None, 0.5), arms=None, solvers_=PAIR):
+    """Every (case, ramp, formulation, moving, start, arm) of the given cases (default: all
     registered); a ramp applies to the cases with rate steps only.
+
+    ``arms`` are arm variants (names of :data:`~flexarm.compare.arms.ARMS`) that the registered
+    cases of :data:`~flexarm.compare.arms.CASES` among ``names`` are also compared with, each
+    that every solver of ``solvers_`` models (its record's ``arm_properties``); default: every
+    one of them where ``names`` is None (every registered case), none where cases are named.
+    A variant's ``arm`` is None for the case's own arm.
 
     ``names`` may hold registered names, TOML case files and Cases. A case that is not a
     registered one by its content (:func:`~flexarm.arm.cases.registered`) is carried whole, as
     the variant's ``definition``, and no registered case's threshold applies to it, whatever its
     name; one named like a registered case is labelled so (:func:`label`) and warned about.
     """
+    arms = (tuple(arms_.ARMS) if names is None else ()) if arms is None else tuple(arms)
+    for name in arms:
+        arms_.check(name)
     out = []
     for item in cases.names() if names is None else names:
         case = cases.get(item)
         own = {} if cases.registered(case) else {"definition": case}
         case_ramps = [r for r in ramps if r is None or case.motion.rate_steps]
-        out += [dict(zip(KEYS, (label(case), *v)), **own)
-                for v in itertools.product(case_ramps, formulations, movings, starts)]
+        case_arms = [None] + [a for a in arms if not own and case.name in arms_.CASES
+                              and all(arms_.modelled(a, s) for s in solvers_)]
+        out += [dict(zip(KEYS, (label(case), *v, arm)), **own)
+                for arm in case_arms for v in itertools.product(case_ramps, formulations, movings, starts)]
     return out
 
 
@@ -139,7 +161,8 @@ class UserCaseWarning(UserWarning):
 def _spec(variant, solver, run):
     """The RunSpec of ``variant`` by ``solver`` at ``run``: its resolution field's value of
     ``run`` (if it has one), and ``run``'s integrator where it runs it, else its own default."""
-    case = cases.get(variant.get("definition", variant["case"]), ramp=variant.get("ramp"), start=variant["start"])
+    case = arms_.with_arm(variant.get("definition", variant["case"]), variant.get("arm"), ramp=variant.get("ramp"),
+                          start=variant["start"])
     record = solvers.get(solver)
     resolution = {} if record.resolution is None else {record.resolution.name: run.get(record.resolution.name)}
     integrator = run.get("integrator", "newmark")
@@ -178,6 +201,9 @@ def agreement(variants_=None, run=None, limits=None, solvers_=PAIR, limit=None, 
         The limit of the pairs without a threshold (a fraction of the peak, 0.01 = 1 %); None:
         they have none (``limit`` NaN, ``ok`` None).
 
+    A variant with an arm of your own (``arm``) that one of ``solvers_`` does not model is left
+    out, and named in ``attrs['left_out']`` (one line each).
+
     Returns
     -------
     pandas.DataFrame
@@ -198,6 +224,8 @@ def agreement(variants_=None, run=None, limits=None, solvers_=PAIR, limit=None, 
         solvers.get(name)
     if limit is not None:
         _number("limit", limit, lambda v: 0 < v < 1, "a fraction of the peak, 0 < limit < 1 (0.01 = 1 %)")
+    left_out = [line for line in map(lambda v: _unmodelled(v, names), variants_) if line]
+    variants_ = [v for v in variants_ if not _unmodelled(v, names)]
     specs = [[_spec(v, name, run) for name in names] for v in variants_]
     done = iter(sweep([s for row in specs for s in row], **dict(sweep_options, keep_going=many)))
     table = {_key(e): e for e in limits}
@@ -215,7 +243,7 @@ def agreement(variants_=None, run=None, limits=None, solvers_=PAIR, limit=None, 
             a, b = runs[first], runs[second]
             broken = [str(r) for r in (a, b) if isinstance(r, Failed)]
             measured = {} if broken else dict(measures.errors(a, b), free=measures.errors(a, b, "free")["tip"])
-            row = dict({k: v[k] for k in KEYS if k in v}, ramp=v.get("ramp"), **measured)
+            row = dict({k: v[k] for k in KEYS if k in v}, ramp=v.get("ramp"), arm=v.get("arm"), **measured)
             if many:
                 row.update(pair=f"{first} vs {second}", first=first, second=second,
                            failed="; ".join(broken) or None)
@@ -230,19 +258,37 @@ def agreement(variants_=None, run=None, limits=None, solvers_=PAIR, limit=None, 
             row["ok"] = None if row["limit"] != row["limit"] or tip != tip else bool(tip <= row["limit"])
             rows.append(row)
     df = pd.DataFrame(rows)
-    df.attrs.update(run=dict(run), solvers=names, failed=list(dict.fromkeys(failed)))
+    df.attrs.update(run=dict(run), solvers=names, failed=list(dict.fromkeys(failed)),
+                    left_out=list(dict.fromkeys(left_out)))
     return df
 
 
+def _unmodelled(variant, names):
+    """'case5+stretch: ivp does not model extensible' where a solver of ``names`` does not model
+    the variant's arm, else ''."""
+    arm = variant.get("arm")
+    missing = [f"{n} does not model {', '.join(arms_.unmodelled(arm, n))}" for n in names
+               if arm is not None and not arms_.modelled(arm, n)]
+    return f"{variant['case']}+{arm}: " + "; ".join(missing) if missing else ""
+
+
 def _key(v):
-    ramp = v.get("ramp")
-    return (v["case"], None if ramp is None else float(ramp), str(v["formulation"]), v["moving"], v["start"])
+    ramp, arm = v.get("ramp"), v.get("arm")
+    return (v["case"], None if ramp is None or ramp != ramp else float(ramp), str(v["formulation"]), v["moving"],
+            v["start"], None if arm is None or arm != arm else arm)
+
+
+def _name(r):
+    """A row's case as the one-line messages name it: 'case5', 'case5+hub', 'case1 ramp 0.5 s'."""
+    arm = getattr(r, "arm", None)
+    return (f"{r.case}{'' if arm is None or arm != arm else f'+{arm}'}"
+            f"{'' if r.ramp is None or r.ramp != r.ramp else f' ramp {r.ramp:g} s'}")
 
 
 def check(df):
     """The rows of an :func:`agreement` table past their threshold, as one line each."""
     bad = df[df["ok"] == False]                                    # noqa: E712 (None: no threshold)
-    return [f"{r.case}{'' if r.ramp is None or r.ramp != r.ramp else f' ramp {r.ramp:g} s'} {r.formulation} "
+    return [f"{_name(r)} {r.formulation} "
             f"{r.moving} {r.start}: {getattr(r, 'pair', ' vs '.join(PAIR))} {r.tip:.3g} > limit {r.limit:.3g}"
             for r in bad.itertuples()]
 
@@ -259,8 +305,9 @@ def entries_from(df, margin=1.5):
         measured = float(f"{r.tip:.4g}")
         limit = up(margin * measured)
         entry = {k: getattr(r, k) for k in KEYS}
-        if entry["ramp"] is None or entry["ramp"] != entry["ramp"]:
-            entry.pop("ramp")
+        for key in OPTIONAL_KEYS:
+            if entry[key] is None or entry[key] != entry[key]:
+                entry.pop(key)
         out.append(dict(entry, measured=measured, limit=limit))
     return out
 
