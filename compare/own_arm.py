@@ -36,9 +36,13 @@ def final_pose(case):
     return Case(f"{case.name} final pose", case.arm, end, 1.0, start="static", beam_weight=case.beam_weight)
 
 
-def _specs(case, variant, runs, formulation, moving):
-    own = arms.with_arm(case, variant)
-    return [RunSpec(own, name, formulation=formulation, moving=moving, **fields) for name, fields in runs.items()]
+def specs(case="case5", variants=VARIANTS, runs=None, start="static", formulation="consistent", moving="mass"):
+    """The runs of :func:`effects` (its arguments): {(variant, solver): RunSpec}, the variants
+    that every solver of ``runs`` models, in order."""
+    runs = dict(RUNS if runs is None else runs)
+    base = cases.get(case, start=start)
+    return {(v, name): RunSpec(arms.with_arm(base, v), name, formulation=formulation, moving=moving, **fields)
+            for v in modelled_by(runs, variants) for name, fields in runs.items()}
 
 
 def _at_rest(spec):
@@ -91,18 +95,17 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
         ``peak_change`` and ``free_change`` (relative to the same solver's run of the paper's
         arm), ``vs`` (the primary measure of this solver's run against the last solver's,
         0 for the last); ``attrs``: ``case``, ``start``, ``formulation``, ``moving``, ``runs``
-        (the RunSpecs' resolutions and dt, per solver) and ``left_out``.
+        (the RunSpecs' resolutions and dt, per solver), ``left_out`` and ``tail``.
     """
     runs = dict(RUNS if runs is None else runs)
-    base = cases.get(case, start=start)
+    planned = specs(case, variants, runs, start, formulation, moving)
     left_out = [v for v in variants if v not in modelled_by(runs, variants)]
-    variants = modelled_by(runs, variants)
-    specs = [s for v in variants for s in _specs(base, v, runs, formulation, moving)]
-    done = sweep(specs, **sweep_options)
-    n = len(runs)
+    variants, n = modelled_by(runs, variants), len(runs)
+    done = sweep(list(planned.values()), **sweep_options)
+    listed = list(planned.values())
     rows = []
     for i, v in enumerate(variants):
-        group, group_specs = done[i * n:(i + 1) * n], specs[i * n:(i + 1) * n]
+        group, group_specs = done[i * n:(i + 1) * n], listed[i * n:(i + 1) * n]
         for spec, r in zip(group_specs, group):
             f1, rest = _at_rest(spec)
             p = measures.peaks(r)
@@ -113,8 +116,8 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
     paper = df[df.arm.isna()].set_index("solver")
     for column, of in (("peak_change", "peak_tip"), ("free_change", "free")):
         df[column] = [r[of] / paper.loc[r.solver, of] - 1.0 if len(paper) else math.nan for _, r in df.iterrows()]
-    df.attrs.update(case=base.name, start=start, formulation=formulation, moving=moving,
-                    runs={s.solver: (s.resolution, s.dt) for s in specs[:n]}, left_out=left_out)
+    df.attrs.update(case=cases.get(case).name, start=start, formulation=formulation, moving=moving,
+                    runs={s.solver: (s.resolution, s.dt) for s in listed[:n]}, left_out=left_out, tail=TAIL)
     return df
 
 

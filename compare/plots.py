@@ -300,3 +300,25 @@ def residual(df, title_=None):
                             + ", ".join(f"{c} {v:+.3g}" for c, v in move.items())
                             + f", held {df.attrs.get('hold_periods', float('nan')):g} periods"), fontsize=9)
     return fig
+
+
+def own_arm(groups, title_=""):
+    """Tip v and tip w against time of one case with each arm of your own: ``groups`` is a list
+    of (label, [Response, ...]) per arm variant, the first solver's run drawn thin and dark, the
+    others thick and light in the same colour (where they coincide, the solvers agree)."""
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    for n, (label, responses) in enumerate(groups):
+        for k, r in enumerate(responses):
+            style = dict(color=f"C{n % 10}", lw=0.9) if k == 0 else dict(color=f"C{n % 10}", lw=3, alpha=0.35)
+            axes[0].plot(r.t, 1e3 * r.tip_v, **style, label=label if k == 0 else None)
+            axes[1].plot(r.t, 1e3 * r.tip_w, **style)
+    axes[0].set_ylabel("tip v (mm)\nhorizontal plane")
+    axes[1].set_ylabel("tip w (mm)\nvertical plane")
+    axes[1].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(**GRID)
+    axes[0].legend(fontsize=7, loc="upper left", framealpha=1.0, ncol=2)
+    if title_:
+        fig.suptitle(title_, fontsize=9)
+    return fig

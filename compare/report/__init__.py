@@ -6,8 +6,9 @@ once, longest first, with one progress bar; an interrupted report, rerun, resume
 already cached, and a second run is served from the cache whole), and one module per section,
 each writing its part of the document from the :class:`~.stages.Results` it reads by name:
 :mod:`.header`, :mod:`.figures` (1), :mod:`.agreement` (2), :mod:`.convergence` (3),
-:mod:`.errata` (4), :mod:`.findings` (5), :mod:`.exact` (6), :mod:`.limits` (7), :mod:`.residual` (8), and with
-solvers named (``flexarm reproduce --solvers``) :mod:`.outside` (9).
+:mod:`.errata` (4), :mod:`.findings` (5), :mod:`.exact` (6), :mod:`.limits` (7), :mod:`.residual` (8), with
+solvers named (``flexarm reproduce --solvers``) :mod:`.outside` (9), and :mod:`.own_arm`, the arm of your own
+(9, or 10 after :mod:`.outside`).
 
     >>> from flexarm.compare import report
     >>> sorted(report.PLANS)
@@ -26,7 +27,7 @@ from ...arm.errors import ModelWarning, ParameterError
 from ..cache import Cache
 from ..document import Document
 from ..sweep import _cache
-from . import agreement, convergence, errata, exact, figures, findings, header, limits, outside, residual
+from . import agreement, convergence, errata, exact, figures, findings, header, limits, outside, own_arm, residual
 from .header import LIBRARIES
 from .plan import CONVERGENCE, FIGURES, PLANS, PRINTED, Plan
 from .stages import Results, Stages, Timing, compute, convergence_studies, defaults_and_settings, figure_runs, references
@@ -35,7 +36,7 @@ from .words import studied
 __all__ = ["reproduce", "write", "PLANS", "Plan", "Results", "CONVERGENCE", "FIGURES", "PRINTED", "LIBRARIES"]
 
 #: The sections in reading order, each ``write(doc, plan, results)``.
-SECTIONS = (header, figures, agreement, convergence, errata, findings, exact, limits, residual, outside)
+SECTIONS = (header, figures, agreement, convergence, errata, findings, exact, limits, residual, outside, own_arm)
 
 # the names the benchmarks and tests use
 _Stages, _convergence_studies, _defaults_and_settings = Stages, convergence_studies, defaults_and_settings

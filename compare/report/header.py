@@ -28,7 +28,8 @@ def versions():
 
 def covered(results):
     """The cases each section ran on, from its results: {section number: tuple of case names}
-    (section 5's are its findings', section 6's its smooth cases', section 8's the arm's)."""
+    (section 5's are its findings', section 6's its smooth cases', section 8's the arm's, the arm
+    of your own's its case)."""
     out = {1: [spec.case.name for spec in results.figures], 2: list(results.agreement.case),
            3: [n for n, _, _ in results.convergence], 4: list(results.errata.case),
            5: sorted({c for _, _, *groups in errata.FINDINGS for g in groups for c, _ in g}, key=cases.names().index)}
@@ -36,6 +37,9 @@ def covered(results):
         out[6] = list(results.exact.smooth.case)
     if results.residual is not None:
         out[8] = [results.residual.attrs["case"]]
+    own = getattr(results, "own_arm", None)
+    if own is not None:
+        out[10 if getattr(results, "outside", None) is not None else 9] = [own.effects.attrs["case"]]
     return {k: tuple(dict.fromkeys(v)) for k, v in out.items() if v}
 
 

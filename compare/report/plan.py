@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 from ...arm import cases
 from ...arm.spec import DEFAULT_DT
-from .. import errata, exact
+from .. import errata, exact, own_arm
 
 #: The paper's own run, as printed: its formulation, its central difference at dt = 1e-3 s, 5 modes.
 PRINTED = dict(solver="modal", formulation="paper", integrator="central-difference", n_modes=5, dt=1e-3)
@@ -36,6 +36,13 @@ EXACT_CONVERGENCE_CASE = "case5"
 #: amplitudes agree to 0.02 % at it.
 RESIDUAL = dict(case="case5", move=None, profiles=None, durations=tuple(round(1.5 + 0.1 * k, 10) for k in range(31)),
                 solvers=("modal", "fem"), dt=2e-3)
+#: The section on the arm of your own: case 5 (its free vibration from t = 8 s shows the damping) from
+#: its static sag, with the paper's arm and each arm variant (flexarm.compare.arms), modal and FEM at
+#: their defaults; against the exact model (weightless, as section 6's smooth cases) at section 6's
+#: settings: one exact run per property alone, the paper's arm's shared with section 6.
+OWN_ARM = dict(case="case5", start="static", variants=own_arm.VARIANTS, runs={"modal": {}, "fem": {}},
+               exact=dict(variants=tuple(v for v in own_arm.VARIANTS if v != "all"), settings=exact.EXACT,
+                          linear=exact.LINEAR))
 
 
 @dataclass(frozen=True)
@@ -93,6 +100,11 @@ class Plan:
         The solvers of section 9 (:mod:`.outside`, ``flexarm reproduce --solvers``): every pair's
         agreement on the ``agreement`` variants, and the convergence of each that is not
         flexarm's own on the first ``convergence`` case; empty (default): no section 9.
+    own_arm : dict or None
+        The section on the arm of your own (:mod:`.own_arm`, :data:`OWN_ARM`): ``case``,
+        ``start``, ``variants`` and ``runs`` of :func:`~flexarm.compare.own_arm.effects`, and
+        ``exact`` (``variants``, the exact model's ``settings`` and ``linear``, of
+        :func:`~flexarm.compare.own_arm.exact_gaps`; None: no exact run); None: no section.
     """
 
     name: str
@@ -122,6 +134,7 @@ class Plan:
                                                                  no_exact=("case4a", "case4b", "case4c"))))
     residual: dict = field(default_factory=lambda: dict(RESIDUAL))
     solvers: tuple = ()
+    own_arm: dict | None = field(default_factory=lambda: dict(OWN_ARM))
 
 
 PLANS = {
@@ -136,5 +149,7 @@ PLANS = {
                              mesh=(2, 4, 8), mesh_dt=2e-3, dts=(4e-3, 2e-3, 1e-3),
                              orders=dict(cases=(("case5", None),), weights=(True,), gravities=(1.0,), orders=(1, 2, 3),
                                          settings=dict(n_elements=8, dt=1e-3), fem=(("case5", None),), no_exact=())),
-                  residual=dict(RESIDUAL, durations=(1.5, 2.5, 3.5, 4.5))),
+                  residual=dict(RESIDUAL, durations=(1.5, 2.5, 3.5, 4.5)),
+                  own_arm=dict(OWN_ARM, runs={"modal": dict(n_modes=8, dt=2e-3), "fem": dict(n_elements=16, dt=2e-3)},
+                               exact=None)),
 }

@@ -20,7 +20,7 @@ from ...arm.errors import ModelWarning
 from ...arm.run import check_model
 from ...arm import solvers
 from ...arm.spec import RunSpec
-from .. import agreement, errata, exact, measures, residual, studies
+from .. import agreement, errata, exact, measures, own_arm, residual, studies
 from ..cache import Cache
 from ..sweep import planned, sweep
 from .plan import EXACT_CONVERGENCE_CASE, EXACT_SOLVER, FEW_MODES, FIGURES, PRINTED
@@ -237,6 +237,30 @@ def residual_study(plan):
     return partial(residual.residual, r.pop("case"), r.pop("profiles"), r.pop("durations"), **r)
 
 
+def own_arm_studies(plan, run_exact):
+    """The section on the arm of your own's studies by name: ``effects`` and, where the plan has
+    exact runs and ``run_exact``, ``exact`` (absent otherwise); {} without the section."""
+    o = plan.own_arm
+    if not o:
+        return {}
+    out = {"effects": partial(own_arm.effects, o["case"], o["variants"], o["runs"], o["start"])}
+    if o.get("exact") and run_exact:
+        x = o["exact"]
+        out["exact"] = partial(own_arm.exact_gaps, o["case"], x["variants"], x["settings"], x["linear"])
+    return out
+
+
+@dataclass(frozen=True)
+class OwnArmResults:
+    """The section on the arm of your own: ``effects`` (:func:`~flexarm.compare.own_arm.effects`),
+    its ``runs`` ((arm, solver): Response) and ``exact`` (:func:`~flexarm.compare.own_arm.exact_gaps`;
+    None where not run)."""
+
+    effects: pd.DataFrame
+    runs: dict
+    exact: pd.DataFrame | None = None
+
+
 @dataclass(frozen=True)
 class ExactResults:
     """The exact model's tables (:func:`exact_studies`' names); None where the plan left one out."""
@@ -284,6 +308,8 @@ class Results:
         None where Exudyn is not installed.
     residual : pandas.DataFrame
         :func:`~flexarm.compare.residual.residual`'s table (:func:`residual_study`).
+    own_arm : OwnArmResults or None
+        The section on the arm of your own (:func:`own_arm_studies`); None where the plan has none.
     warned : tuple of str
         The model's warnings of every run (:func:`model_warnings`).
     timing : Timing
@@ -298,6 +324,7 @@ class Results:
     findings: pd.DataFrame | None = None
     exact: ExactResults | None = None
     residual: pd.DataFrame | None = None
+    own_arm: OwnArmResults | None = None
     warned: tuple = ()
     timing: Timing | None = None
 
@@ -313,7 +340,14 @@ def compute(plan, stage, exudyn=None):
     run_exact = has_exudyn() if exudyn is None else exudyn
     exact_results = ExactResults(**stage.named("exact", exact_studies(plan))) if run_exact else None
     residual_table, = stage("residual", residual_study(plan))
+    own = None
+    if plan.own_arm:
+        o = plan.own_arm
+        tables = stage.named("own arm", own_arm_studies(plan, run_exact))
+        runs = {key: stage.runs[spec] for key, spec in own_arm.specs(o["case"], o["variants"], o["runs"],
+                                                                      o["start"]).items()}
+        own = OwnArmResults(tables["effects"], runs, tables.get("exact"))
     return Results(figures=figures, agreement=agree,
                    convergence={(n, r, kind): df for (n, r, kind, _), df in zip(convergence, tables)},
                    defaults=defaults["defaults"], settings=defaults["settings"], errata=impact, findings=found,
-                   exact=exact_results, residual=residual_table, warned=model_warnings(stage.runs))
+                   exact=exact_results, residual=residual_table, own_arm=own, warned=model_warnings(stage.runs))
