@@ -278,7 +278,7 @@ def _key(v):
             v["start"], None if arm is None or arm != arm else arm)
 
 
-def _name(r):
+def row_name(r):
     """A row's case as the one-line messages name it: 'case5', 'case5+hub', 'case1 ramp 0.5 s'."""
     arm = getattr(r, "arm", None)
     return (f"{r.case}{'' if arm is None or arm != arm else f'+{arm}'}"
@@ -288,7 +288,7 @@ def _name(r):
 def check(df):
     """The rows of an :func:`agreement` table past their threshold, as one line each."""
     bad = df[df["ok"] == False]                                    # noqa: E712 (None: no threshold)
-    return [f"{_name(r)} {r.formulation} "
+    return [f"{row_name(r)} {r.formulation} "
             f"{r.moving} {r.start}: {getattr(r, 'pair', ' vs '.join(PAIR))} {r.tip:.3g} > limit {r.limit:.3g}"
             for r in bad.itertuples()]
 

@@ -45,11 +45,19 @@ def specs(case="case5", variants=VARIANTS, runs=None, start="static", formulatio
             for v in modelled_by(runs, variants) for name, fields in runs.items()}
 
 
+#: The damping fields of an Arm: the natural frequencies (f1) are those of the arm without them.
+DAMPING = {"structural_damping": 0.0, "viscous_damping": 0.0}
+
+
 def _at_rest(spec):
-    """(lowest frequency (Hz), the tip's static deflection (v, w) (m)) of ``spec``'s final pose."""
+    """(lowest natural frequency (Hz), the tip's static deflection (v, w) (m)) of ``spec``'s final
+    pose. The frequency is the undamped arm's: with damping proportional to the stiffness and the
+    mass (docs/theory.md 9.6) the damped modes keep the undamped natural frequencies |l_k|, and a
+    frozen-time frequency of the damped arm is its damped one (0 for an overdamped mode)."""
     from .residual import equilibrium, lowest_frequency
     pose = replace(spec, case=final_pose(spec.case))
-    return lowest_frequency(pose), equilibrium(pose)
+    undamped = replace(pose, case=replace(pose.case, arm=replace(pose.case.arm, **DAMPING)))
+    return lowest_frequency(undamped), equilibrium(pose)
 
 
 def residual(response, rest, tail=TAIL):
@@ -91,7 +99,8 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
     pandas.DataFrame
         One row per variant and solver: ``arm`` (None for the paper's arm), ``solver``, the
         peaks ``peak_v``, ``peak_w``, ``peak_tip`` (m), the residual vibration ``free`` (m) and
-        ``kept`` (:func:`residual`), ``f1`` (Hz, the final pose's lowest frozen-time frequency),
+        ``kept`` (:func:`residual`), ``f1`` (Hz, the final pose's lowest natural frequency, of the
+        undamped arm),
         ``peak_change`` and ``free_change`` (relative to the same solver's run of the paper's
         arm), ``vs`` (the primary measure of this solver's run against the last solver's,
         0 for the last); ``attrs``: ``case``, ``start``, ``formulation``, ``moving``, ``runs``

@@ -293,7 +293,8 @@ def _limits_tables(results):
 def test_every_section_is_written_by_its_own_module_in_reading_order():
     from flexarm.compare import report
     assert [s.__name__.rsplit(".", 1)[1] for s in report.SECTIONS] == [
-        "header", "figures", "agreement", "convergence", "errata", "findings", "exact", "limits", "residual", "outside"]
+        "header", "figures", "agreement", "convergence", "errata", "findings", "exact", "limits", "residual", "outside",
+        "own_arm"]
 
 
 def test_the_full_plans_exact_sections_read_every_study_by_name():

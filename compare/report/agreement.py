@@ -1,5 +1,6 @@
 """Section 2, modal vs FEM agreement on the thresholds' variants."""
 
+from ..agreement import row_name
 from .words import span, variants
 
 
@@ -20,13 +21,13 @@ def verdict(df):
     worst = df.loc[df.tip.idxmax()]
     head = (f"**{len(checked) - len(failed)} of {len(checked)} variants are within their thresholds"
             + (f", {len(failed)} past them" if len(failed) else "") + f".** The largest difference is "
-            f"{100 * worst.tip:.3g} % ({worst.case}, {worst.formulation}, {worst.moving}, {worst.start} start); "
+            f"{100 * worst.tip:.3g} % ({row_name(worst)}, {worst.formulation}, {worst.moving}, {worst.start} start); "
             f"the median is {100 * df.tip.median():.2g} %.")
     if not len(checked):
         return head + (" No variant has a threshold at these settings: the two discretizations' difference is "
                        "measured here, not checked.")
     if len(failed):
-        past = ", ".join(f"{r.case} {r.formulation} {r.moving} {r.start} ({100 * r.tip:.3g} % > {100 * r.limit:.3g} %)"
+        past = ", ".join(f"{row_name(r)} {r.formulation} {r.moving} {r.start} ({100 * r.tip:.3g} % > {100 * r.limit:.3g} %)"
                          for r in failed.itertuples())
         return head + (f" Past its threshold: {past}. There the two discretizations of the same equations disagree "
                        "by more than when the threshold was set: one of them, or a setting, has changed since, and "
@@ -47,5 +48,5 @@ def write(doc, plan, results):
              "The primary measure `tip` is max |d_modal - d_fem| / max |d_fem|, d = (tip v, tip w); `free` is the "
              "same over the free vibration after the motion stops.")
     doc.text(verdict(df))
-    doc.table("agreement", df, ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel",
-                                "limit", "ok"])
+    doc.table("agreement", df, ["case", "ramp", "arm", "formulation", "moving", "start", "tip", "free", "v_rel",
+                                "w_rel", "limit", "ok"])

@@ -10,6 +10,8 @@ AGREE = 0.01
 #: A damped variant damps the residual vibration where its run's last second keeps less than this
 #: fraction of what the paper's arm's keeps.
 DAMPS = 0.95
+#: A frequency is kept where it moves by less than this fraction.
+SAME_F = 1e-3
 #: A property keeps the case within the linear model's reach where its gap to the exact model is at
 #: most this many times the paper's arm's.
 SAME_REACH = 2.0
@@ -41,14 +43,15 @@ def effects_text(df):
     paper, solver = ref.loc["paper"], df.solver.iloc[-1]
     parts = []
     for arm, r in ref.drop("paper").iterrows():
-        f1 = "lowers" if r.f1 < paper.f1 else "raises" if r.f1 > paper.f1 else "keeps"
+        shift = r.f1 / paper.f1 - 1.0
+        f1 = (f"keeps the frequency (within {pct(SAME_F)})" if abs(shift) < SAME_F else
+              f"{'lowers' if shift < 0 else 'raises'} the frequency by {100 * abs(shift):.3g} % to {r.f1:.4g} Hz")
         parts.append(f"{name(arm)} changes the peak tip deflection {change(r.peak_change)} and the residual vibration "
-                     f"{change(r.free_change)}, and {f1} the final pose's lowest frequency "
-                     f"{'at' if f1 == 'keeps' else 'from'} {paper.f1:.4g} Hz"
-                     + ("" if f1 == "keeps" else f" to {r.f1:.4g} Hz"))
+                     f"{change(r.free_change)}, and {f1}")
     if not parts:
         return ""
-    return f"Against the paper's arm ({solver}): " + "; ".join(parts) + "."
+    return (f"Against the paper's arm ({solver}; the final pose's lowest natural frequency {paper.f1:.4g} Hz): "
+            + "; ".join(parts) + ".")
 
 
 def damping_text(df):
@@ -64,8 +67,9 @@ def damping_text(df):
     for arm in damped:
         kept = ref.loc[arm].kept
         (parts if kept < DAMPS * paper else none).append(f"{name(arm)} ({kept:.2g})")
-    text = (f"The run's last {df.attrs.get('tail', 1.0):g} s keeps {paper:.2g} of the free vibration's first "
-            "amplitude with the paper's arm")
+    tail = df.attrs.get("tail", 1.0)
+    text = (f"In the run's last {tail:g} s the residual vibration keeps {paper:.2f} of its amplitude in the free "
+            f"vibration's first {tail:g} s with the paper's arm")
     if parts:
         text += f"; the damping lowers that to {listing(parts)}"
     if none:

@@ -2,6 +2,7 @@
 
 from ...arm import cases
 from ...arm import solvers
+from .. import arms
 
 #: The integrators as the text names them.
 INTEGRATORS = {"newmark": "Newmark", "central-difference": "central difference", "generalized-alpha": "generalized-alpha"}
@@ -60,14 +61,17 @@ def studied(convergence):
     return "; ".join(parts)
 
 
-def variants(df, keys=("case", "formulation", "moving", "start", "ramp")):
+def variants(df, keys=("case", "formulation", "moving", "start", "ramp", "arm")):
     """What a table's variants cover, in words: 'case1, case2; paper and consistent; ...'."""
     words = {"case": lambda v: ", ".join(v), "formulation": lambda v: " and ".join(v) + " formulations",
              "moving": lambda v: " and ".join(f"moving {m}" for m in v),
              "start": lambda v: " and ".join(v) + (" start" if len(v) == 1 else " starts"),
-             "ramp": lambda v: "each rate-step case also with ramps of " + ", ".join(f"{r:g} s" for r in v)}
+             "ramp": lambda v: "each rate-step case also with ramps of " + ", ".join(f"{r:g} s" for r in v),
+             "arm": lambda v: f"{', '.join(arms.CASES)} also with the arms of your own {', '.join(v)} (compare.arms)"}
     parts = []
     for key in keys:
+        if key not in df:
+            continue
         values = [v for v in dict.fromkeys(df[key]) if v is not None and v == v]
         if values:
             parts.append(words[key]([str(v) for v in values] if key != "ramp" else values))
