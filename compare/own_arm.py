@@ -45,19 +45,16 @@ def specs(case="case5", variants=VARIANTS, runs=None, start="static", formulatio
             for v in modelled_by(runs, variants) for name, fields in runs.items()}
 
 
-#: The damping fields of an Arm: the natural frequencies (f1) are those of the arm without them.
-DAMPING = {"structural_damping": 0.0, "viscous_damping": 0.0}
-
-
 def _at_rest(spec):
-    """(lowest natural frequency (Hz), the tip's static deflection (v, w) (m)) of ``spec``'s final
-    pose. The frequency is the undamped arm's: with damping proportional to the stiffness and the
-    mass (docs/theory.md 9.6) the damped modes keep the undamped natural frequencies |l_k|, and a
-    frozen-time frequency of the damped arm is its damped one (0 for an overdamped mode)."""
-    from .residual import equilibrium, lowest_frequency
+    """(lowest natural frequency (Hz), its damping ratio, the tip's static deflection (v, w) (m))
+    of ``spec``'s final pose: its discretization's frozen-time modes at rest (``system(spec).modes``,
+    docs/theory.md 9.6; the natural frequency ``|l|``, the damping ratio ``-Re(l) / |l|``) and its
+    static equilibrium under gravity."""
+    from .residual import equilibrium
     pose = replace(spec, case=final_pose(spec.case))
-    undamped = replace(pose, case=replace(pose.case, arm=replace(pose.case.arm, **DAMPING)))
-    return lowest_frequency(undamped), equilibrium(pose)
+    m = solvers.get(spec.solver).load("system")(pose).modes(0.0)
+    lowest = int(np.flatnonzero(m.omega > 0.0)[0])
+    return float(m.omega[lowest]) / (2.0 * math.pi), float(m.zeta[lowest]), equilibrium(pose)
 
 
 def residual(response, rest, tail=TAIL):
@@ -99,8 +96,8 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
     pandas.DataFrame
         One row per variant and solver: ``arm`` (None for the paper's arm), ``solver``, the
         peaks ``peak_v``, ``peak_w``, ``peak_tip`` (m), the residual vibration ``free`` (m) and
-        ``kept`` (:func:`residual`), ``f1`` (Hz, the final pose's lowest natural frequency, of the
-        undamped arm),
+        ``kept`` (:func:`residual`), ``f1`` (Hz) and ``zeta1``, the final pose's lowest natural
+        frequency and its damping ratio (frozen-time, at rest),
         ``peak_change`` and ``free_change`` (relative to the same solver's run of the paper's
         arm), ``vs`` (the primary measure of this solver's run against the last solver's,
         0 for the last); ``attrs``: ``case``, ``start``, ``formulation``, ``moving``, ``runs``
@@ -116,10 +113,10 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
     for i, v in enumerate(variants):
         group, group_specs = done[i * n:(i + 1) * n], listed[i * n:(i + 1) * n]
         for spec, r in zip(group_specs, group):
-            f1, rest = _at_rest(spec)
+            f1, zeta1, rest = _at_rest(spec)
             p = measures.peaks(r)
             rows.append(dict(arm=v, solver=spec.solver, peak_v=p["peak_v"], peak_w=p["peak_w"],
-                             peak_tip=p["peak_tip"], **residual(r, rest), f1=f1,
+                             peak_tip=p["peak_tip"], **residual(r, rest), f1=f1, zeta1=zeta1,
                              vs=measures.errors(r, group[-1])["tip"]))
     df = pd.DataFrame(rows)
     paper = df[df.arm.isna()].set_index("solver")

@@ -45,7 +45,7 @@ def test_every_arm_variant_both_solvers_model_is_in_the_agreement_table():
     """No arm variant drops out of `flexarm compare` silently: each that modal and FEM model is a
     variant of case 5 in every formulation, moving and start, and each has its threshold."""
     modelled = [a for a in arms.ARMS if all(arms.modelled(a, s) for s in agreement.PAIR)]
-    assert {"hub", "payload", "structural", "viscous"} <= set(modelled)       # on this branch: h-modal, h-fem
+    assert set(modelled) == set(arms.ARMS)                         # modal and FEM model all six properties
     table = [v for v in agreement.variants() if v["arm"] is not None]
     assert {v["arm"] for v in table} == set(modelled) and len(table) == 8 * len(modelled)
     assert {v["case"] for v in table} == set(arms.CASES)
@@ -67,10 +67,13 @@ def arm_table():
 def test_the_arm_variants_agree_within_their_thresholds(arm_table):
     assert len(arm_table) >= 4 and arm_table["ok"].notna().all()
     assert agreement.check(arm_table) == [] and arm_table["ok"].all()
-    # each one differs from the paper's arm (the property is in both runs, not dropped by either)
+    # each one differs from the paper's arm (the property is in both runs, not dropped by either); measured:
+    # 1.7e-2 (hub) to 0.21 (payload, all), damping 6e-4. The stretch of the paper's arm is 2e-8 of the peak
+    # (its root strain 1.2e-7, docs/theory.md 9.7): the solvers' own tests check it
     paper = agreement.agreement(agreement.variants(["case5"], formulations=("consistent",), movings=("mass",),
                                                    starts=("static",)), cache=False, workers=1, progress=False)
-    assert (np.abs(arm_table.fem_peak_tip / paper.fem_peak_tip.item() - 1) > 1e-4).all()
+    changed = np.abs(arm_table.fem_peak_tip / paper.fem_peak_tip.item() - 1)
+    assert (changed[arm_table.arm != "stretch"] > 1e-4).all()
 
 
 def test_a_past_threshold_line_names_the_arm(arm_table):
@@ -129,8 +132,9 @@ def test_the_study_measures_what_each_property_does(effects):
     assert fem.loc["viscous", "free_change"] < -0.2
     # the payload lowers the lowest natural frequency: measured -8.8 % (the closed form, 9.6: -13 % bare)
     assert fem.loc["payload", "f1"] < 0.95 * fem.loc["paper", "f1"]
-    # viscous damping keeps the natural frequency: f1 is the undamped arm's
-    assert fem.loc["viscous", "f1"] == pytest.approx(fem.loc["paper", "f1"], rel=1e-12)
+    # viscous damping keeps the natural frequency |l| (exactly where the damping is proportional to the mass;
+    # the moving mass is not damped, so not quite)
+    assert fem.loc["viscous", "f1"] == pytest.approx(fem.loc["paper", "f1"], rel=1e-5)      # measured 9e-7
     assert (effects[effects.solver == "fem"].vs == 0).all() and (effects[effects.solver == "modal"].vs > 0).all()
 
 
@@ -151,7 +155,7 @@ def _effects(f1=(3.2, 2.9), kept=(1.0, 0.5), vs=(1e-4, 2e-4), arm="viscous"):
     for i, a in enumerate((None, arm)):
         for solver in ("modal", "fem"):
             rows.append(dict(arm=a, solver=solver, peak_v=0.01, peak_w=0.02, peak_tip=0.022, free=0.002 * kept[i],
-                             kept=kept[i], f1=f1[i], peak_change=0.1 * i, free_change=(kept[i] - 1) * i,
+                             kept=kept[i], f1=f1[i], zeta1=0.012 * i, peak_change=0.1 * i, free_change=(kept[i] - 1) * i,
                              vs=vs[i] if solver == "modal" else 0.0))
     df = pd.DataFrame(rows)
     df.attrs.update(case="case5", start="static", formulation="consistent", moving="mass",
@@ -168,7 +172,8 @@ def test_the_frequency_verdict_follows_the_numbers():
 
 def test_the_damping_verdict_follows_the_numbers():
     damped = section.damping_text(_effects(kept=(1.0, 0.5)))
-    assert "the damping lowers that to viscous damping c = 2 N s/m^2 (0.5)" in damped
+    assert "the damping lowers that to viscous damping c = 2 N s/m^2 (0.5; the lowest mode's damping ratio 1.2 %)" \
+        in damped
     same = section.damping_text(_effects(kept=(1.0, 0.99)))
     assert "lowers" not in same and "does not damp it measurably" in same
     assert section.damping_text(_effects(arm="hub")) == ""                  # no damped variant: nothing said

@@ -66,7 +66,9 @@ def damping_text(df):
     parts, none = [], []
     for arm in damped:
         kept = ref.loc[arm].kept
-        (parts if kept < DAMPS * paper else none).append(f"{name(arm)} ({kept:.2g})")
+        zeta = ref.loc[arm].zeta1
+        (parts if kept < DAMPS * paper else none).append(f"{name(arm)} ({kept:.2g}; the lowest mode's damping "
+                                                         f"ratio {pct(zeta)})")
     tail = df.attrs.get("tail", 1.0)
     text = (f"In the run's last {tail:g} s the residual vibration keeps {paper:.2f} of its amplitude in the free "
             f"vibration's first {tail:g} s with the paper's arm")
@@ -153,8 +155,9 @@ def write(doc, plan, results):
              f"start, {a['formulation']} formulation, moving {a['moving']}): {variants}; "
              f"{runs}, Newmark. `peak_tip` is the largest tip deflection |(v, w)| (m); `free` the residual vibration, "
              "the largest distance of the tip from the final pose's static equilibrium after the motion stops (m); "
-             "`kept` the amplitude in the run's last second over that in the free vibration's first; `f1` the final "
-             "pose's lowest frozen-time frequency (Hz); `peak_change` and `free_change` against the same solver's "
+             "`kept` the amplitude in the run's last second over that in the free vibration's first; `f1` and "
+             "`zeta1` the final pose's lowest natural frequency (Hz) and its damping ratio (frozen-time, at rest); "
+             "`peak_change` and `free_change` against the same solver's "
              "run of the paper's arm; `vs` the primary measure against the FEM run.")
     if a.get("left_out"):
         doc.text(f"Not run: {listing([name(v) for v in a['left_out']])} (a solver here does not model "
@@ -169,7 +172,7 @@ def write(doc, plan, results):
                                             + " (thin) and ".join(a["runs"]) + " (thick)"),
                    f"{a['case']} with each arm of your own: tip deflections, modal thin, FEM thick")
     doc.table("own_arm", table(df), ["variant", "solver", "peak_v", "peak_w", "peak_tip", "free", "kept", "f1",
-                                     "peak_change", "free_change", "vs"])
+                                     "zeta1", "peak_change", "free_change", "vs"])
     doc.heading("Against the geometrically exact model", 3)
     if r.exact is None:
         doc.text(NOT_INSTALLED if (plan.own_arm or {}).get("exact") else "Not run in this report (its plan leaves "
