@@ -27,7 +27,7 @@ STRUCTURAL = dict(structural_damping=1e-3)
 VISCOUS = dict(viscous_damping=2.0)
 
 #: The arm variants by name: the Arm fields each sets (docs/theory.md section 9), on the paper's arm.
-ARMS = {
+ARMS: dict[str, dict[str, float | bool]] = {
     "hub": dict(hub_radius=0.5),
     "payload": PAYLOAD,
     "structural": STRUCTURAL,

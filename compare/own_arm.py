@@ -23,7 +23,7 @@ from .sweep import sweep
 #: The variants of the study: the paper's arm (None), then every one of :data:`~.arms.ARMS`.
 VARIANTS = (None, *arms.ARMS)
 #: The solvers compared and their RunSpec fields: flexarm's defaults.
-RUNS = {"modal": {}, "fem": {}}
+RUNS: dict[str, dict[str, object]] = {"modal": {}, "fem": {}}
 #: The tail of the free vibration (s) whose amplitude, over that of the free vibration's first
 #: ``TAIL`` seconds, is ``kept``: what the damping leaves of the residual vibration.
 TAIL = 1.0
