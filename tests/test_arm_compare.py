@@ -239,3 +239,15 @@ def test_the_example_refuses_an_order_the_theory_does_not_derive(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "tip_inertia" in err
     assert not out.exists()                                                 # nothing written
+
+
+def test_the_quick_report_runs_no_exact_model_for_the_section_and_the_full_one_does():
+    from flexarm.compare.report.stages import own_arm_studies
+    assert set(own_arm_studies(PLANS["quick"], run_exact=True)) == {"effects"}
+    assert set(own_arm_studies(PLANS["full"], run_exact=True)) == {"effects", "exact"}
+    assert set(own_arm_studies(PLANS["full"], run_exact=False)) == {"effects"}
+    assert own_arm_studies(replace(PLANS["full"], own_arm=None), run_exact=True) == {}
+    # the full report's exact runs: one per property alone, weightless, the paper's arm's shared with section 6
+    exact_cases = own_arm.exact_variants("case5", PLANS["full"].own_arm["exact"]["variants"])
+    assert [c.name for c in exact_cases] == ["case5"] + [f"case5+{a}" for a in arms.ARMS if a != "all"]
+    assert exact_cases[0] == cases.get("case5", start="static", beam_weight=False)
