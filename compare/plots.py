@@ -306,7 +306,7 @@ def own_arm(groups, title_=""):
     """Tip v and tip w against time of one case with each arm of your own: ``groups`` is a list
     of (label, [Response, ...]) per arm variant, the first solver's run drawn thin and dark, the
     others thick and light in the same colour (where they coincide, the solvers agree)."""
-    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    fig = Figure(figsize=(8, 7), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for n, (label, responses) in enumerate(groups):
         for k, r in enumerate(responses):
@@ -318,7 +318,7 @@ def own_arm(groups, title_=""):
     axes[1].set_xlabel("t (s)")
     for ax in axes:
         ax.grid(**GRID)
-    axes[0].legend(fontsize=7, loc="upper left", framealpha=1.0, ncol=2)
+    fig.legend(loc="outside lower center", fontsize=7, ncol=3, framealpha=1.0)     # below: the lines fill the panels
     if title_:
         fig.suptitle(title_, fontsize=9)
     return fig

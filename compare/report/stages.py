@@ -343,10 +343,10 @@ def compute(plan, stage, exudyn=None):
     own = None
     if plan.own_arm:
         o = plan.own_arm
-        tables = stage.named("own arm", own_arm_studies(plan, run_exact))
+        own_tables = stage.named("own arm", own_arm_studies(plan, run_exact))
         runs = {key: stage.runs[spec] for key, spec in own_arm.specs(o["case"], o["variants"], o["runs"],
                                                                       o["start"]).items()}
-        own = OwnArmResults(tables["effects"], runs, tables.get("exact"))
+        own = OwnArmResults(own_tables["effects"], runs, own_tables.get("exact"))
     return Results(figures=figures, agreement=agree,
                    convergence={(n, r, kind): df for (n, r, kind, _), df in zip(convergence, tables)},
                    defaults=defaults["defaults"], settings=defaults["settings"], errata=impact, findings=found,
