@@ -2,12 +2,13 @@
 
 (a) The stretch's blocks (the a-columns of the p- and q-rows and the a-row) are the sympy
     derivation's (derivation_arm.py) on its polynomial bases, with random values of every new
-    property and in every variant; the whole system z = [p; q; a] of ModalSystem is the derivation's
-    where the other properties are off.
-(b) Physics: the bar modes are the bare arm's axial modes; Hamza-Cherif and Houmat's chordwise
-    frequencies of a spinning cantilever with the stretch (tests/data/arm_references.toml), which
-    the inextensible model misses; the paper's steel arm barely stretches; central difference's
-    limit includes the axial modes; the small-stretch warning.
+    property and in every variant; so is the whole system z = [p; q; a] of ModalSystem, with the
+    stretch alone and with every other property.
+(b) Physics: the bar modes are the bare arm's axial modes, Kelvin-Voigt damps them as the bending
+    modes; Hamza-Cherif and Houmat's chordwise frequencies of a spinning cantilever with the
+    stretch (tests/data/arm_references.toml), which the inextensible model misses; the paper's
+    steel arm barely stretches; central difference's limit includes the axial modes; the
+    small-stretch warning and its root strain.
 """
 
 import math
@@ -21,19 +22,22 @@ import pytest
 
 import derivation_arm as D
 from flexarm import modal
-from flexarm.arm import Arm, cases
+from flexarm.arm import Arm, RunSpec, cases
 from flexarm.arm.cases import Case
 from flexarm.arm.errors import ModelWarning, ParameterError
 from flexarm.arm.motion import Kinematics, segments
 from flexarm.arm.properties import PAPER_ARM
+from flexarm.arm.run import root_strain
 from flexarm.modal import ModalSystem
 from flexarm.modal.axial import BarModes, axial_blocks, axial_integrals
+from flexarm.timestep import frozen
 from flexarm.timestep.operators import PairedOps
+from test_derivation import PolynomialBasis
 from test_derivation_arm import CHI, PHI, SEEDS, VARIANTS, block_errors, random_params, random_state
 
 REFERENCES = tomllib.loads((Path(__file__).parent / "data" / "arm_references.toml").read_text())
 HC = REFERENCES["hamza_cherif_houmat_2004"]
-RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2.3e-15 on every block
+RTOL = 1e-10    # relative to the largest entry of a block; measured: <= 2.8e-15 on every block
 STATE = ("s", "ds", "dds", "alpha", "dalpha", "ddalpha", "theta", "dtheta", "ddtheta")
 
 
@@ -115,13 +119,18 @@ def _system_blocks(system, P, k):
     return out
 
 
+#: The new properties off but the stretch, and all of them on (random values).
+OTHERS = {"stretch alone": dict(rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0), "every property": {}}
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("moving,beam_weight,drive", VARIANTS, ids=str)
-def test_the_extensible_modal_system_is_the_derived_equations(seed, moving, beam_weight, drive):
-    """ModalSystem on the derivation's bases with extensible = true and the other new properties
-    off: every block of the (2n + n_a) system, the inertia couplings between families (zero)
-    included, is the derivation's."""
-    P = params(seed, rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
+@pytest.mark.parametrize("others", OTHERS, ids=str)
+def test_the_extensible_modal_system_is_the_derived_equations(seed, moving, beam_weight, drive, others):
+    """ModalSystem on the derivation's bases with extensible = true, alone or with every other new
+    property (random values): every block of the (2n + n_a) system, the inertia couplings between
+    families (zero) included, is the derivation's, for every variant."""
+    P = params(seed, **OTHERS[others])
     k = random_state(seed, P["L"])
     arm = arm_of(P)
     case = Case("at rest", arm, segments([(1.0, {})], (0.5 * arm.L, 0.0, 0.0)), 1.0, beam_weight=beam_weight)
@@ -163,6 +172,19 @@ def test_the_bar_modes_are_the_bare_arms_axial_modes():
     basis = BarModes(3, arm.L)
     chi, d1, _ = basis.evaluate([0.0, arm.L])
     assert np.all(chi[0] == 0) and np.max(np.abs(d1[1])) < 1e-12 * basis.wavenumber
+
+
+def test_kelvin_voigt_damps_the_stretch_as_the_bending():
+    """Kelvin-Voigt damping is tau times the stiffness, axial (tau EA Chi1) as bending: on the bare
+    arm at rest, horizontal and weightless, every mode of z = [p; q; a] has zeta = tau omega / 2
+    (docs/theory.md 9.6; measured to 2e-13), the axial ones included (the first at 4065 rad/s)."""
+    tau = 1e-5
+    arm = replace(PAPER_ARM, m=0.0, g=0.0, structural_damping=tau, extensible=True)
+    rest = Case("rest", arm, segments([(1.0, {})], (1.0, 0.0, 0.0)), 1.0)
+    lam = frozen.eigenvalues(ModalSystem(rest, 4).operators([0.5]))[0]
+    omega, zeta = np.abs(lam), -lam.real / np.abs(lam)
+    assert np.max(np.abs(zeta / (tau * omega / 2) - 1)) < 1e-10
+    assert np.any(np.abs(omega / 4065.5 - 1) < 1e-4)
 
 
 def spinning(mu, extensible=True, slenderness=HC["slenderness"]):
@@ -250,13 +272,32 @@ def test_the_paper_arm_barely_stretches(name, start, bound):
 def test_central_difference_sees_the_axial_modes():
     """The central-difference limit includes the axial modes: with 5 modes the paper arm's highest
     bending frequency (about 1490 rad/s) allows dt = 1 ms, the first axial mode (4065 rad/s, and
-    the fifth at 9 times it) does not: refused before any work."""
+    the fifth at 9 times it) does not: refused before any work, the message saying the axial
+    modes' limit shrinks like 1/n."""
     case = cases.get("case5")
     assert ModalSystem(case, 5).highest_frequency(1e-3) < 0.9 * 2 / 1e-3
     ext = _extensible(case)
     assert ModalSystem(ext, 5).highest_frequency(1e-3) > 9 * 4065.0
-    with pytest.raises(ParameterError, match="axial modes"):
+    with pytest.raises(ParameterError, match=r"5 modes and 5 axial modes.*1/n \(axial\)"):
         modal.solve(ext, n_modes=5, dt=1e-3, integrator="central-difference")
+
+
+@pytest.mark.parametrize("Omega,bound", [(5.0, 1e-5), (20.0, 1e-4)])
+def test_the_root_strain_is_the_stretch_of_the_spinning_arm(Omega, bound):
+    """The warning's root strain Fx(0)/EA (hub radius, the moving mass at the tip, a tip mass) is
+    EA u'(0) of the stretch in steady spin (K z = -F at a constant alpha', horizontal and
+    weightless) on an axial basis that holds it (x^1..x^4: every load is at the tip or smooth): they
+    differ by the stretch's own centrifugal softening, of order (Omega / omega_axial)^2 (measured
+    2.4e-6 at Omega = 5 rad/s, 3.8e-5 at 20)."""
+    arm = replace(PAPER_ARM, m=1.0, g=0.0, hub_radius=0.5, tip_mass=0.8, extensible=True)
+    case = Case("spin", arm, segments([(1.0, {"alpha": ("rate", Omega)})], (arm.L, 0.0, 0.0)), 1.0)
+    monomials = PolynomialBasis(arm.L, [[0] * k + [1] + [0] * (4 - k) for k in range(1, 5)])
+    ops = ModalSystem(case, 3, axial_basis=monomials).operators(np.array([0.5]))
+    z = np.linalg.solve(ops.dense()[2][0], -ops.F[0])
+    assert np.max(np.abs(z[:6])) <= 1e-12 * abs(z[6])     # no bending in a horizontal steady spin
+    stretch = z[6] / arm.L                                # u'(0): only x^1 has a slope at the root
+    strain = root_strain(RunSpec(case, "modal", n_modes=3, dt=1e-3), np.array([0.5]))
+    assert abs(stretch / strain[0, 0] - 1) < bound and strain[1, 0] == strain[0, 0]
 
 
 def test_the_small_stretch_warning():
