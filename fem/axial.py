@@ -27,13 +27,16 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from scipy import sparse
 from skfem import Basis, BilinearForm, ElementLineP1, ElementLineP2, LinearForm
 from skfem.helpers import grad
 
+from ..arm.errors import ParameterError
 from ..timestep.banded import BandedOps
 from ..timestep.layout import band_from_coo
+from ..timestep.operators import Terms
 from . import points
-from .layout import CLAMPED
+from .layout import CLAMPED, HALF_BAND
 
 #: The elements u can have, by name. Quadratic is the default (:data:`ELEMENT`): on Hamza-Cherif
 #: and Houmat's spinning cantilever at mu = 50 (tests/test_arm_stretch_fem.py) the chordwise
@@ -187,7 +190,7 @@ class Stretch:
 
     def __init__(self, mesh, element=ELEMENT):
         if element not in ELEMENTS:
-            raise ValueError(f"element {element!r}: one of {', '.join(ELEMENTS)}")
+            raise ParameterError("element", element, "one of " + ", ".join(ELEMENTS) + " (the Lagrange element of u)")
         self.mesh, self.element = mesh, element
         self.basis = Basis(mesh.mesh, ELEMENTS[element](), intorder=8)
         n_b, root = mesh.n, self.basis.nodal_dofs[0, 0]        # u(0) = 0: the DOF at the root node
@@ -205,6 +208,7 @@ class Stretch:
         local = self.element_index(np.arange(mesh.n_elements))
         spread = [np.ptp(row[row >= 0]) for row in local]
         self.half_band = int(max(spread))
+        self._placements = {}
 
     def element_index(self, cells):
         """The combined index of the unknowns of each element in cells (k,): (k, 8 + n_local),
@@ -213,6 +217,13 @@ class Stretch:
         rows = 4 * cells[:, None] - CLAMPED + np.arange(8)[None, :]     # layout.element_rows, both directions
         bending = np.where(rows >= 0, self.bending[np.maximum(rows, 0)], -1)
         return np.concatenate([bending, self.axial[self.basis.element_dofs[:, cells].T]], axis=1)
+
+    def field(self, X):
+        """The stretch u (m) at the nodes of combined displacements X (nt, n): (nt, n_nodes), the
+        root's 0 included."""
+        X = np.asarray(X, float)
+        nodal = self.axial[self.basis.nodal_dofs[0]]
+        return np.where(nodal >= 0, X[:, np.maximum(nodal, 0)], 0.0)
 
     # -- the combined index of a family's DOF: 'v', 'w' (per-direction Hermite DOF) or 'u'
     def _index(self, family, dof):
@@ -272,7 +283,6 @@ class Stretch:
     def _bending_scatter(self):
         """Where the bending band's entries go in the combined band: (source, target) flat indices
         into (n_b (2 HALF_BAND + 1)) and (n (2 half_band + 1))."""
-        from .layout import HALF_BAND
         n_b, width = self.mesh.n, 2 * HALF_BAND + 1
         j, k = np.meshgrid(np.arange(n_b), np.arange(width), indexing="ij")
         i = j + k - HALF_BAND
@@ -280,43 +290,54 @@ class Stretch:
         I, J = self.bending[i[ok]], self.bending[j[ok]]
         return (j * width + k)[ok], J * (2 * self.half_band + 1) + self.half_band + I - J
 
+    def _placed(self, names):
+        """The pieces ``names`` where any of them is not zero (most of a band is): the flat band
+        positions (k,) and the pieces' values there (len(names), k); a time's band there is the
+        pieces' coefficients times these."""
+        if names not in self._placements:
+            pieces = np.stack([self.pieces[name].ravel() for name in names])
+            where = np.flatnonzero(np.any(pieces != 0.0, axis=0))
+            self._placements[names] = where, np.ascontiguousarray(pieces[:, where])
+        return self._placements[names]
+
     @property
     def step_bytes(self):
         """Per time of a batch: the bending bands, the combined ones and their solver's."""
         return 8 * (self.n * (7 * (2 * self.half_band + 1) + 3 * self.half_band + 1) + 45 * self.mesh.n + 400)
 
-    def operators(self, bending, kin, arm, moving="mass", beam_weight=True, axial_inertia=False):
-        """The combined operators: the bending's (``bending``, the FEM's operators of (v, w, v', w')
-        at the kinematics ``kin``) and the stretch's terms (:func:`axial_terms`).
+    def operators(self, bending_ops, kin, arm, moving="mass", beam_weight=True, axial_inertia=False):
+        """The combined operators: the bending's (``bending_ops``, the FEM's operators of (v, w, v',
+        w') at the kinematics ``kin``, handed back to their pool here) and the stretch's terms
+        (:func:`axial_terms`).
 
         Returns
         -------
-        BandedOps
+        CombinedOps
             M, C, K (n x n, half-bandwidth :attr:`half_band`) and F (n,) at the nt times.
         """
         terms = axial_terms(kin, arm, moving, beam_weight, axial_inertia)
         nt, n, width = len(kin.s), self.n, 2 * self.half_band + 1
         source, target = self._bending_scatter
         names = tuple(dict.fromkeys(name for _, name, _ in terms.distributed))
-        pieces = np.stack([self.pieces[name] for name in names]).reshape(len(names), -1)
+        placed = self._placed(names)
         cells = points.elements_at(self.mesh, kin.s)
         index = self.element_index(cells)                            # (nt, 8 + n_local)
         local = self._at_mass(terms.mass, kin.s, cells)
         rows, cols = index[:, :, None], index[:, None, :]
         ok = (rows >= 0) & (cols >= 0)
-        flat = (np.arange(nt)[:, None, None] * (n * width) + cols * width + self.half_band + rows - cols)[ok]
-        out = []
-        for op in "MCK":
+        flat = (np.arange(nt)[:, None, None] * (3 * n * width) + cols * width + self.half_band + rows - cols)[ok]
+        bands = np.zeros((nt, 3, n, width))             # M, C, K at each time, as the compiled kernels read them
+        flat_bands = bands.reshape(nt, 3, n * width)
+        for i, op in enumerate("MCK"):
             coef = np.zeros((nt, len(names)))
             for o, name, c in terms.distributed:
                 if o == op:
                     coef[:, names.index(name)] += c
-            band = (coef @ pieces).reshape(nt, n, width)
-            band.reshape(nt, -1)[:, target] += bending.matrix(op).reshape(nt, -1)[:, source]
-            np.add.at(band.reshape(-1), flat, local[op][ok])
-            out.append(band)
+            flat_bands[:, i, placed[0]] = coef @ placed[1]
+            flat_bands[:, i, target] += bending_ops.matrix(op).reshape(nt, -1)[:, source]
+            np.add.at(bands.reshape(-1), flat + i * n * width, local[op][ok])
         F = np.zeros((nt, n))
-        F[:, self.bending] = bending.F
+        F[:, self.bending] = bending_ops.F
         for name, coef in terms.loads:
             F += coef[:, None] * self.vectors[name]
         value = shape(self.element, self.mesh, kin.s, cells)[0]
@@ -324,8 +345,8 @@ class Stretch:
         keep = u_index >= 0
         np.add.at(F, (np.broadcast_to(np.arange(nt)[:, None], u_index.shape)[keep], u_index[keep]),
                   (terms.mass_load[:, None] * value)[keep])
-        bending.release()
-        return BandedOps(*out, F, self.half_band)
+        bending_ops.release()
+        return CombinedOps(bands, F, self.half_band)
 
     def _at_mass(self, mass, s, cells):
         """The moving mass's element matrices {op: (nt, m, m)} in :meth:`element_index`'s order."""
@@ -342,6 +363,17 @@ class Stretch:
         return out
 
 
+class CombinedOps(BandedOps):
+    """:class:`~flexarm.timestep.banded.BandedOps` of M, C, K held as one stack ``bands`` (nt, 3, n,
+    2u + 1), so that the compiled kernels read a block of times without a copy; F (nt, n)."""
+
+    def __init__(self, bands, F, u):
+        super().__init__(bands[:, 0], bands[:, 1], bands[:, 2], F, u)
+        self._stack = bands
+
+    def terms(self, a, b):
+        return Terms.of_bands(self._stack[a:b], self.F[a:b])
+
+
 def _coo(A):
-    from scipy import sparse
     return sparse.coo_matrix(A)

@@ -131,11 +131,12 @@ def frequencies(case: CaseLike, t: float, n_elements: int = FEM.resolution.defau
     """Frozen-time frequencies of the FEM system: the damped frequencies ``|Im l|``.
 
     The coefficients are frozen at t (the limit from after t at a break) and the quadratic
-    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included. Undamped and
-    with the mass at rest on the arm (s' = 0) they are the natural frequencies ``|l|``; with the
-    mass moving its frozen C is not skew and they differ a little (docs/theory.md 9.6); with
-    damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies and
-    damping ratios.
+    eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included, and the case's
+    arm with its own properties (docs/theory.md section 9: hub radius, tip body and, in C, damping).
+    Undamped and with the mass at rest on the arm (s' = 0) they are the natural frequencies ``|l|``;
+    with the mass moving its frozen C is not skew and they differ a little (docs/theory.md 9.6);
+    with damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies
+    and damping ratios.
 
     Parameters
     ----------

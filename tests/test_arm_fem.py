@@ -152,7 +152,7 @@ TIP_BODY_ERROR_16 = {0.0: np.array([1e-8, 5e-6, 5.2e-5, 2.3e-4]), 0.01: np.array
 def test_tip_body_frequencies_converge_to_the_frequency_equation(j):
     """A cantilever at rest with a tip body: the FEM's frequencies converge from above like h^4
     to the roots of 9.6's frequency equation, in both bending planes; rotary inertia lowers
-    them (j = 0.01: the third by 26 %)."""
+    them (mu = 1, j = 0.01: the third frequency by 37 %)."""
     rA, L, EI = BARE.rho_A, BARE.L, BARE.EI_z
     arm = replace(BARE, tip_mass=rA * L, tip_inertia=j * rA * L**3)
     want = tip_body_frequencies(4, EI, rA, L, arm.tip_mass, arm.tip_inertia)
@@ -168,7 +168,7 @@ def test_tip_body_frequencies_converge_to_the_frequency_equation(j):
         assert np.all(error[8, d][1:] / error[16, d][1:] > 12)          # h^4: measured 15.5-16
     if j:       # rotary inertia adds kinetic energy only
         without = tip_body_frequencies(4, EI, rA, L, arm.tip_mass, 0.0)
-        assert np.all(want < without) and want[2] / without[2] < 0.8
+        assert np.all(want < without) and want[2] / without[2] < 0.7
 
 
 @pytest.mark.parametrize("beam_weight", [True, False])
@@ -294,6 +294,25 @@ def test_the_errata_switches_act_on_the_positions_from_the_axes(rng):
     want = np.ravel(full[:, 2:].T)                                    # interleaved (v, w) per DOF
     diff = ops["consistent-E1"].F[0] - ops["consistent"].F[0]
     assert np.allclose(diff, want, rtol=0, atol=1e-12 * np.abs(want).max()) and np.abs(want).max() > 0
+
+
+@pytest.mark.parametrize("switch", ["E2", "E5"])
+def test_the_moving_mass_and_weight_switches_leave_the_tip_body_alone(rng, switch):
+    """9.5: E2 printed drops the moving mass's share of the p-q coupling, not the tip body's; E5
+    printed drops the beam's weight across the arm, not the tip's. So what the switch changes is the
+    same with every property on as on the paper's arm (to the round-off of the operators, 1e-14 of
+    each one's largest entry; measured 0 and, E5's F, 7e-17), and it changes something."""
+    kin = random_kinematics(rng, [0.83])
+    motion = cases.get("case1").motion
+    change = {}
+    for name, arm in (("paper", PAPER_ARM), ("own", replace(PAPER_ARM, **OWN))):
+        ops = {f: FemSystem(Case("c", arm, motion, 1.0), 5, f).coefficients(kin)
+               for f in ("consistent", f"consistent-{switch}")}
+        change[name] = [b - a for a, b in zip(*(o.dense() + (o.F,) for o in ops.values()))]
+        scale = [np.abs(A).max() for A in ops["consistent"].dense() + (ops["consistent"].F,)]
+    for a, b, size in zip(change["paper"], change["own"], scale):
+        assert np.abs(a - b).max() <= 1e-14 * size
+    assert max(np.abs(a).max() for a in change["own"]) > 0
 
 
 # ---------------------------------------------------------------------------------------------
