@@ -224,8 +224,8 @@ def agreement(variants_=None, run=None, limits=None, solvers_=PAIR, limit=None, 
         solvers.get(name)
     if limit is not None:
         _number("limit", limit, lambda v: 0 < v < 1, "a fraction of the peak, 0 < limit < 1 (0.01 = 1 %)")
-    left_out = [line for line in map(lambda v: _unmodelled(v, names), variants_) if line]
-    variants_ = [v for v in variants_ if not _unmodelled(v, names)]
+    why = [_unmodelled(v, names) for v in variants_]
+    variants_, left_out = [v for v, w in zip(variants_, why) if not w], [w for w in why if w]
     specs = [[_spec(v, name, run) for name in names] for v in variants_]
     done = iter(sweep([s for row in specs for s in row], **dict(sweep_options, keep_going=many)))
     table = {_key(e): e for e in limits}

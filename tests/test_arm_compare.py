@@ -3,6 +3,7 @@ their thresholds, a variant a solver does not model is left out by name, the sec
 what their numbers say (and the other thing when they say otherwise), and the example case file
 with an arm of your own loads and runs."""
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -251,3 +252,19 @@ def test_the_quick_report_runs_no_exact_model_for_the_section_and_the_full_one_d
     exact_cases = own_arm.exact_variants("case5", PLANS["full"].own_arm["exact"]["variants"])
     assert [c.name for c in exact_cases] == ["case5"] + [f"case5+{a}" for a in arms.ARMS if a != "all"]
     assert exact_cases[0] == cases.get("case5", start="static", beam_weight=False)
+
+
+def test_the_named_solvers_section_says_which_arm_variants_it_left_out():
+    from flexarm.compare.report import outside
+    df = pd.DataFrame([dict(case="case5", ramp=None, arm=None, formulation="paper", moving="mass", start="straight",
+                            pair="modal vs plain", tip=1e-3, free=1e-3, v_rel=1e-3, w_rel=1e-3, limit=math.nan,
+                            ok=None)])
+    df.attrs.update(run=RUN, failed=[], left_out=["case5+hub: plain does not model hub_radius"])
+    doc = Document("t")
+    outside.write(doc, PLANS["quick"], outside.WithOutside(outside=outside.Outside(("modal", "plain"), df)))
+    assert "**Left out** (an arm of your own that a solver does not model): case5+hub: plain does not model " \
+           "hub_radius." in text(doc)
+    df.attrs.update(left_out=[])
+    doc = Document("t")
+    outside.write(doc, PLANS["quick"], outside.WithOutside(outside=outside.Outside(("modal", "plain"), df)))
+    assert "Left out" not in text(doc)

@@ -105,6 +105,9 @@ def write(doc, plan, results):
              "other pairs are measured, not checked (no threshold).")
     for line in df.attrs.get("failed", []):
         doc.text(f"**Failed:** {line}. Its pairs have no numbers; the others are kept.")
+    if df.attrs.get("left_out"):
+        doc.text("**Left out** (an arm of your own that a solver does not model): "
+                 + "; ".join(df.attrs["left_out"]) + ".")
     doc.table("outside_agreement", df, ["case", "ramp", "formulation", "moving", "start", "pair", "tip", "free",
                                         "v_rel", "w_rel", "limit", "ok"])
     for name, table in outside.convergence.items():
