@@ -151,7 +151,3 @@ def modelled_by(names, variants=VARIANTS):
     """The variants every solver of ``names`` models, in their order."""
     return tuple(v for v in variants if all(arms.modelled(v, s) for s in names))
 
-
-def available(name):
-    """Whether solver ``name`` is registered and installed."""
-    return name in solvers.names() and solvers.get(name).available()
