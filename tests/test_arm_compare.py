@@ -268,3 +268,12 @@ def test_the_named_solvers_section_says_which_arm_variants_it_left_out():
     doc = Document("t")
     outside.write(doc, PLANS["quick"], outside.WithOutside(outside=outside.Outside(("modal", "plain"), df)))
     assert "Left out" not in text(doc)
+
+
+def test_the_full_section_writes_the_exact_models_table_and_its_verdict():
+    doc = Document("t")
+    section.write(doc, PLANS["full"], Results(own_arm=OwnArmResults(_effects(), {}, _gaps(0.01, 0.05))))
+    tables = {b[1]: b[2] for b in doc.blocks if b[0] == "table"}
+    assert set(tables) == {"own_arm", "own_arm_exact"}
+    assert list(tables["own_arm_exact"].variant.unique()) == ["the paper's arm", "hub radius 0.5 m"]
+    assert "widens the gap" in text(doc) and "Not run" not in text(doc)
