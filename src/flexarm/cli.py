@@ -287,9 +287,15 @@ def cmd_compare(args):
               + " vs ".join(agreement.PAIR) + (f", --limit {args.limit:g} for the others" if args.limit is not None
                                                else ", no threshold for the others (--limit sets one)"))
     columns = ["case", "ramp", "formulation", "moving", "start", "tip", "free", "v_rel", "w_rel", "limit", "ok"]
-    _table(df, columns[:5] + ["pair"] + columns[5:] if many else columns, out)
+    if "arm" in df and df["arm"].notna().any():         # the arm variants of case 5 (compare.arms)
+        columns.insert(2, "arm")
+    if many:
+        columns.insert(columns.index("start") + 1, "pair")
+    _table(df, columns, out)
     for line in df.attrs.get("failed", []):
         sys.stderr.write(f"{PROG}: error: {line}\n")
+    for line in df.attrs.get("left_out", []):
+        sys.stderr.write(f"{PROG}: {line}\n")
     if write:
         agreement.write_thresholds(agreement.entries_from(df), run, write, note=f"Measured with flexarm {__version__}; "
                                    "limit = 1.5 x measured, rounded up to two digits.")
