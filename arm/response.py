@@ -37,6 +37,12 @@ class Snapshots:
         Deflections there (m), in the frame turning with the root.
     alpha, theta : ndarray, shape (k,)
         The arm's pose (rad).
+    u : ndarray, shape (k, n_points), or None
+        The axial stretch there (m) of an extensible arm (docs/theory.md 9.1); None for an
+        inextensible one.
+    hub_radius : float
+        The clamp's distance (m) from the point where the rotation axes cross: the points sit at
+        ``hub_radius + x`` from it.
     """
 
     t: NDArray[np.float64]
@@ -45,6 +51,8 @@ class Snapshots:
     w: NDArray[np.float64]
     alpha: NDArray[np.float64]
     theta: NDArray[np.float64]
+    u: NDArray[np.float64] | None = None
+    hub_radius: float = 0.0
 
 
 @dataclass(frozen=True)

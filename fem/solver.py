@@ -47,11 +47,14 @@ class FieldRecorder:
         return self.system.observe(t, left, X)
 
     def snapshots(self):
-        """The kept states as :class:`~flexarm.arm.Snapshots` of the deflected arm at the nodes."""
-        t = np.concatenate(self.t)
-        v, w = self.system.field(np.concatenate(self.X))
+        """The kept states as :class:`~flexarm.arm.Snapshots` of the deflected arm at the nodes (its
+        stretch too, for an extensible arm)."""
+        t, X = np.concatenate(self.t), np.concatenate(self.X)
+        v, w = self.system.field(X)
         kin = self.system.case.motion.evaluate(t)
-        return Snapshots(t, self.system.mesh.nodes.copy(), v, w, kin.alpha, kin.theta)
+        stretch = self.system.stretch
+        return Snapshots(t, self.system.mesh.nodes.copy(), v, w, kin.alpha, kin.theta,
+                         None if stretch is None else stretch.field(X), self.system.case.arm.hub_radius)
 
 
 def snapshot_times(system, dt, interval):

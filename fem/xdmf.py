@@ -88,14 +88,15 @@ class _Writer(meshio.xdmf.TimeSeriesWriter):
                 self.h5_file.close()            # a no-op after meshio's own
 
 
-def write_xdmf(snapshots, path, data_format="auto", hub_radius=0.0):
+def write_xdmf(snapshots, path, data_format="auto"):
     """Write the deflected arm as an XDMF time series.
 
     The mesh is the undeformed arm along X, its points at r_h + x from the point where the
-    rotation axes cross (docs/theory.md 9.1; padded to 3-D); point data per time: v, w (m), shape
-    (n_points,), and ``displacement`` (m), shape (n_points, 3), the deformed centreline
-    A(t) (r_h + x, v, w) minus the mesh point, so that Warp By Vector plays the whole motion,
-    rotation included.
+    rotation axes cross (docs/theory.md 9.1, ``snapshots.hub_radius``; padded to 3-D); point data
+    per time: v, w (m), shape (n_points,), for an extensible arm its stretch u (m), and
+    ``displacement`` (m), shape (n_points, 3), the deformed centreline A(t) (r_h + x + u, v, w)
+    minus the mesh point (to first order: the foreshortening is of second), so that Warp By
+    Vector plays the whole motion, rotation included.
 
     Parameters
     ----------
@@ -109,8 +110,6 @@ def write_xdmf(snapshots, path, data_format="auto", hub_radius=0.0):
     data_format : {"auto", "XML", "HDF"}, any case
         "XML": the data inline, one file; "HDF": in the .h5 file; "auto" (default): HDF past
         :data:`HDF_ABOVE` snapshots x points, where the inline XML gets slow and large to read.
-    hub_radius : float
-        The clamp's distance r_h (m) from the rotation axes, >= 0: the run's ``arm.hub_radius``.
 
     Returns
     -------
@@ -118,7 +117,7 @@ def write_xdmf(snapshots, path, data_format="auto", hub_radius=0.0):
     """
     if snapshots is None:
         raise ParameterError("snapshots", None, "a run with snapshots (fem.solve(..., snapshots=0.05))")
-    r_h = checked("hub_radius", hub_radius, lambda v: 0.0 <= v <= LIMITS["hub_radius"][0],
+    r_h = checked("snapshots.hub_radius", snapshots.hub_radius, lambda v: 0.0 <= v <= LIMITS["hub_radius"][0],
                   f"a finite number >= 0 and <= {LIMITS['hub_radius'][0]:g} (m), the arm's hub_radius")
     fmt = chosen_format(snapshots, data_format)
     h5 = h5_path(path) if fmt == "HDF" else None
@@ -131,10 +130,10 @@ def write_xdmf(snapshots, path, data_format="auto", hub_radius=0.0):
         with _Writer(str(tmp), fmt, tmp_h5, name) as writer:
             writer.write_points_cells(points, cells)
             for k, t in enumerate(snapshots.t):
-                local = np.column_stack([x, snapshots.v[k], snapshots.w[k]])
-                displacement = local @ A[k].T - points
-                writer.write_data(float(t), point_data={"v": snapshots.v[k], "w": snapshots.w[k],
-                                                        "displacement": displacement})
+                u = 0.0 if snapshots.u is None else snapshots.u[k]
+                local = np.column_stack([x + u, snapshots.v[k], snapshots.w[k]])
+                data = {"v": snapshots.v[k], "w": snapshots.w[k]} | ({} if snapshots.u is None else {"u": u})
+                writer.write_data(float(t), point_data=data | {"displacement": local @ A[k].T - points})
 
     with atomic_path(path) as tmp:
         if fmt == "XML":

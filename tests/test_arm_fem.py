@@ -469,14 +469,32 @@ def test_xdmf_points_sit_at_the_hub_radius_plus_x(tmp_path):
     r_h = 0.5
     case = replace(cases.get("case2"), arm=replace(PAPER_ARM, hub_radius=r_h), t_end=0.2)
     snaps = fem.solve(case, n_elements=4, dt=2e-3, snapshots=0.1).snapshots
-    path = fem.write_xdmf(snaps, tmp_path / "arm.xdmf", hub_radius=r_h)
+    assert snaps.hub_radius == r_h and snaps.u is None
+    path = fem.write_xdmf(snaps, tmp_path / "arm.xdmf")
     with meshio.xdmf.TimeSeriesReader(str(path)) as reader:
         pts, _ = reader.read_points_cells()
         _, data, _ = reader.read_data(len(snaps.t) - 1)
     assert np.allclose(pts[:, 0], r_h + snaps.x, rtol=0, atol=1e-15) and np.allclose(pts[:, 1:], 0)
+    assert "u" not in data
     A = xdmf.rotation(snaps.alpha[-1:], snaps.theta[-1:])[0]
     centre = np.column_stack([r_h + snaps.x, snaps.v[-1], snaps.w[-1]]) @ A.T
     assert np.allclose(pts + data["displacement"], centre, rtol=0, atol=1e-12)
     with pytest.raises(ParameterError, match="hub_radius"):
-        fem.write_xdmf(snaps, tmp_path / "bad.xdmf", hub_radius=-1.0)
+        fem.write_xdmf(replace(snaps, hub_radius=-1.0), tmp_path / "bad.xdmf")
     assert not (tmp_path / "bad.xdmf").exists()
+
+
+def test_xdmf_of_an_extensible_arm_writes_its_stretch(tmp_path):
+    """An extensible arm's snapshots carry the stretch u at the nodes (Stretch.field), which the
+    XDMF writes as point data and in the displacement along the arm: A (r_h + x + u, v, w)."""
+    case = replace(cases.get("case2"), arm=replace(PAPER_ARM, hub_radius=0.25, extensible=True), t_end=0.2)
+    snaps = fem.solve(case, n_elements=4, dt=2e-4, snapshots=0.1).snapshots
+    assert snaps.u.shape == snaps.v.shape and np.all(snaps.u[:, 0] == 0.0) and np.any(snaps.u[-1] != 0.0)
+    path = fem.write_xdmf(snaps, tmp_path / "arm.xdmf")
+    with meshio.xdmf.TimeSeriesReader(str(path)) as reader:
+        pts, _ = reader.read_points_cells()
+        _, data, _ = reader.read_data(len(snaps.t) - 1)
+    assert np.array_equal(data["u"], snaps.u[-1])
+    A = xdmf.rotation(snaps.alpha[-1:], snaps.theta[-1:])[0]
+    centre = np.column_stack([0.25 + snaps.x + snaps.u[-1], snaps.v[-1], snaps.w[-1]]) @ A.T
+    assert np.allclose(pts + data["displacement"], centre, rtol=0, atol=1e-12)

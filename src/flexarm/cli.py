@@ -142,7 +142,7 @@ def cmd_run(args):
     if xdmf:
         from .fem import xdmf as xdmf_file
         fmt = xdmf_file.chosen_format(response.snapshots, args.xdmf_format or "auto")
-        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt, hub_radius=case.arm.hub_radius)
+        xdmf_file.write_xdmf(response.snapshots, xdmf, fmt)
         print(f"wrote {xdmf} ({len(response.snapshots.t)} snapshots; "
               + ("data inline, XML)" if fmt == "XML" else f"data in HDF5, {xdmf_file.h5_path(xdmf).name} beside it)"))
 
