@@ -122,12 +122,15 @@ class Case:
     def with_arm(self, **changes: Any) -> Case:
         """The same motion on an arm with ``changes`` (:class:`Arm` fields, e.g. ``hub_radius=0.5,
         tip_mass=0.5``), each checked as :class:`Arm` checks it, the mass still on the arm. The
-        name stays: a table names a registered case changed so "(user case)"."""
+        name stays (a table names a registered case changed so "(user case)"); the description
+        says what changed."""
         known = [f.name for f in fields(Arm)]
         for k in changes:
             if k not in known:
                 raise ParameterError("arm property", k, "one of " + ", ".join(known))
-        return replace(self, arm=replace(self.arm, **changes))
+        arm = replace(self.arm, **changes)
+        said = ", ".join(f"{k} = {getattr(arm, k)}" for k in changes if getattr(arm, k) != getattr(self.arm, k))
+        return replace(self, arm=arm, description=self.description + (f" (its arm changed: {said})" if said else ""))
 
 
 #: What names a case wherever one is taken: a registered name, a TOML file's path, or a Case.
@@ -389,8 +392,10 @@ def load(path: str | os.PathLike[str]) -> Case:
     arm_table = doc.get("arm", {})
     keys(arm_table, _ARM, "arm")
     def arm_value(k, v):
-        if k != "extensible":
-            return number(v, f"arm.{k}")
+        if k != "extensible":                     # the Arm checks the range, non-finite values included
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ParameterError(f"{where}: arm.{k}", v, "a number")
+            return float(v)
         if not isinstance(v, bool):
             raise ParameterError(f"{where}: arm.extensible", v, "true or false (the axial stretch)")
         return v

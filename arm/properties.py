@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import ParameterError, checked
 
 #: The largest value of each property: far past any physical arm, and small enough that no
@@ -80,6 +82,8 @@ class Arm:
             ok = (lambda v: 0 <= v <= high) if zero else (lambda v: 0 < v <= high)
             object.__setattr__(self, name, checked(name, getattr(self, name), ok,
                                                    f"a finite number {'>=' if zero else '>'} 0 and <= {high:g} ({unit})"))
+        if isinstance(self.extensible, np.bool_):
+            object.__setattr__(self, "extensible", bool(self.extensible))
         if not isinstance(self.extensible, bool):
             raise ParameterError("extensible", self.extensible, "True or False (the axial stretch)")
         if self.tip_inertia > 0 and self.tip_mass == 0:          # docs/theory.md 9.5

@@ -15,7 +15,7 @@ from .formulation import Formulation
 from .properties import EXTENSIONS
 from .solvers import MAX_CABLES, MAX_ELEMENTS, MAX_MODES
 from .system import MOVING
-from .terms import check_order
+from .terms import check_order, default_fixed_point
 
 __all__ = ["RunSpec", "DEFAULT_DT", "MAX_MODES", "MAX_ELEMENTS", "MAX_CABLES", "resolution", "option"]
 
@@ -90,7 +90,8 @@ class RunSpec:
         at order >= 2, off at 1.
     fixed_point : bool, optional
         At order >= 2, iterate each step on the terms beyond first order instead of evaluating
-        them once at the predictor (modal and fem; default False).
+        them once at the predictor (modal and fem; default False, but True at order 2 with
+        structural damping, where False is refused: :func:`~flexarm.arm.terms.default_fixed_point`).
 
     Examples
     --------
@@ -183,7 +184,8 @@ class RunSpec:
         if self.order not in solver.orders:
             raise ParameterError("order", self.order, f"one of {', '.join(map(str, solver.orders))} with solver "
                                  f"{self.solver}" + (f" ({solver.orders_why})" if solver.orders_why else ""))
-        for name, default in (("axial_inertia", self.order >= 2), ("fixed_point", False)):
+        for name, default in (("axial_inertia", self.order >= 2),
+                              ("fixed_point", default_fixed_point(self.order, self.case.arm))):
             if name not in solver.order_options:
                 continue
             value = default if getattr(self, name) is None else getattr(self, name)

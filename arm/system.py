@@ -13,7 +13,7 @@ from ..timestep import frozen
 from ..timestep.driver import System, grid
 from .errors import NonFiniteError, checked, one_of
 from .formulation import Formulation
-from .terms import ORDERS, TERMS, check_order, terms_of        # the protocol of the terms beyond first order
+from .terms import ORDERS, TERMS, check_order, default_fixed_point, terms_of        # the protocol of the terms beyond first order
 
 __all__ = ["ArmSystem", "MOVING", "ORDERS", "TERMS", "check_order", "terms_of", "STATIC_TOL", "STATIC_PASSES",
            "RAMP_STEPS"]
@@ -59,13 +59,16 @@ class ArmSystem(System):
     resolution = ""
     limit_scaling = ""
 
-    def __init__(self, case, formulation="consistent", moving="mass", order=1, axial_inertia=None, fixed_point=False):
+    def __init__(self, case, formulation="consistent", moving="mass", order=1, axial_inertia=None, fixed_point=None):
         self.case = case
         self.formulation = Formulation.parse(formulation)
         self.moving = one_of("moving", moving, MOVING)
         self.order = check_order(order, self.formulation, case.arm)
         self.axial_inertia = self.order >= 2 if axial_inertia is None else bool(axial_inertia)
         self.terms = terms_of(self.order)
+        if fixed_point is None:
+            fixed_point = default_fixed_point(self.order, case.arm)
+        check_order(self.order, self.formulation, case.arm, fixed_point=bool(fixed_point))
         self.lagged, self.fixed_point = self.order >= 2, bool(fixed_point)
         self.breaks = case.motion.breaks
         self.jump_times = tuple(case.motion.rate_steps) if self.formulation.E6 else ()

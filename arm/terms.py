@@ -55,6 +55,15 @@ _BEYOND_FIRST = (
 )
 
 
+def default_fixed_point(order, arm):
+    """Whether the terms beyond first order are iterated by default: at order 2 with Kelvin-Voigt
+    damping (docs/theory.md 9.5). Newmark's step leaves the overdamped high modes ringing (its
+    amplification tends to -1 on a stiff decay), and the terms lagged at the predictor feed on that
+    ringing: case 1 (a rate step) on the FEM, tau = 1 ms, 32 elements, reached a tip v of 0.22 m
+    lagged against 0.136 m iterated and at order 1 (2.35 m at dt = 2.5e-4 s)."""
+    return order == 2 and arm.structural_damping > 0
+
+
 def terms_of(order):
     """The names of :data:`TERMS` that ``order`` keeps: () for 1, (P, Y) for 2, all for 3."""
     return tuple(name for name in TERMS if TERM_ORDER[name] <= order)
@@ -80,7 +89,8 @@ def check_order(order, formulation, arm, integrator=None, fixed_point=None):
     integrator : str, optional
         Beyond first order, one of :data:`INTEGRATORS`.
     fixed_point : bool, optional
-        True only beyond first order (it iterates the terms).
+        True only beyond first order (it iterates the terms); not False where
+        :func:`default_fixed_point` holds.
     """
     order = integer_in("order", order, ORDERS[0], ORDERS[-1], "the order in the deflections kept in the equations")
     if order >= 2 and formulation != Formulation():
@@ -98,6 +108,10 @@ def check_order(order, formulation, arm, integrator=None, fixed_point=None):
                              "(the terms beyond first order are lagged on an implicit step's predictor)")
     if fixed_point and order == 1:
         raise ParameterError("fixed_point", True, "False at order 1 (it iterates the terms beyond first order)")
+    if fixed_point is False and default_fixed_point(order, arm):
+        raise ParameterError("fixed_point", False, f"True at order {order} with structural_damping = "
+                             f"{arm.structural_damping:g} s (lagged, the terms beyond first order feed on the time "
+                             "step's ringing of the overdamped high modes; iterated they do not)")
     return order
 
 

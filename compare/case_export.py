@@ -62,7 +62,9 @@ FRAME = ("The deflections v and w are measured in the frame xyz that turns with 
          "along -Z; A = A1(alpha) A2(theta) maps components in xyz to XYZ, A1 = [[cos a, sin a, 0], "
          "[-sin a, cos a, 0], [0, 0, 1]], A2 = [[cos t, 0, -sin t], [0, 1, 0], [sin t, 0, cos t]]: the "
          "arm's axis is (cos a cos t, -sin a cos t, sin t) in XYZ, its azimuth in the XY plane is -alpha "
-         "and its elevation theta. At alpha = theta = 0, x, y, z are X, Y, Z.")
+         "and its elevation theta. At alpha = theta = 0, x, y, z are X, Y, Z. The frame's origin is where "
+         "the rotation axes cross; the root sits at x = hub_radius on its x axis (0: at the origin), and a "
+         "point of the arm at hub_radius + x.")
 DEFLECTION = ("A deflection is the displacement of a point of the arm's axis from its place on the rigid "
               "(undeformed) arm, across the arm: v along y (bending in the horizontal plane, stiffness E I_z), "
               "w along z (the vertical plane, E I_y), in components of the turning frame xyz, never of the "

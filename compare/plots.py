@@ -303,22 +303,28 @@ def residual(df, title_=None):
 
 
 def own_arm(groups, title_=""):
-    """Tip v and tip w against time of one case with each arm of your own: ``groups`` is a list
-    of (label, [Response, ...]) per arm variant, the first solver's run drawn thin and dark, the
-    others thick and light in the same colour (where they coincide, the solvers agree)."""
-    fig = Figure(figsize=(8, 7), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
-    for n, (label, responses) in enumerate(groups):
-        for k, r in enumerate(responses):
-            style = dict(color=f"C{n % 10}", lw=0.9) if k == 0 else dict(color=f"C{n % 10}", lw=3, alpha=0.35)
-            axes[0].plot(r.t, 1e3 * r.tip_v, **style, label=label if k == 0 else None)
-            axes[1].plot(r.t, 1e3 * r.tip_w, **style)
-    axes[0].set_ylabel("tip v (mm)\nhorizontal plane")
-    axes[1].set_ylabel("tip w (mm)\nvertical plane")
-    axes[1].set_xlabel("t (s)")
-    for ax in axes:
-        ax.grid(**GRID)
-    fig.legend(loc="outside lower center", fontsize=7, ncol=3, framealpha=1.0)     # below: the lines fill the panels
+    """Tip v and tip w against time of one case with each arm of your own, one row per variant
+    against the first of ``groups`` (the paper's arm, grey): ``groups`` is a list of (label,
+    [Response, ...]) per arm variant, the first solver's run drawn thin and dark, the others thick
+    and light in the same colour (where they coincide, the solvers agree)."""
+    (base_label, base), rest = groups[0], groups[1:] or groups[:1]
+    fig = Figure(figsize=(8, 1.6 * len(rest) + 0.9), layout="constrained")
+    axes = fig.subplots(len(rest), 2, sharex=True, squeeze=False)
+    for n, (label, responses) in enumerate(rest):
+        for col, field in enumerate(("tip_v", "tip_w")):
+            ax = axes[n, col]
+            ax.plot(base[0].t, 1e3 * getattr(base[0], field), color="0.6", lw=0.8,
+                    label=base_label if n == col == 0 else None)
+            for k, r in enumerate(responses):
+                style = dict(color=f"C{n % 10}", lw=0.9) if k == 0 else dict(color=f"C{n % 10}", lw=3, alpha=0.35)
+                ax.plot(r.t, 1e3 * getattr(r, field), **style)
+            ax.grid(**GRID)
+        axes[n, 0].set_title(label, fontsize=8, loc="left", color=f"C{n % 10}")
+    axes[0, 0].set_ylabel("tip v (mm)")
+    axes[0, 1].set_ylabel("tip w (mm)")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.legend(loc="outside lower center", fontsize=7, framealpha=1.0)
     if title_:
         fig.suptitle(title_, fontsize=9)
     return fig

@@ -88,7 +88,7 @@ def solve(case: CaseLike, n_elements: int = FEM.resolution.default,  # type: ign
           dt: float = DEFAULT_DT, formulation: str | Formulation = "consistent", integrator: str = "newmark",
           moving: str = "mass", rho_inf: float | None = None, grading: float = 1.0, snapshots: float | None = None,
           kernel: str = "auto", progress: bool = False, every: int = 1, order: int = 1,
-          axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
+          axial_inertia: bool | None = None, fixed_point: bool | None = None) -> Response:
     """Run the Hermite-beam FEM on a case.
 
     Parameters
@@ -116,7 +116,9 @@ def solve(case: CaseLike, n_elements: int = FEM.resolution.default,  # type: ign
         At order >= 2, iterate each step on the terms beyond first order instead of evaluating
         them once at the step's predictor. The lagged third order has a stability limit that
         the fixed point has not: about dt < sqrt(2/e) / omega_max, e the largest slope squared
-        (docs/fem.md); e.g. dt < 2e-4 s at 32 elements and 5e-5 s at 64 on case 5.
+        (docs/fem.md); e.g. dt < 2e-4 s at 32 elements and 5e-5 s at 64 on case 5. Default False,
+        but True at order 2 with structural damping, where False is refused
+        (:func:`flexarm.arm.terms.default_fixed_point`).
 
     Returns
     -------

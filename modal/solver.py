@@ -38,7 +38,7 @@ def run(spec: RunSpec, kernel: str = "auto", progress: bool = False, every: int 
 def solve(case: CaseLike, n_modes: int = MODAL.resolution.default,  # type: ignore[union-attr, assignment]
           dt: float = DEFAULT_DT, formulation: str | Formulation = "consistent", integrator: str = "newmark",
           moving: str = "mass", rho_inf: float | None = None, kernel: str = "auto", progress: bool = False,
-          every: int = 1, order: int = 1, axial_inertia: bool | None = None, fixed_point: bool = False) -> Response:
+          every: int = 1, order: int = 1, axial_inertia: bool | None = None, fixed_point: bool | None = None) -> Response:
     """Run the assumed-mode method (paper Eqs. 23-24) on a case.
 
     Parameters
@@ -76,7 +76,8 @@ def solve(case: CaseLike, n_modes: int = MODAL.resolution.default,  # type: igno
     fixed_point : bool
         At order >= 2, iterate each step on the new terms to convergence instead of evaluating
         them once at the predictor (about twice the cost; the lag's error is far below the
-        model's, docs/theory.md 8.5).
+        model's, docs/theory.md 8.5). Default False, but True at order 2 with structural damping,
+        where False is refused (:func:`flexarm.arm.terms.default_fixed_point`).
 
     Returns
     -------

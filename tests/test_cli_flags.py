@@ -42,3 +42,11 @@ def test_a_parameter_is_named_by_a_flag_only_where_the_command_has_it(capsys):
     assert "case = 'case9'" in err and "--case" not in err
     assert main(["validate", "results.csv", "--case", "case9"]) == 2
     assert "--case = 'case9'" in capsys.readouterr().err
+
+
+def test_compare_check_names_the_flag_and_its_own_value(capsys):
+    """--check measures at the thresholds file's settings: a different --modes is refused as that
+    flag and value, not the dict of every given setting."""
+    assert main(["compare", "case5", "--check", "--modes", "6", "--dt", "5e-3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--modes = 6 is invalid" in err and "{" not in err

@@ -13,6 +13,8 @@ import closed_forms as cf
 from flexarm import fem, modal
 from flexarm.arm import ParameterError, RunSpec, cases, solvers
 from flexarm.cli import main
+from flexarm.fem.system import FemSystem
+from flexarm.modal.system import ModalSystem
 from flexarm.timestep import frozen
 from flexarm.timestep.driver import transition_matrices
 from flexarm.timestep.operators import DenseOps
@@ -107,10 +109,10 @@ def rayleigh_pair(zeta1, zeta2, omega1=1.0, omega2=3.0):
     return dense_ops(M, a * M + b * K, K)
 
 
-def test_interleaved_real_roots_are_paired_by_their_shapes():
+def test_interleaved_real_roots_are_told_apart_by_their_shapes():
     """Both modes overdamped, omega 1 and 3 with zeta 3 and 1.5: the roots' magnitudes 0.17 (1),
-    1.15 (2), 5.83 (1), 7.85 (2) interleave, so neither neighbours nor the outermost pair up; the
-    shapes do (relative 1e-12; measured 1.3e-15)."""
+    1.15 (2), 5.83 (1), 7.85 (2) interleave, so neither neighbours nor the outermost pair up; each
+    fast root's shape gives its mode (relative 1e-12; measured 1.3e-15)."""
     ops = rayleigh_pair(3.0, 1.5)
     lam = np.sort(np.abs(frozen.eigenvalues(ops)[0].real))
     assert np.allclose(lam, [3 - np.sqrt(8), 4.5 - np.sqrt(4.5**2 - 9), 3 + np.sqrt(8), 4.5 + np.sqrt(4.5**2 - 9)])
@@ -118,6 +120,27 @@ def test_interleaved_real_roots_are_paired_by_their_shapes():
     assert np.allclose(m.omega[0], [1.0, 3.0], rtol=1e-12, atol=0)
     assert np.allclose(m.zeta[0], [3.0, 1.5], rtol=1e-12, atol=0)
     assert np.array_equal(m.omega_d[0], [0.0, 0.0])
+
+
+#: Kelvin-Voigt damping of the bare arm at rest: zeta_k = tau omega_k / 2 on every mode, most of
+#: them overdamped, whose slow roots crowd near -1/tau (and come twice, one per bending plane).
+#: Measured: within 1.6e-8 (FEM 16 elements) and 3.6e-11 (modal 20 modes) of tau omega / 2; 1e-6
+#: is the round-off of the first-order form's eigenvalues at the highest modes (8e-7 at 32 elements).
+KV_RTOL = 1e-6
+
+
+@pytest.mark.parametrize("tau", [1e-3, 5e-3])
+def test_kelvin_voigt_damping_with_many_overdamped_modes_keeps_every_mode(tau):
+    """Each mode is read off its fast root, not paired by shapes that the crowded slow roots mix:
+    no spurious mode near 1/tau with zeta = 1, and the highest frequency is the undamped pencil's."""
+    rest = cases.Case("rest", dataclasses.replace(cases.PAPER_ARM, m=0.0, structural_damping=tau),
+                      cases.Motion(s=cases.Profile.constant(0.0)), 1.0)
+    for found, system in ((fem.modes(rest, 0.0, n_elements=16), FemSystem(rest, 16)),
+                          (modal.modes(rest, 0.0, n_modes=20), ModalSystem(rest, 20))):
+        assert np.max(np.abs(found.zeta - tau * found.omega / 2) / (tau * found.omega / 2)) <= KV_RTOL
+        assert np.sum(found.zeta > 1.0) > len(found.zeta) // 2          # most modes overdamped
+        undamped = frozen.highest_frequency(system.operators([0.0]))[0]
+        assert found.omega.max() == pytest.approx(undamped, rel=KV_RTOL)
 
 
 def test_an_overdamped_and_an_underdamped_mode_together():

@@ -85,9 +85,12 @@ def modes(ops):
     ``x'' + 2 zeta omega x' + omega^2 x = 0`` whose roots they are: ``omega = sqrt(l1 l2)``,
     ``zeta = -(l1 + l2) / (2 omega) >= 1``, ``omega_d = 0`` (an overdamped mode; for l1 l2 < 0, a
     divergent one under a negative stiffness, ``omega = sqrt(|l1 l2|)`` of ``x'' + 2 zeta omega x'
-    - omega^2 x = 0``). Which two: the two roots of an overdamped mode share its shape (exactly so
-    for proportional damping), so real roots are paired by their shapes' cosine in the mass
-    metric, ``|x_i^T M_s x_j| / sqrt(x_i^T M_s x_i x_j^T M_s x_j)``, the most alike pair first.
+    - omega^2 x = 0``). That oscillator is read off each real root's own shape x: ``x^T (l^2 M +
+    l C + K) x = 0`` is the scalar quadratic ``m l^2 + c l + k = 0`` (m = x^T M x, ...; the skew
+    parts drop out), whose roots are the mode's two, exactly so for proportional damping. Each
+    mode is taken from its fast root (``|l| >= omega``): ``omega = sqrt(|k / m|)``,
+    ``zeta = c / (2 m omega)``. Its slow root is not used: the slow roots of heavily damped modes
+    crowd together (Kelvin-Voigt: all near ``-1/tau``), and so their computed shapes mix.
 
     Parameters
     ----------
@@ -106,12 +109,12 @@ def modes(ops):
     out = np.empty((3, nt, n))
     for t in range(nt):
         shapes = None
-        if np.any(np.asarray(lam[t]).imag == 0):         # real roots to pair: their shapes are needed
+        if np.any(_real(lam[t])):                          # real roots to pair: their shapes are needed
             lam_t, vectors = np.linalg.eig(A[t])
             lam_t, shapes = np.asarray(lam_t, complex), vectors[:n]
         else:
             lam_t = lam[t]
-        out[:, t] = _modes_at(lam_t, shapes, 0.5 * (M[t] + M[t].T))
+        out[:, t] = _modes_at(lam_t, shapes, M[t], C[t], K[t])
     order = np.argsort(out[0], axis=-1, kind="stable")
     return Modes(*(np.take_along_axis(a, order, axis=-1) for a in out))
 
@@ -126,33 +129,33 @@ def _first_order(M, C, K):
     return A
 
 
-def _modes_at(lam, shapes, Ms):
-    """(omega, zeta, omega_d), each (n,), of the 2n eigenvalues ``lam`` at one time; ``shapes``
-    (n, 2n) the eigenvectors' displacement parts (None if no root is real), Ms the mass's
-    symmetric part (n, n)."""
+#: A pair ``l, conj(l)`` with ``|Im l| <= REAL * |l|`` is two real roots: a real double root (the two
+#: bending planes' alike, or the slow roots of heavily damped modes crowding near -1/tau) that
+#: round-off has split (measured: by 5e-13 of |l|). As a pair it would be a mode of zeta > 1 - 5e-15.
+REAL = 1e-7
+
+
+def _real(lam):
+    """Which of the eigenvalues ``lam`` are real, to :data:`REAL`."""
     lam = np.asarray(lam, complex)
-    pair = lam.imag > 0                 # LAPACK gives a real matrix's real roots with Im exactly 0
+    return np.abs(lam.imag) <= REAL * np.abs(lam)
+
+
+def _modes_at(lam, shapes, M, C, K):
+    """(omega, zeta, omega_d), each (n,), of the 2n eigenvalues ``lam`` at one time; ``shapes``
+    (n, 2n) the eigenvectors' displacement parts (None if no root is real), M, C, K (n, n)."""
+    lam = np.asarray(lam, complex)
+    real = _real(lam)
+    pair = ~real & (lam.imag > 0)
     omega, zeta, omega_d = [np.abs(lam[pair])], [-lam[pair].real / np.abs(lam[pair])], [lam[pair].imag]
-    real = np.flatnonzero(lam.imag == 0)
-    if len(real):
-        X = shapes[:, real].real
-        G = X.T @ Ms @ X
-        d = np.sqrt(np.abs(np.diag(G)))
-        cosine = np.abs(G) / np.outer(d, d)
-        i, j = np.triu_indices(len(real), 1)
-        free = np.ones(len(real), bool)
-        l1, l2 = [], []
-        for k in np.argsort(-cosine[i, j], kind="stable"):      # the most alike pair first
-            if free[i[k]] and free[j[k]]:
-                l1.append(lam[real[i[k]]].real)
-                l2.append(lam[real[j[k]]].real)
-                free[[i[k], j[k]]] = False
-                if len(l1) == len(real) // 2:
-                    break
-        l1, l2 = np.array(l1), np.array(l2)
-        w = np.sqrt(np.abs(l1 * l2))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            omega, zeta, omega_d = omega + [w], zeta + [-(l1 + l2) / (2.0 * w)], omega_d + [np.zeros_like(w)]
+    real = np.flatnonzero(real)
+    if len(real):           # a double real root split into a pair by round-off: its two real shapes
+        X = np.where(lam[real].imag >= 0, shapes[:, real].real, shapes[:, real].imag)
+        m, c, k = (np.einsum("ij,ik,kj->j", X, A, X) for A in (M, C, K))     # x^T A x of each shape
+        w = np.sqrt(np.abs(k / m))
+        fast = np.argsort(-np.abs(lam[real].real) / w, kind="stable")[:len(real) // 2]
+        omega, zeta, omega_d = omega + [w[fast]], zeta + [c[fast] / (2.0 * m[fast] * w[fast])], \
+            omega_d + [np.zeros(len(fast))]
     return np.concatenate(omega), np.concatenate(zeta), np.concatenate(omega_d)
 
 

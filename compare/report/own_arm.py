@@ -168,8 +168,8 @@ def write(doc, plan, results):
         for (arm, solver), response in r.runs.items():
             groups.setdefault(arm, []).append(response)
         doc.figure("own_arm", plots.own_arm([(name(arm), rs) for arm, rs in groups.items()],
-                                            f"{a['case']}, {a['start']} start: each arm variant, "
-                                            + " (thin) and ".join(a["runs"]) + " (thick)"),
+                                            f"{a['case']}, {a['start']} start: each arm variant against the paper's "
+                                            "arm (grey), " + " (thin) and ".join(a["runs"]) + " (thick)"),
                    f"{a['case']} with each arm of your own: tip deflections, modal thin, FEM thick")
     doc.table("own_arm", table(df), ["variant", "solver", "peak_v", "peak_w", "peak_tip", "free", "kept", "f1",
                                      "zeta1", "peak_change", "free_change", "vs"])

@@ -65,6 +65,9 @@ def _with_arm(case, given):
         if not eq or key not in case.arm.__dataclass_fields__:
             raise ParameterError("--arm", text, "KEY=VALUE with KEY a property of the arm: "
                                  + ", ".join(case.arm.__dataclass_fields__))
+        if key in changes:
+            raise ParameterError(f"--arm {key}", value, f"given once (it is given twice: {key} = {changes[key]} "
+                                 "before)")
         if isinstance(EXTENSIONS.get(key), bool):
             if value.strip().lower() not in ("true", "false"):
                 raise ParameterError(f"--arm {key}", value, "true or false")
@@ -255,8 +258,9 @@ def cmd_compare(args):
     file_run, limits = agreement.thresholds(args.thresholds)
     given = {k: v for k, v in (("n_modes", args.modes), ("n_elements", args.elements), ("dt", args.dt)) if v is not None}
     if args.check and any(given[k] != file_run.get(k) for k in given):
-        flag = FLAGS[next(k for k in given if given[k] != file_run.get(k))]
-        raise ParameterError(flag, given, f"unset with --check (the thresholds are for {file_run})")
+        key = next(k for k in given if given[k] != file_run.get(k))
+        raise ParameterError(FLAGS[key], given[key], f"unset with --check (the thresholds are for {key} = "
+                             f"{file_run.get(key)})")
     run = dict(file_run, **given)
     variants = agreement.variants(names, formulations=[args.formulation] if args.formulation else ("paper", "consistent"),
                                   movings=[args.moving] if args.moving else ("mass", "load"),
