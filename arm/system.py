@@ -13,7 +13,8 @@ from ..timestep import frozen
 from ..timestep.driver import System, grid
 from .errors import NonFiniteError, checked, one_of
 from .formulation import Formulation
-from .terms import ORDERS, TERMS, check_order, default_fixed_point, terms_of        # the protocol of the terms beyond first order
+# the protocol of the terms beyond first order
+from .terms import ORDERS, TERMS, check_order, default_fixed_point, terms_of
 
 __all__ = ["ArmSystem", "MOVING", "ORDERS", "TERMS", "check_order", "terms_of", "STATIC_TOL", "STATIC_PASSES",
            "RAMP_STEPS"]

@@ -110,7 +110,8 @@ def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.defaul
     eigenproblem ``(M l^2 + C l + K) x = 0`` is solved, gyroscopic terms included. Undamped and
     with the mass at rest on the arm (s' = 0) they are the natural frequencies ``|l|``; with the
     mass moving its frozen C is not skew and they differ a little (docs/theory.md 9.6); with
-    damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies and damping ratios.
+    damping they are ``omega sqrt(1 - zeta^2)``. :func:`modes` gives the natural frequencies and
+    damping ratios.
 
     Parameters
     ----------
@@ -133,7 +134,8 @@ def frequencies(case: CaseLike, t: float, n_modes: int = MODAL.resolution.defaul
 
 def frequencies_of(spec, t):
     """The frozen-time damped frequencies of a modal RunSpec's system at t (s), as
-    :func:`frequencies`: ndarray (2 n_modes,; 3 n_modes extensible), rad/s, ascending (the record's ``frequencies``)."""
+    :func:`frequencies`: ndarray (2 n_modes,; 3 n_modes extensible), rad/s, ascending (the
+    record's ``frequencies``)."""
     return system(spec).frequencies(t)
 
 

@@ -18,9 +18,9 @@ from flexarm.fem.system import FemSystem
 #: Case 1 (a rate step at t = 0) for 1 s with tau = 1 ms: coarse, and enough to show the lag's growth.
 DAMPED = replace(cases.get("case1").with_arm(structural_damping=1e-3), t_end=1.0)
 COARSE = dict(n_elements=16, dt=1e-3)
-#: Iterated, order 2 differs from order 1 by 7e-5 of the peak tip v on both solvers here, and modal
-#: from the FEM by 6e-7 (measured): 1e-3 keeps a margin of over 10.
-ORDER_EFFECT = 1e-3
+#: Iterated, order 2 differs from order 1 by 6.9e-5 of the peak tip v on both solvers here, and
+#: modal from the FEM by 6e-7 (measured): 2e-4 keeps a margin of 3.
+ORDER_EFFECT = 2e-4
 
 
 def test_the_fixed_point_is_the_default_at_order_2_with_structural_damping_and_the_lag_is_refused():

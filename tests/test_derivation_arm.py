@@ -228,29 +228,15 @@ def _project(P, k, moving, beam_weight, axial_inertia, formulation="consistent")
 OFF = dict(rh=0.0, Mt=0.0, Jt=0.0, tau=0.0, c=0.0)
 
 
+@pytest.mark.parametrize("properties", ["off", "on"])
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("moving,beam_weight,drive", VARIANTS, ids=str)
-def test_with_the_new_properties_off_the_derivation_is_the_implementation(seed, moving, beam_weight, drive):
-    """r_h = 0, M_t = J_t = 0, tau = c = 0 and the stretch ignored (a = 0): the derived p- and
-    q-equations equal blocks(..., consistent) for the moving mass, the moving load, the weightless
-    arm and the mass tied to the arm (axial_inertia, section 8's term A)."""
-    P = random_params(seed, **OFF)
-    k = random_state(seed, P["L"])
-    evaluate, _, _ = D.piece_blocks()
-    derived = evaluate(P, k, D.pieces_for(moving, beam_weight, drive))
-    project = _project(P, k, moving, beam_weight, axial_inertia=not drive)
-    errors = block_errors(derived, project, keys=list(project))
-    bad = {key: e for key, e in errors.items() if not e <= RTOL}
-    assert not bad, f"blocks disagreeing with the derivation: {bad}"
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("moving,beam_weight,drive", VARIANTS, ids=str)
-def test_with_the_new_properties_on_the_derivation_is_the_implementation(seed, moving, beam_weight, drive):
-    """Hub radius, tip mass and rotary inertia, Kelvin-Voigt and viscous damping at random values
-    (EI_y != EI_z, so Cw is not Cv) and the stretch ignored (a = 0): the derived p- and q-equations
-    equal blocks(..., consistent) for every variant."""
-    P = _within_the_arm(random_params(seed))
+def test_the_derivation_is_the_implementation(properties, seed, moving, beam_weight, drive):
+    """The stretch ignored (a = 0), the derived p- and q-equations equal blocks(..., consistent)
+    for the moving mass, the moving load, the weightless arm and the mass tied to the arm
+    (axial_inertia, section 8's term A): with every new property off (r_h = 0, M_t = J_t = 0,
+    tau = c = 0), and on, at random values (EI_y != EI_z, so Cw is not Cv)."""
+    P = random_params(seed, **OFF) if properties == "off" else _within_the_arm(random_params(seed))
     k = random_state(seed, P["L"])
     evaluate, _, _ = D.piece_blocks()
     derived = evaluate(P, k, D.pieces_for(moving, beam_weight, drive))

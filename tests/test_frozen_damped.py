@@ -124,9 +124,10 @@ def test_interleaved_real_roots_are_told_apart_by_their_shapes():
 
 #: Kelvin-Voigt damping of the bare arm at rest: zeta_k = tau omega_k / 2 on every mode, most of
 #: them overdamped, whose slow roots crowd near -1/tau (and come twice, one per bending plane).
-#: Measured: within 1.6e-8 (FEM 16 elements) and 3.6e-11 (modal 20 modes) of tau omega / 2; 1e-6
-#: is the round-off of the first-order form's eigenvalues at the highest modes (8e-7 at 32 elements).
-KV_RTOL = 1e-6
+#: Measured: within 1.6e-8 (FEM 16 elements, tau = 5 ms; 9.2e-10 at 1 ms) and 3.6e-11 (modal 20
+#: modes) of tau omega / 2, the round-off of the first-order form's eigenvalues at the highest modes;
+#: 5e-8 keeps a margin of 3. The highest omega is the undamped pencil's to 6e-16 (bound 1e-12).
+KV_RTOL, KV_TOP_RTOL = 5e-8, 1e-12
 
 
 @pytest.mark.parametrize("tau", [1e-3, 5e-3])
@@ -140,7 +141,7 @@ def test_kelvin_voigt_damping_with_many_overdamped_modes_keeps_every_mode(tau):
         assert np.max(np.abs(found.zeta - tau * found.omega / 2) / (tau * found.omega / 2)) <= KV_RTOL
         assert np.sum(found.zeta > 1.0) > len(found.zeta) // 2          # most modes overdamped
         undamped = frozen.highest_frequency(system.operators([0.0]))[0]
-        assert found.omega.max() == pytest.approx(undamped, rel=KV_RTOL)
+        assert found.omega.max() == pytest.approx(undamped, rel=KV_TOP_RTOL)
 
 
 def test_an_overdamped_and_an_underdamped_mode_together():
