@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from functools import cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any, TypeAlias
 
@@ -31,6 +31,23 @@ else:                                   # pragma: no cover
 
 STARTS = ("straight", "static")
 PI = math.pi
+
+
+@lru_cache(maxsize=4096)
+def _mass_leaves_arm(coord: Any, t_end: float, L: float) -> tuple[float, float] | None:
+    """The first (s, t) where the mass coordinate ``coord`` leaves [0, L] over [0, t_end], or None:
+    sampled densely, and on both sides of the knots and breaks of s (and at its samples, if
+    tabulated). Memoized: a report builds each of its cases hundreds of times."""
+    samples = coord.t if isinstance(coord, Tabulated) else ()
+    knots = [k for k in (*coord.knots, *coord.breaks, *samples) if k <= t_end]
+    t = np.unique(np.concatenate([np.linspace(0.0, t_end, 20001), knots]))
+    for left in (False, True):
+        s = coord.evaluate(t, np.full(t.shape, left))[0]
+        bad = (s < -1e-12 * L) | (s > L * (1 + 1e-12))
+        if bad.any():
+            i = int(np.argmax(bad))
+            return float(s[i]), float(t[i])
+    return None
 
 
 @dataclass(frozen=True)
@@ -73,20 +90,15 @@ class Case:
         self._check_mass_on_arm()
 
     def _check_mass_on_arm(self) -> None:
-        """s(t) in [0, L] over the run: sampled densely, and on both sides of the knots and
-        breaks of s (and at its samples, if tabulated)."""
-        coord = self.motion.s
-        samples = coord.t if isinstance(coord, Tabulated) else ()
-        knots = [k for k in (*coord.knots, *coord.breaks, *samples) if k <= self.t_end]
-        t = np.unique(np.concatenate([np.linspace(0.0, self.t_end, 20001), knots]))
-        for left in (False, True):
-            s = self.motion.evaluate(t, np.full(t.shape, left)).s
-            bad = (s < -1e-12 * self.arm.L) | (s > self.arm.L * (1 + 1e-12))
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise ParameterError("mass position s", float(s[i]),
-                                     f"0 <= s <= L = {self.arm.L:g} m for 0 <= t <= t_end "
-                                     f"(the mass leaves the arm at t = {t[i]:.6g} s)")
+        """s(t) in [0, L] over the run (:func:`_mass_leaves_arm`)."""
+        try:
+            left = _mass_leaves_arm(self.motion.s, self.t_end, self.arm.L)
+        except TypeError:                       # an unhashable coordinate (a table's arrays): not memoized
+            left = _mass_leaves_arm.__wrapped__(self.motion.s, self.t_end, self.arm.L)
+        if left is not None:
+            s, t = left
+            raise ParameterError("mass position s", s, f"0 <= s <= L = {self.arm.L:g} m for 0 <= t <= t_end "
+                                 f"(the mass leaves the arm at t = {t:.6g} s)")
 
     def with_options(self, ramp: float | None = None, start: str | None = None,
                      beam_weight: bool | None = None) -> Case:

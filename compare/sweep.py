@@ -206,6 +206,8 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
     inline = executor is None and (workers == 1 or len(plain) <= 1)
     own = executor is None and not inline
     pool = local_executor(min(workers or os.cpu_count() or 1, len(plain))) if own else executor   # None: inline
+    if pool is not None:
+        plain = spread(plain)
     # every run is submitted before the progress bar's thread starts: a forked worker has no thread
     futures = {} if pool is None else {pool.submit(_compute, _payload(spec)): spec for spec in plain}
     slots = workers or os.cpu_count() or 1
@@ -247,6 +249,24 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
         if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
+
+
+def kernel_key(spec: RunSpec) -> tuple[str, str, int | None]:
+    """What decides the compiled time loop a run takes: its solver, its scheme's family and its
+    order (:func:`spread`)."""
+    return spec.solver, spec.scheme().family, spec.order
+
+
+def spread(specs: list[RunSpec]) -> list[RunSpec]:
+    """``specs`` with the first of each :func:`kernel_key` moved to the front, in their order,
+    then the others in theirs. The workers take runs in this order, so that with an empty
+    compile cache they first compile different kernels at once rather than wait for the same
+    one (a kernel is compiled by one process at a time, :func:`flexarm.timestep.jit.compile_once`)."""
+    first: dict[tuple[str, str, int | None], RunSpec] = {}
+    for spec in specs:
+        first.setdefault(kernel_key(spec), spec)
+    leaders = set(map(id, first.values()))
+    return list(first.values()) + [s for s in specs if id(s) not in leaders]
 
 
 def _stored(store, response):

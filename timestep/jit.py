@@ -7,9 +7,22 @@ numba's user cache dir, ``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both),
 process (a sweep's worker too) loads it instead of compiling. Where no cache folder is writable
 numba refuses to cache, and the kernel is compiled in every process instead. Each kernel keeps
 its options: fastmath flags change the order of floating-point operations, so its round-off.
+
+A kernel's compilation is exclusive across processes (:func:`compile_once`): a sweep's workers
+that need the same kernel at once compile it once, the others wait and then load it from the
+cache, instead of each compiling it side by side.
 """
 
+import os
+from contextlib import contextmanager
+
 from numba import njit
+from numba.core import sigutils
+
+try:
+    import fcntl
+except ImportError:                     # Windows: no advisory locks; each process compiles its own
+    fcntl = None
 
 #: Fastmath flags that let numba reassociate sums and contract a * b + c to a fused multiply-add
 #: (so that dot products vectorize); NaN and infinities keep their meaning.
@@ -42,8 +55,49 @@ def jit(f=None, *, fastmath=None, inline=None):
 
     def compiled(f):
         try:
-            return njit(cache=True, **options)(f)
+            return compile_once(njit(cache=True, **options)(f))
         except RuntimeError:                # "cannot cache function ...: no locator available"
             return njit(**options)(f)
 
     return compiled if f is None else compiled(f)
+
+
+def compile_once(dispatcher):
+    """``dispatcher`` (cached on disk) with each compilation done under an exclusive lock on a
+    file beside its cache: a process that needs a specialization another is compiling waits
+    for it and loads it from the cache. The lock is held only while a specialization is missing
+    in this process; a kernel compiled while compiling another (a callee) takes its own lock,
+    in the order of the calls, which have no cycle, so no two processes wait for each other.
+    Where the platform has no ``fcntl`` the dispatcher is returned as it is."""
+    cache = dispatcher._cache
+    if fcntl is None or not hasattr(cache, "cache_path"):
+        return dispatcher
+    lock = os.path.join(cache.cache_path, cache._impl.filename_base + ".lock")
+    compile = dispatcher.compile
+
+    def compile_locked(sig):
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in dispatcher.overloads:
+            return compile(sig)
+        with _exclusive(lock):
+            return compile(sig)
+
+    dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
+    return dispatcher
+
+
+@contextmanager
+def _exclusive(path):
+    """An exclusive advisory lock on the file ``path`` (made if missing) while the block runs;
+    none where the file cannot be made (the block runs unlocked)."""
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)                        # closing the file releases the lock

@@ -425,7 +425,7 @@ def _step_solve(t, terms, weights, W, u, piv, m, g, scratch, y):
     into W, piv (g, m work) unless it is the step before's (:func:`unchanged`), whose factors W
     holds already. False where S is singular."""
     if not _unchanged_inline(t, terms, weights):
-        combine(t, terms, weights, W, u, scratch)
+        combine(t, terms, weights, W, np.int64(u), scratch)     # int64: one compilation for every u (_LITERAL)
         pivot_weights(W, 2 * u, g)
         if _band_lu_inline(W, u, u, piv, m, g, PIVOT_THRESHOLD) >= 0:
             return False
@@ -731,7 +731,7 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
         for i in range(n):      # Eq. 27's right-hand side, M (4 x_n - 2 x_n-1) + C h x_n-1 - 2 h^2 (K x_n + F), in one pass
             xs[0, i], xs[1, i], xs[2, i] = cd_combination(x[i], x_prev[i]), h * x_prev[i], c * x[i]
             y[i] = c * F[t, i]
-        apply(t, terms, xs, y, 0, 2, scratch)
+        apply(t, terms, xs, y, np.int64(0), np.int64(2), scratch)
         if f >= 0:
             if not kron_solve(t, terms, f, weights, WA, pivA, kw, y):
                 return -(1 + t)
@@ -776,7 +776,7 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
             else:
                 xs[2, i], xs[1, i] = newmark_predict(x[i], v[i], a[i], h, b, g)
             r[i] = F[t, i]
-        apply(t, terms, xs, r, 1, 2, scratch)               # F + C v_pred + K x_pred
+        apply(t, terms, xs, r, np.int64(1), np.int64(2), scratch)     # F + C v_pred + K x_pred
         for i in range(n):
             r[i] = -r[i]
         if not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, r):
