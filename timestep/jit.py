@@ -22,7 +22,7 @@ from numba.core import sigutils
 try:
     import fcntl
 except ImportError:                     # Windows: no advisory locks; each process compiles its own
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 
 #: Fastmath flags that let numba reassociate sums and contract a * b + c to a fused multiply-add
 #: (so that dot products vectorize); NaN and infinities keep their meaning.
