@@ -64,19 +64,36 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     val = np.zeros((2, 2, n_e, q))                        # [x/v, direction, e, i]
     sl = np.zeros((3, 2, n_e, q))
     cu = np.zeros((2, n_e, q))
-    for e in range(n_e):
+    for e in range(n_e):                    # sums in registers, each in the order of k, then stored
         for i in range(q):
+            xv = xw = vv = vw = 0.0
+            s0v = s0w = s1v = s1w = s2v = s2w = 0.0
+            cv = cw = 0.0
             for k in range(4):
                 b0, b1, b2 = B[e, i, k], B[e, q + i, k], B[e, 2 * q + i, k]
-                for d in range(2):
-                    row = 4 * e + 2 * k + d
-                    if P:
-                        val[0, d, e, i] += b0 * Z[row, 0]
-                        val[1, d, e, i] += b0 * Z[row, 1]
-                    for t in range(n_sl):
-                        sl[t, d, e, i] += b1 * Z[row, t]
-                    if C1:
-                        cu[d, e, i] += b2 * Z[row, 0]
+                row = 4 * e + 2 * k
+                x0, x1, v0, v1, a0, a1 = Z[row, 0], Z[row + 1, 0], Z[row, 1], Z[row + 1, 1], Z[row, 2], Z[row + 1, 2]
+                xv += b0 * x0
+                xw += b0 * x1
+                vv += b0 * v0
+                vw += b0 * v1
+                s0v += b1 * x0
+                s0w += b1 * x1
+                s1v += b1 * v0
+                s1w += b1 * v1
+                s2v += b1 * a0
+                s2w += b1 * a1
+                cv += b2 * x0
+                cw += b2 * x1
+            if P:
+                val[0, 0, e, i], val[0, 1, e, i], val[1, 0, e, i], val[1, 1, e, i] = xv, xw, vv, vw
+            sl[0, 0, e, i], sl[0, 1, e, i] = s0v, s0w
+            if n_sl > 1:
+                sl[1, 0, e, i], sl[1, 1, e, i] = s1v, s1w
+            if n_sl > 2:
+                sl[2, 0, e, i], sl[2, 1, e, i] = s2v, s2w
+            if C1:
+                cu[0, e, i], cu[1, e, i] = cv, cw
     # at s: value, slope, curvature of x/v/a (pt[r, t, d]); the slopes on [x_c, s] (part[t, d, i])
     pt = np.zeros((3, 3, 2))
     part = np.zeros((3, 2, q))

@@ -92,18 +92,26 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
         inv = 1.0 / col_j[kv]
         for i in range(kl):
             col_j[kv + 1 + i] *= inv
+        # the profile: row j's entries beyond its last nonzero one update nothing (their y is 0),
+        # nor do the column's multipliers beyond its last nonzero one (the FEM's node blocks of 4
+        # unknowns leave 7 - (j mod 4) of the 7 nonzero); skipped, the factors are the same
+        nu, nl = ku, kl
+        while nu > 0 and W[j + nu, kv - nu] == 0.0:
+            nu -= 1
+        while nl > 0 and col_j[kv + nl] == 0.0:
+            nl -= 1
         if kl == FIXED_BAND and ku == FIXED_BAND:   # the multipliers a tuple: in registers, not
             l = to_fixed_tuple(col_j[kv + 1:kv + 1 + FIXED_BAND], FIXED_BAND)   # reloaded after each store
-            for c in range(1, FIXED_BAND + 1):
+            for c in range(1, nu + 1):
                 col = W[j + c]
                 y = col[kv - c]
                 for i in range(FIXED_BAND):
                     col[kv - c + 1 + i] -= l[i] * y
         else:
-            for c in range(1, ku + 1):
+            for c in range(1, nu + 1):
                 col = W[j + c]
                 y = col[kv - c]
-                for i in range(kl):
+                for i in range(nl):
                     col[kv - c + 1 + i] -= col_j[kv + 1 + i] * y
         j += 1
     singular, ju = -1, min(j - 1 + ku, n - 1) if j > 0 else 0
@@ -140,12 +148,15 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
 
 def _band_solve(W, kl, ku, piv, b):
     """Solve S x = b in place with the factors of :func:`band_lu`, b (n,): as LAPACK dgbtrs
-    (the swaps and L column by column, then U column by column, as dtbsv)."""
+    (the swaps and L column by column, then U column by column, as dtbsv; U's fill, zero while no
+    row was swapped, is not read then)."""
     n, kv = W.shape[0], kl + ku
+    swapped = False
     for j in range(n - 1):
         p = piv[j]
         if p != j:
             b[j], b[p] = b[p], b[j]
+            swapped = True
         bj = b[j]
         if j + kl < n:
             for i in range(1, kl + 1):
@@ -153,11 +164,12 @@ def _band_solve(W, kl, ku, piv, b):
         else:
             for i in range(1, n - j):
                 b[j + i] -= W[j, kv + i] * bj
+    top = kv if swapped else ku                 # U's band: ku above the diagonal unless rows were swapped
     for j in range(n - 1, -1, -1):
         if b[j] != 0.0:
             b[j] /= W[j, kv]
             bj = b[j]
-            for i in range(max(0, j - kv), j):
+            for i in range(max(0, j - top), j):
                 b[i] -= bj * W[j, kv + i - j]
 
 
@@ -899,9 +911,9 @@ def _lagged_solve(terms, F, t, j, k, start, zx, zv, za, y, X, kernel, step, piec
             one_F[0, i] = F[t, i] + (Q[i] - Bx[i])
         if bands.shape[0] > 0:
             one_bands[0] = bands[t]
-        else:
-            one_bands[0] = 0.0
-        one_bands[0, 2] += B
+            one_bands[0, 2] += B
+        else:                                   # M's and C's bands stay the zeros they were made
+            one_bands[0, 2] = B
         one = one_bands[0:1]
     else:
         for i in range(n):
