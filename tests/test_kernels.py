@@ -240,6 +240,59 @@ def test_the_fixed_bands_lu_is_the_general_loops_bit_for_bit(rng):
         assert np.array_equal(W, wide[:, 1:]) and not np.any(wide[:, 0])
 
 
+def node_block_matrix(rng, n_nodes, pivoting):
+    """A block-tridiagonal matrix of 4 x 4 node blocks (the FEM's profile: row and column 4I + r
+    reach 7 - r unknowns beyond the diagonal, half-bandwidth 7), diagonally dominant unless
+    ``pivoting`` (then one tiny diagonal mid-way forces a swap)."""
+    n = 4 * n_nodes
+    A = np.zeros((n, n))
+    for I in range(n_nodes):
+        for J in range(max(0, I - 1), min(n_nodes, I + 2)):
+            A[4 * I:4 * I + 4, 4 * J:4 * J + 4] = rng.normal(size=(4, 4))
+    np.fill_diagonal(A, 30.0 + rng.normal(size=n))
+    if pivoting:
+        A[n // 2, n // 2] = 1e-9
+    return A
+
+
+@pytest.mark.parametrize("pivoting", [False, True])
+def test_band_lu_skips_the_profiles_zeros_and_factors_as_lapack(rng, pivoting):
+    """The LU leaves out the updates by a column's and a row's trailing zeros (the node blocks'
+    profile): the factors, pivots and solve are still LAPACK dgbtrf's and dgbtrs's, before and
+    after a swap, and for the fixed bandwidth's registers and the general loops alike."""
+    for u in (kernels.FIXED_BAND, kernels.FIXED_BAND + 1):
+        A = node_block_matrix(rng, 12, pivoting)
+        n = len(A)
+        W, piv, info = factor(A, u)
+        lu, lapack_piv, lapack_info = lapack.dgbtrf(lu_layout(A, u).T.copy(), u, u)
+        assert info == -1 and lapack_info == 0
+        assert np.array_equal(piv, lapack_piv) and np.any(piv != np.arange(n)) == pivoting
+        assert np.allclose(W, lu.T, rtol=1e-12, atol=1e-12 * np.abs(lu).max())
+        b = rng.normal(size=n)
+        x = b.copy()
+        kernels.band_solve(W, u, u, piv, x)
+        assert np.max(np.abs(x - lapack.dgbtrs(lu, u, u, b, lapack_piv)[0])) < 1e-12 * np.max(np.abs(x))
+
+
+def test_band_solve_reads_us_fill_only_after_a_swap(rng):
+    """Without a row swap U's fill (the first u entries of each column) stays zero and the solve
+    does not read it: NaN there leaves the solution as it is; after a swap it is read."""
+    n, u = 40, kernels.FIXED_BAND
+    for pivoting in (False, True):
+        A = band_matrix(rng, n, u, pivoting)
+        W, piv, info = factor(A, u, kernels.PIVOT_THRESHOLD, weighed=True)
+        assert info == -1 and np.any(piv != np.arange(n)) == pivoting
+        b = rng.normal(size=n)
+        x = b.copy()
+        kernels.band_solve(W, u, u, piv, x)
+        if not pivoting:
+            assert not np.any(W[:, :u])
+        poisoned, y = W.copy(), b.copy()
+        poisoned[:, :u] = np.where(W[:, :u] == 0.0, np.nan, W[:, :u])
+        kernels.band_solve(poisoned, u, u, piv, y)
+        assert np.array_equal(y, x) != pivoting
+
+
 def test_band_lu_reports_a_zero_pivot(rng):
     A = band_matrix(rng, 10, 2, pivoting=False)
     A[:, 4] = 0.0
