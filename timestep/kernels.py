@@ -74,7 +74,9 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
     pivot row's band, the multipliers scaled by 1/pivot), except for the choice of pivot: with
     weights g (n,) (:func:`pivot_weights`; permuted here with the rows), the diagonal stays
     unless ``g_j S_jj^2 < tau^2 max_i g_i S_ij^2``, then the first largest ``g_i S_ij^2``. With
-    g = 1 and tau = 1 this is dgbtf2 itself: the same pivots, fill and operations.
+    g = 1 and tau = 1 this is dgbtf2 itself: the same pivots, fill and operations, but that until
+    the first swap the updates by a column's and its row's trailing zeros (exact no-ops) are left
+    out.
 
     Afterwards W holds U and the multipliers as dgbtf2 leaves them and ``piv[j]`` the row
     swapped with j; m (kl,) is work space. Returns -1, or the first column with a zero pivot."""
