@@ -13,7 +13,8 @@ in the same run: the two alternate, row by row, so that a loaded machine slows b
   install's first run) and then again with it filled;
 * ``quick``: ``flexarm reproduce --quick`` with empty run and compile caches;
 * ``warm``: ``flexarm reproduce`` with the run cache filled (by a first, uncounted run);
-* ``full``: ``flexarm reproduce`` with empty run and compile caches (many minutes).
+* ``full``: ``flexarm reproduce`` with empty run and compile caches (many minutes), and then
+  again warm (the ``warm`` row's figure from the same two runs).
 
 Prints per measurement the medians of the repeats and the ratio (this checkout / the other:
 below 1 is faster), and the same for the best of each. The script uses only the public API and the
@@ -122,24 +123,30 @@ def first_run(root, scratch):
 
 
 def _reproduce(root, scratch, quick, warm):
+    """``flexarm reproduce`` (``--quick``) with empty run and compile caches, and with ``warm``
+    again with both filled: (cold s, warm s or None)."""
     compile_cache, runs = tempfile.mkdtemp(dir=scratch), tempfile.mkdtemp(dir=scratch)
     cmd = [python_of(root), "-m", "flexarm", "reproduce", "--cache", runs, "--out", str(Path(runs) / "report")]
     cmd += ["--quick"] if quick else []
     env = _env(NUMBA_CACHE_DIR=compile_cache)
-    seconds = _timed(cmd, scratch, env)
-    if warm:
-        seconds = _timed(cmd, scratch, env)
+    cold = _timed(cmd, scratch, env)
+    again = _timed(cmd, scratch, env) if warm else None
     shutil.rmtree(compile_cache, ignore_errors=True)
     shutil.rmtree(runs, ignore_errors=True)
-    return seconds
+    return cold, again
+
+
+def _full(root, scratch):
+    cold, warm = _reproduce(root, scratch, False, True)
+    return {"reproduce, cold, s": cold, "reproduce, warm, s": warm}
 
 
 MEASURES = {
     "steps": [step_row(*row) for row in STEPS],
     "first-run": first_run,
-    "quick": lambda root, scratch: {"reproduce --quick, cold, s": _reproduce(root, scratch, True, False)},
-    "warm": lambda root, scratch: {"reproduce, warm, s": _reproduce(root, scratch, False, True)},
-    "full": lambda root, scratch: {"reproduce, cold, s": _reproduce(root, scratch, False, False)},
+    "quick": lambda root, scratch: {"reproduce --quick, cold, s": _reproduce(root, scratch, True, False)[0]},
+    "warm": lambda root, scratch: {"reproduce, warm, s": _reproduce(root, scratch, False, True)[1]},
+    "full": _full,
 }
 
 
