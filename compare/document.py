@@ -6,6 +6,9 @@ asked) and each table as CSV beside them. Every file is written whole or not at 
 import base64
 import html
 import math
+import multiprocessing
+import os
+import sys
 from pathlib import Path
 
 from ..arm.files import atomic_path
@@ -63,6 +66,7 @@ class Document:
         """Write every figure and table, then ``index.md`` and ``index.html``; returns the folder."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
+        save_all([(b[2], folder / f"{b[1]}.{f}") for b in self.blocks if b[0] == "figure" for f in b[4]])
         md, body = [f"# {self.title}", ""], [f"<h1>{html.escape(self.title)}</h1>"]
         for block in self.blocks:
             kind = block[0]
@@ -87,8 +91,6 @@ class Document:
                             f'<p class="file">Table: <a href="{name}.csv">{name}.csv</a></p>')
             else:
                 _, name, fig, caption, formats = block
-                for f in formats:
-                    save(fig, folder / f"{name}.{f}")
                 links = ", ".join(f"[{name}.{f}]({name}.{f})" for f in formats)
                 md += [f"![{caption}]({name}.{formats[0]})", "", f"*{caption}* ({links})", ""]
                 data = base64.b64encode((folder / f"{name}.png").read_bytes()).decode()
@@ -103,6 +105,34 @@ class Document:
         with atomic_path(folder / "index.html") as tmp:
             tmp.write_text(page)
         return folder
+
+
+#: The figures :func:`save_all` is writing, read by its forked workers (which inherit them).
+_PENDING: list = []
+
+
+def save_all(jobs):
+    """Write each (Figure, path) of ``jobs``, on every core: matplotlib draws on one, and a
+    report's figures are most of the time of a report whose runs are cached. On Linux the
+    figures are drawn by forked processes, which have them in memory already; elsewhere (or
+    one core, one figure) here, one after another. The files are the same either way."""
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if sys.platform != "linux" or workers < 2:
+        for fig, path in jobs:
+            save(fig, path)
+        return
+    global _PENDING
+    _PENDING = jobs
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            pool.map(_save_pending, range(len(jobs)), chunksize=1)
+    finally:
+        _PENDING = []
+
+
+def _save_pending(i):
+    fig, path = _PENDING[i]
+    save(fig, path)
 
 
 STYLE = ("body{font-family:sans-serif;max-width:75em;margin:2em auto;padding:0 1em;line-height:1.45}"

@@ -58,3 +58,23 @@ def test_a_failed_write_keeps_the_previous_report(tmp_path, bare, monkeypatch):
         bare(out)
     assert (out / "index.md").read_text().endswith("old\n") and (out / "stale_figure.png").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_figures_drawn_on_every_core_are_the_files_drawn_one_by_one(tmp_path, monkeypatch):
+    """Document.write draws its figures in forked processes (compare.document.save_all): the
+    files are byte for byte those drawn here one after another, and the HTML embeds them."""
+    from matplotlib.figure import Figure
+    from flexarm.compare import document
+
+    doc = Document("figures")
+    for k in range(3):
+        fig = Figure(figsize=(3, 2))
+        fig.add_subplot().plot(range(10), [x ** (k + 1) for x in range(10)])
+        doc.figure(f"f{k}", fig, f"figure {k}")
+    forked = doc.write(tmp_path / "forked")
+    monkeypatch.setattr(document.os, "cpu_count", lambda: 1)        # the one-by-one path
+    here = doc.write(tmp_path / "here")
+    for k in range(3):
+        assert (forked / f"f{k}.png").read_bytes() == (here / f"f{k}.png").read_bytes()
+    assert (forked / "index.html").read_text() == (here / "index.html").read_text()
+    assert document._PENDING == []
