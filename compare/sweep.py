@@ -352,14 +352,24 @@ def _completed(futures: dict[Future[_Result], RunSpec],
             try:
                 result = future.result()
             except BrokenProcessPool:
-                raise WorkerDied(f"a worker process died while running {spec!r}; the runs finished "
-                                 "before it are cached: run the sweep again to resume") from None
+                raise WorkerDied(f"a worker process died while running {_broken(futures, pending, spec)}; the "
+                                 "runs finished before it are cached: run the sweep again to resume") from None
             except kept as e:
                 yield spec, Failed(spec, str(e))
                 continue
             except Exception as e:
                 raise _failed(e, spec)
             yield spec, result
+
+
+def _broken(futures, pending, spec):
+    """The runs a dead worker may have been running: every run the broken pool gave up (the pool
+    does not say which one its worker had), in the order they were submitted; ``spec`` alone if
+    it is the only one."""
+    wait(pending, timeout=5.0)              # the pool fails every unfinished run at once
+    broken = [s for f, s in futures.items() if f.done() and not f.cancelled()
+              and isinstance(f.exception(), BrokenProcessPool)]
+    return repr(spec) if len(broken) <= 1 else f"one of {len(broken)} runs: " + ", ".join(map(repr, broken))
 
 
 @dataclass(frozen=True)
