@@ -46,9 +46,15 @@ class Tables:
     derivatives) and their partial integrals; phi, d1, d2: the basis and its first two
     derivatives at x (nq, n; 1, 1/m, 1/m^2); G: ``int_0^x phi'^T phi'`` at x (nq, n, n; 1/m); H: the
     tensor ``H_j = int_0^L Psi_j phi'^T phi' dx``, ``Psi_j(x) = int_x^L phi_j`` (n, n, n; dimensionless);
-    ends, order: the pieces of [0, L] (cut at the basis's breakpoints) and the Gauss order on
-    each, for the rules on [0, s]; FL: phi, phi', phi'' at the tip (3, n; 1, 1/m, 1/m^2) and GL:
-    ``int_0^L phi'^T phi'`` (n, n; 1/m), the tip body's point values (docs/theory.md 9.5).
+    FL: phi, phi', phi'' at the tip (3, n; 1, 1/m, 1/m^2) and GL: ``int_0^L phi'^T phi'`` (n, n;
+    1/m), the tip body's point values (docs/theory.md 9.5).
+
+    The rule on [0, s] of C2's mass part: [0, L] cut into pieces (``cuts`` (K + 1,), m; the
+    basis's breakpoints among them, none longer than L / :data:`MASS_PIECES`), each with the
+    Gauss rule of ``order`` (exact, as the rule on [0, L], for the products of four functions on
+    the longest piece); ``wm`` (K order,) their weights and ``dm`` (n, K order; 1/m) the basis's
+    slopes at their points, a row per function. The pieces below s are read from these; only the
+    piece up to s takes the basis at points of its own (:func:`mass_rule`).
     """
 
     x: np.ndarray
@@ -58,32 +64,56 @@ class Tables:
     d2: np.ndarray
     G: np.ndarray
     H: np.ndarray
-    ends: np.ndarray
-    order: int
     FL: np.ndarray
     GL: np.ndarray
+    cuts: np.ndarray
+    order: int
+    wm: np.ndarray
+    dm: np.ndarray
+
+
+#: The fewest pieces the rule on [0, s] of C2's mass part cuts [0, L] into (:class:`Tables`): the
+#: shorter the pieces, the fewer points of the basis the piece up to s takes each time the mass
+#: has moved (23 for 8 cantilever modes against the 55 of one rule on [0, s]), and the more
+#: tabulated points a step sums over (at most 184).
+MASS_PIECES = 8
+
+
+def by_function(a):
+    """A table of the basis at a rule's points (nq, n) as the compiled terms read it: a row per
+    function (n, nq), contiguous (their innermost loops run along the points)."""
+    return np.ascontiguousarray(np.asarray(a, float).T)
 
 
 def tables(basis):
     """The :class:`Tables` of a basis."""
     ends = _pieces(basis, 0.0, basis.L)
     # products of four functions vary like exp(4 k x): the rule of a basis of twice the wavenumber
-    order = _order(SimpleNamespace(wavenumber=2.0 * basis.wavenumber), float(np.max(np.diff(ends)))) + 8
-    x, w = gauss(ends[:-1], ends[1:], order)
+    rule = lambda length: _order(SimpleNamespace(wavenumber=2.0 * basis.wavenumber), length) + 8
+    x, w = gauss(ends[:-1], ends[1:], rule(float(np.max(np.diff(ends)))))
     x, w = x.ravel(), w.ravel()
     phi, d1, d2 = basis.evaluate(x)
     G = partial_gram(basis, x)
     H = np.einsum("q,qj,qkl->jkl", w, phi, G)        # docs/theory.md 8.3: H_j = int Psi_j phi'^T phi'
     FL = np.stack([a[0] for a in basis.evaluate([basis.L])])
-    return Tables(x, w, phi, d1, d2, G, H, ends, order, FL, partial_gram(basis, [basis.L])[0])
+    # C2's mass rule: each piece between breakpoints cut in equal parts of at most L / MASS_PIECES
+    parts = np.maximum(1, np.ceil(np.diff(ends) * MASS_PIECES / basis.L - 1e-9).astype(int))
+    cuts = np.concatenate([np.linspace(a, b, k + 1)[:-1] for a, b, k in zip(ends[:-1], ends[1:], parts)]
+                          + [ends[-1:]])
+    order = rule(float(np.max(np.diff(cuts))))
+    xm, wm = gauss(cuts[:-1], cuts[1:], order)
+    dm = by_function(basis.evaluate(xm.ravel())[1])
+    return Tables(x, w, phi, d1, d2, G, H, FL, partial_gram(basis, [basis.L])[0], cuts, order, wm.ravel(), dm)
 
 
-def _rule_to(tab, s):
-    """Gauss points and weights on [0, s] for each s (nt,), cut at the basis's breakpoints:
-    shapes (nt, K order)."""
-    c = np.clip(tab.ends[None, :], 0.0, np.asarray(s, float)[:, None])        # (nt, K + 1)
-    x, w = gauss(c[:, :-1].ravel(), c[:, 1:].ravel(), tab.order)
-    return x.reshape(len(c), -1), w.reshape(len(c), -1)
+def mass_rule(tab, s):
+    """The rule on [0, s] of C2's mass part for each s (nt,) (:class:`Tables`): the number of the
+    tabulated points below s (nt,; int, those of the pieces that end at or below s), and the
+    points and weights of the piece from the last cut up to s (nt, order; m)."""
+    s = np.clip(np.asarray(s, float), 0.0, tab.cuts[-1])
+    below = np.searchsorted(tab.cuts[1:], s, side="right")                    # pieces wholly in [0, s]
+    x, w = gauss(tab.cuts[below], s, tab.order)
+    return below * tab.order, x, w
 
 
 def _terms(system, terms, parts):
@@ -93,8 +123,9 @@ def _terms(system, terms, parts):
 
 def kinematics(system, kin, terms=None, parts=PARTS):
     """The kinematics-only pieces of :func:`forces` at the nt times of ``kin``: a dict of arrays
-    with a leading axis nt (rates 1/s, 1/s^2; point rows of the basis at s; Gs (nt, n, n);
-    the rule on [0, s] and the basis's slopes there for C2's mass part)."""
+    with a leading axis nt (rates 1/s, 1/s^2; point rows of the basis at s; Gs (nt, n, n); for
+    C2's mass part, :func:`mass_rule`: the tabulated points below s, and the piece up to s's
+    weights and the basis's slopes at its points)."""
     terms, parts = _terms(system, terms, parts)
     basis = system.basis
     S, Cs = np.sin(kin.theta), np.cos(kin.theta)
@@ -113,24 +144,27 @@ def kinematics(system, kin, terms=None, parts=PARTS):
         k["Gs"] = partial_gram(basis, kin.s)
     if "C2" in terms and "mass" in parts:   # once per distinct s: the basis there costs (the mass is often parked)
         s, where = np.unique(kin.s, return_inverse=True)
-        xs, ws = _rule_to(system.tables, s)
+        below, xs, ws = mass_rule(system.tables, s)
         d1s = evaluate(xs.ravel())[1].reshape(*xs.shape, -1)
-        k["xs"], k["ws"], k["d1s"] = xs[where], ws[where], d1s[where]
+        k["below"], k["xs"], k["ws"], k["d1s"] = below[where], xs[where], ws[where], d1s[where]
     return k
 
 
 def layout(k):
     """The pieces k of :func:`kinematics` (nt times) as the contiguous float arrays that
     :func:`~flexarm.modal.kernels.step_force` takes: the rates (nt, 10) in the order of
-    :data:`~flexarm.modal.kernels.RATES`, F (nt, 3, n), Gs (nt, n, n), the rule on [0, s]'s
-    weights (nt, nqs) and the basis's slopes there (nt, nqs, n); those of no term empty."""
+    :data:`~flexarm.modal.kernels.RATES`, F (nt, 3, n), Gs (nt, n, n), and of C2's mass rule
+    (:func:`mass_rule`) the piece up to s's weights (nt, order) and the basis's slopes there
+    (nt, order, n) and the number of tabulated points below s (nt,; int64); those of no term
+    empty (zeros for the number)."""
     from .kernels import RATES
 
     nt = len(k["s"])
     rates = np.ascontiguousarray(np.concatenate([k[name] for name in RATES], axis=1))
     empty = lambda name, ndim: (np.ascontiguousarray(k[name], dtype=float) if name in k
                                 else np.zeros((nt,) + (0,) * (ndim - 1)))
-    return rates, empty("F", 3), empty("Gs", 3), empty("ws", 2), empty("d1s", 3)
+    below = np.ascontiguousarray(k["below"], np.int64) if "below" in k else np.zeros(nt, np.int64)
+    return rates, empty("F", 3), empty("Gs", 3), empty("ws", 2), empty("d1s", 3), below
 
 
 def switches(system, terms, parts, inertia):
@@ -158,8 +192,9 @@ def _protocol(system, kin, terms, parts, compiled=True):
 
     terms, parts = _terms(system, terms, parts)
     tab, upper = system.tables, np.triu_indices(system.basis.n)
-    fixed = tuple(np.ascontiguousarray(t, dtype=float)
-                  for t in (tab.H, tab.G[:, upper[0], upper[1]], tab.d1, tab.d2, tab.w, tab.x, tab.FL, tab.GL))
+    fixed = tuple(np.ascontiguousarray(t, dtype=float) for t in (tab.H, tab.G[:, upper[0], upper[1]], by_function(tab.d1),
+                                                                 by_function(tab.d2), tab.w, tab.x, tab.FL, tab.GL,
+                                                                 tab.wm, tab.dm))
     inertia = "Gs" in kinematics(system, protocol.rows(kin, 0, 1), terms, parts)
     fixed = fixed + switches(system, terms, parts, inertia)
     pieces = lambda k: layout(kinematics(system, k, terms, parts))
@@ -225,5 +260,6 @@ def curvature_stiffness(system, x):
     from .kernels import curvature_band
 
     tab, flat = system.tables, lambda a: np.ascontiguousarray(a, dtype=float)
-    band, _ = curvature_band(flat(tab.d1), flat(tab.d2), flat(tab.w), float(system.case.arm.EI_z), flat(x))
+    band, _ = curvature_band(by_function(tab.d1), by_function(tab.d2), flat(tab.w), float(system.case.arm.EI_z),
+                             flat(x))
     return dense_from_band(band[None], (band.shape[1] - 1) // 2)[0]

@@ -93,18 +93,20 @@ def _point_C3(Q, mass, at, GZ, quad, ds, dds, Wa2):
 
 
 @_jit
-def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x, v, a):
+def step_force(j, R, F, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a):
     """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.3-8.4).
 
     Per time of the block (leading axis): R the :data:`RATES` (nt, 10); F the rows f, f1, f2 of
-    the basis at s (nt, 3, n) and Gs (nt, n, n), read where ``inertia``; rule_s, d1s the rule on
-    [0, s]'s weights and the basis's slopes there (nt, nqs), (nt, nqs, n), read with C2's mass part.
-    The basis tables (:class:`~flexarm.modal.higher_order.Tables`): H (n, n, n), G's upper
-    triangles Gu (nq, n (n + 1) / 2; row by row, ``G[i, k, l]`` for k <= l), d1, d2 (nq, n), the
-    rule w, xq (nq,), the rows at the tip FL (3, n) and G there GL (n, n), read where the tip mass
-    is not 0 (with the mass's part: the moving mass's terms at s = L, s' = s'' = 0, docs/theory.md
-    9.5). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64). The state x, v, a (2n,):
-    z = [p; q], z', z''.
+    the basis at s (nt, 3, n) and Gs (nt, n, n), read where ``inertia``; with C2's mass part, its
+    rule on [0, s] (:func:`~flexarm.modal.higher_order.mass_rule`): the piece up to s's weights
+    and the basis's slopes there rule_s, d1s (nt, nqs), (nt, nqs, n), and the number of the
+    tabulated points below s, below (nt,). The basis tables (:class:`~flexarm.modal.higher_order.Tables`):
+    H (n, n, n), G's upper triangles Gu (nq, n (n + 1) / 2; row by row, ``G[i, k, l]`` for k <=
+    l), d1, d2 (n, nq; a row per function), the rule w, xq (nq,), the rows at the tip FL (3, n)
+    and G there GL (n, n), read where the tip mass is not 0 (with the mass's part: the moving
+    mass's terms at s = L, s' = s'' = 0, docs/theory.md 9.5), the mass rule's tabulated weights
+    wm (nm,) and slopes dm (n, nm). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64).
+    The state x, v, a (2n,): z = [p; q], z', z''.
     """
     n = x.shape[0] // 2
     rA, m_i, m, g, g_b, L, EI, chi, rh, Mt = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
@@ -165,18 +167,22 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x,
 
     if (beam and (C1 or C2)) or (tip and C2):       # v', w' (and v'', w'') at the rule's points
         N0_tip = Mt * (Wa2 * (rh + L) - g * S) if tip else 0.0       # the tip's pull on all of [0, L] (9.2)
-        for i in range(w.shape[0]):
-            s1v, s1w, s2v, s2w = 0.0, 0.0, 0.0, 0.0
-            for k in range(n):
-                s1v += d1[i, k] * Z[0, k]
-                s1w += d1[i, k] * Z[1, k]
-                s2v += d2[i, k] * Z[0, k]
-                s2w += d2[i, k] * Z[1, k]
+        nq = w.shape[0]
+        sl, cv = np.zeros((4, nq)), np.zeros((4, nq))   # v', w', v'', w''; the coefficients of phi', phi''
+        for k in range(n):
+            for i in range(nq):
+                sl[0, i] += d1[k, i] * Z[0, k]
+                sl[1, i] += d1[k, i] * Z[1, k]
+                sl[2, i] += d2[k, i] * Z[0, k]
+                sl[3, i] += d2[k, i] * Z[1, k]
+        for i in range(nq):
+            s1v, s1w, s2v, s2w = sl[0, i], sl[1, i], sl[2, i], sl[3, i]
             if C1 and beam:   # docs/theory.md 8.4: EI (v'v'' + w'w'')(v'' dv' + v' dv'' + w'' dw' + w' dw'')
                 cc = EI * w[i] * (s1v * s2v + s1w * s2w)
-                for k in range(n):
-                    Q[0, k] += d1[i, k] * (cc * s2v) + d2[i, k] * (cc * s1v)
-                    Q[1, k] += d1[i, k] * (cc * s2w) + d2[i, k] * (cc * s1w)
+                cv[0, i] += cc * s2v
+                cv[1, i] += cc * s2w
+                cv[2, i] += cc * s1v
+                cv[3, i] += cc * s1w
             if C2:   # docs/theory.md 8.4: 1/2 int N0 a (v' dv' + w' dw'), N0 = Fx (3.1's and 9.2's, the beam's and the tip's)
                 N0 = N0_tip
                 if beam:
@@ -184,15 +190,38 @@ def step_force(j, R, F, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x,
                     if rh != 0.0:       # the hub's share rho A Wa^2 r_h (L - x)
                         N0 += rA * Wa2 * rh * (L - xq[i])
                 cc = 0.5 * w[i] * N0 * (s1v * s1v + s1w * s1w)
-                for k in range(n):
-                    Q[0, k] += d1[i, k] * (cc * s1v)
-                    Q[1, k] += d1[i, k] * (cc * s1w)
+                cv[0, i] += cc * s1v
+                cv[1, i] += cc * s1w
+        for k in range(n):
+            qv, qw = 0.0, 0.0
+            for i in range(nq):
+                qv += d1[k, i] * cv[0, i] + d2[k, i] * cv[2, i]
+                qw += d1[k, i] * cv[1, i] + d2[k, i] * cv[3, i]
+            Q[0, k] += qv
+            Q[1, k] += qw
 
     if C2 and mass:      # docs/theory.md 8.4: the mass's N0 = m (Wa^2 (r_h + s) - chi_A s'') - m g S, on [0, s]
         N0 = m_i * (Wa2 * s - chi * dds) - m * g * S
         if rh != 0.0:
             N0 += m_i * Wa2 * rh
-        for i in range(rule_s.shape[1]):
+        nb = below[j]                   # the tabulated pieces below s
+        sv, sw = np.zeros(nb), np.zeros(nb)
+        for k in range(n):
+            for i in range(nb):
+                sv[i] += dm[k, i] * Z[0, k]
+                sw[i] += dm[k, i] * Z[1, k]
+        for i in range(nb):
+            cc = 0.5 * N0 * wm[i] * (sv[i] * sv[i] + sw[i] * sw[i])
+            sv[i] *= cc
+            sw[i] *= cc
+        for k in range(n):
+            qv, qw = 0.0, 0.0
+            for i in range(nb):
+                qv += dm[k, i] * sv[i]
+                qw += dm[k, i] * sw[i]
+            Q[0, k] += qv
+            Q[1, k] += qw
+        for i in range(rule_s.shape[1]):          # the piece up to s
             s1v, s1w = 0.0, 0.0
             for k in range(n):
                 s1v += d1s[j, i, k] * Z[0, k]
@@ -249,48 +278,63 @@ def curvature_band(d1, d2, w, EI, x):
     """C1's tangent (docs/theory.md 8.4) at z = x (2n,) as the band (2n, 4n - 1) of the paired
     operators' stacks (u = 2n - 1: entry [c, r - c + u] is row r of column c), and its product
     with x (:func:`~flexarm.modal.higher_order.curvature_stiffness`: the dense tangent).
-    d1, d2 (nq, n): the basis's slopes and curvatures at the rule's points, w (nq,) its weights."""
-    nq, n = d1.shape
-    B = np.zeros((2 * n, 2 * n))
-    g = np.empty(2 * n)
-    for k in range(nq):
-        s1p = s1q = s2p = s2q = 0.0
+    d1, d2 (n, nq): the basis's slopes and curvatures at the rule's points, a row per function
+    (:func:`~flexarm.modal.higher_order.by_function`), w (nq,) the rule's weights.
+
+    B = EI sum_k w_k (g_k g_k^T + kappa_k (phi' phi''^T + phi'' phi'^T) per direction), each entry
+    one sum over the rule's points (the innermost loops run along the points: they vectorize)."""
+    n, nq = d1.shape
+    m = 2 * n
+    s1, s2 = np.zeros((2, nq)), np.zeros((2, nq))          # v', w' and v'', w'' at the points
+    for e in range(2):
         for i in range(n):
-            s1p += d1[k, i] * x[i]
-            s1q += d1[k, i] * x[n + i]
-            s2p += d2[k, i] * x[i]
-            s2q += d2[k, i] * x[n + i]
-        kappa, wk = s1p * s2p + s1q * s2q, EI * w[k]
-        for i in range(n):                    # g = d kappa / dz = phi'' z' + phi' z'' per direction
-            g[i] = d2[k, i] * s1p + d1[k, i] * s2p
-            g[n + i] = d2[k, i] * s1q + d1[k, i] * s2q
-        for r in range(2 * n):                # the upper triangle: B is symmetric
-            wg = wk * g[r]
-            for c in range(r, 2 * n):
-                B[r, c] += wg * g[c]
-        for i in range(n):                    # kappa (phi' phi''^T + phi'' phi'^T), each direction
-            for j in range(i, n):
-                m = wk * kappa * (d1[k, i] * d2[k, j] + d2[k, i] * d1[k, j])
-                B[i, j] += m
-                B[n + i, n + j] += m
-    for r in range(2 * n):
-        for c in range(r):
-            B[r, c] = B[c, r]
+            xi = x[e * n + i]
+            for k in range(nq):
+                s1[e, k] += d1[i, k] * xi
+                s2[e, k] += d2[i, k] * xi
+    wk, kw = np.empty(nq), np.empty(nq)
+    for k in range(nq):
+        wk[k] = EI * w[k]
+        kw[k] = wk[k] * (s1[0, k] * s2[0, k] + s1[1, k] * s2[1, k])      # w kappa
+    g, wg = np.empty((m, nq)), np.empty((m, nq))            # g = d kappa / dz = phi'' z' + phi' z'' per direction
+    k1, k2 = np.empty((n, nq)), np.empty((n, nq))           # w kappa phi', w kappa phi''
+    for e in range(2):
+        for i in range(n):
+            for k in range(nq):
+                gk = d2[i, k] * s1[e, k] + d1[i, k] * s2[e, k]
+                g[e * n + i, k], wg[e * n + i, k] = gk, wk[k] * gk
+    for i in range(n):
+        for k in range(nq):
+            k1[i, k], k2[i, k] = kw[k] * d1[i, k], kw[k] * d2[i, k]
     u = 2 * n - 1
-    band, Bx = np.zeros((2 * n, 2 * u + 1)), np.zeros(2 * n)
-    for r in range(2 * n):
-        for c in range(2 * n):
-            band[c, r - c + u] = B[r, c]
-            Bx[r] += B[r, c] * x[c]
+    band, Bx = np.zeros((m, 2 * u + 1)), np.zeros(m)
+    for r in range(m):                        # the upper triangle: B is symmetric
+        for c in range(r, m):
+            b = 0.0
+            for k in range(nq):
+                b += wg[r, k] * g[c, k]
+            band[c, r - c + u] = b
+    for i in range(n):                        # kappa (phi' phi''^T + phi'' phi'^T), each direction
+        for j in range(i, n):
+            b = 0.0
+            for k in range(nq):
+                b += k1[i, k] * d2[j, k] + k2[i, k] * d1[j, k]
+            band[j, i - j + u] += b
+            band[n + j, i - j + u] += b
+    for r in range(m):                        # the lower triangle mirrored; B x
+        for c in range(r):
+            band[c, r - c + u] = band[r, c - r + u]
+        for c in range(m):
+            Bx[r] += band[c, r - c + u] * x[c]
     return band, Bx
 
 
 @plain_jit
 def _step_of(j, pieces, fixed, x, v, a):
     """:func:`step_force` on its pieces and fixed arrays as tuples (what the lagged loop calls)."""
-    R, Fs, Gs, rule_s, d1s = pieces
-    H, Gu, d1, d2, w, xq, FL, GL, c, on = fixed
-    return step_force(j, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on, x, v, a)
+    R, Fs, Gs, rule_s, d1s, below = pieces
+    H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on = fixed
+    return step_force(j, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a)
 
 
 @plain_jit
@@ -302,23 +346,25 @@ def _tangent_of(fixed, x):
 
 @plain_jit
 def lagged_newmark(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL, c, on):
+                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL,
+                   wm, dm, c, on):
     """The modal solver's compiled lagged step, for any half-bandwidth of the step's matrix:
     :func:`flexarm.timestep.kernels.lagged` (its arguments first) with :func:`step_force` (its
     pieces and fixed arrays, as there) and C1's tangent :func:`curvature_band`
     (EI = c[6]; the band of the paired operators' stacks, 4n - 1 wide for x (2n,))."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X, newmark,
-                  _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, FL, GL, c, on), _tangent_of, (d1, d2, w, c[6]),
+                  _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on), _tangent_of,
+                  (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)
 
 
 @plain_jit
 def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, H, Gu, d1, d2, w, xq, FL, GL,
-                         c, on):
+                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq,
+                         FL, GL, wm, dm, c, on):
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
     (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
-                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s), (H, Gu, d1, d2, w, xq, FL, GL, c, on),
+                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on),
                   _tangent_of, (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)

@@ -261,6 +261,6 @@ def test_the_curvature_tangent_is_the_derivative_of_c1(solver, res, rng):
     if solver == "modal":                   # the compiled band is the function run by Python (no fastmath)
         from flexarm.modal.kernels import curvature_band
         tab = system.tables
-        interpreted, _ = curvature_band.py_func(tab.d1, tab.d2, tab.w, case.arm.EI_z, x)
+        interpreted, _ = curvature_band.py_func(tab.d1.T, tab.d2.T, tab.w, case.arm.EI_z, x)
         assert np.max(np.abs(band - interpreted)) < 1e-13 * np.max(np.abs(B))
         assert np.array_equal(modal.higher_order.curvature_stiffness(system, x), B)
