@@ -51,10 +51,10 @@ class Tables:
 
     The rule on [0, s] of C2's mass part: [0, L] cut into pieces (``cuts`` (K + 1,), m; the
     basis's breakpoints among them, none longer than L / :data:`MASS_PIECES`), each with the
-    Gauss rule of ``order`` (exact, as the rule on [0, L], for the products of four functions on
-    the longest piece); ``wm`` (K order,) their weights and ``dm`` (n, K order; 1/m) the basis's
-    slopes at their points, a row per function. The pieces below s are read from these; only the
-    piece up to s takes the basis at points of its own (:func:`mass_rule`).
+    Gauss rule of ``order`` (exact to round-off, as the rule on [0, L], for the products of four
+    functions on the longest piece); ``wm`` (K order,) their weights and ``dm`` (n, K order;
+    1/m) the basis's slopes at their points, a row per function. The pieces below s are read
+    from these; only the piece up to s takes the basis at points of its own (:func:`mass_rule`).
     """
 
     x: np.ndarray
@@ -74,9 +74,13 @@ class Tables:
 
 #: The fewest pieces the rule on [0, s] of C2's mass part cuts [0, L] into (:class:`Tables`): the
 #: shorter the pieces, the fewer points of the basis the piece up to s takes each time the mass
-#: has moved (23 for 8 cantilever modes against the 55 of one rule on [0, s]), and the more
-#: tabulated points a step sums over (at most 184).
-MASS_PIECES = 8
+#: has moved (13 for 8 cantilever modes against the 55 of one rule on [0, s]), and the more
+#: tabulated points a step sums over (at most 208).
+MASS_PIECES = 16
+#: The Gauss order of those pieces above the least that integrates the products of four functions
+#: on them to round-off (:func:`~flexarm.modal.basis._order`): on pieces this short its estimate is
+#: already a bound (the margin of the rule on [0, L] is 8).
+MASS_MARGIN = 2
 
 
 def by_function(a):
@@ -89,8 +93,8 @@ def tables(basis):
     """The :class:`Tables` of a basis."""
     ends = _pieces(basis, 0.0, basis.L)
     # products of four functions vary like exp(4 k x): the rule of a basis of twice the wavenumber
-    rule = lambda length: _order(SimpleNamespace(wavenumber=2.0 * basis.wavenumber), length) + 8
-    x, w = gauss(ends[:-1], ends[1:], rule(float(np.max(np.diff(ends)))))
+    rule = lambda length: _order(SimpleNamespace(wavenumber=2.0 * basis.wavenumber), length)
+    x, w = gauss(ends[:-1], ends[1:], rule(float(np.max(np.diff(ends)))) + 8)
     x, w = x.ravel(), w.ravel()
     phi, d1, d2 = basis.evaluate(x)
     G = partial_gram(basis, x)
@@ -100,7 +104,7 @@ def tables(basis):
     parts = np.maximum(1, np.ceil(np.diff(ends) * MASS_PIECES / basis.L - 1e-9).astype(int))
     cuts = np.concatenate([np.linspace(a, b, k + 1)[:-1] for a, b, k in zip(ends[:-1], ends[1:], parts)]
                           + [ends[-1:]])
-    order = rule(float(np.max(np.diff(cuts))))
+    order = rule(float(np.max(np.diff(cuts)))) + MASS_MARGIN
     xm, wm = gauss(cuts[:-1], cuts[1:], order)
     dm = by_function(basis.evaluate(xm.ravel())[1])
     return Tables(x, w, phi, d1, d2, G, H, FL, partial_gram(basis, [basis.L])[0], cuts, order, wm.ravel(), dm)
@@ -135,13 +139,13 @@ def kinematics(system, kin, terms=None, parts=PARTS):
              dwy=-ddth, dwz=-dda * Cs + da * dth * S, Wa2=dth**2 + da**2 * Cs**2, S=S, s=kin.s, ds=kin.ds, dds=kin.dds)
     k = {name: np.asarray(value, float)[:, None] for name, value in k.items()}     # (nt, 1): broadcast on n
     inertia = "mass" in parts and system.moving == "mass"
-    # the basis at points: compiled for cantilever modes (the same closed form, a point at a time,
-    # without numpy's temporaries: a few times faster), else the basis's own
+    # the basis at points and Gs: compiled for cantilever modes (the same closed form and cumulative rule, a
+    # point at a time, without numpy's temporaries: a few times faster), else the basis's own
     fast = system._compiled()
     evaluate = (lambda x: fast.rows(basis, x)) if fast else basis.evaluate
     if inertia and set(terms) & {"P", "Y", "C3"}:
         k["F"] = np.stack(evaluate(kin.s), axis=1)                           # (nt, 3, n): f, f1, f2
-        k["Gs"] = partial_gram(basis, kin.s)
+        k["Gs"] = fast.partial_gram(basis, kin.s) if fast else partial_gram(basis, kin.s)
     if "C2" in terms and "mass" in parts:   # once per distinct s: the basis there costs (the mass is often parked)
         s, where = np.unique(kin.s, return_inverse=True)
         below, xs, ws = mass_rule(system.tables, s)
@@ -192,7 +196,9 @@ def _protocol(system, kin, terms, parts, compiled=True):
 
     terms, parts = _terms(system, terms, parts)
     tab, upper = system.tables, np.triu_indices(system.basis.n)
-    fixed = tuple(np.ascontiguousarray(t, dtype=float) for t in (tab.H, tab.G[:, upper[0], upper[1]], by_function(tab.d1),
+    Gu = tab.G[:, upper[0], upper[1]]                                    # G's upper triangles (nq, nu)
+    GG = np.einsum("q,qa,qb->ab", tab.w, Gu, Gu)                        # C3's int_0^L G_a G_b
+    fixed = tuple(np.ascontiguousarray(t, dtype=float) for t in (tab.H, GG, by_function(tab.d1),
                                                                  by_function(tab.d2), tab.w, tab.x, tab.FL, tab.GL,
                                                                  tab.wm, tab.dm))
     inertia = "Gs" in kinematics(system, protocol.rows(kin, 0, 1), terms, parts)

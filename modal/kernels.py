@@ -93,7 +93,7 @@ def _point_C3(Q, mass, at, GZ, quad, ds, dds, Wa2):
 
 
 @_jit
-def step_force(j, R, F, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a):
+def step_force(j, R, F, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a):
     """Q (n_dof,) at time j of a block, on the side of F (docs/theory.md 8.3-8.4).
 
     Per time of the block (leading axis): R the :data:`RATES` (nt, 10); F the rows f, f1, f2 of
@@ -101,8 +101,8 @@ def step_force(j, R, F, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm
     rule on [0, s] (:func:`~flexarm.modal.higher_order.mass_rule`): the piece up to s's weights
     and the basis's slopes there rule_s, d1s (nt, nqs), (nt, nqs, n), and the number of the
     tabulated points below s, below (nt,). The basis tables (:class:`~flexarm.modal.higher_order.Tables`):
-    H (n, n, n), G's upper triangles Gu (nq, n (n + 1) / 2; row by row, ``G[i, k, l]`` for k <=
-    l), d1, d2 (n, nq; a row per function), the rule w, xq (nq,), the rows at the tip FL (3, n)
+    H (n, n, n), GG (nu, nu) the rule's integral of the products of G's upper triangles (nu = n (n
+    + 1) / 2, row by row: ``int_0^L G_kl G_k'l' dx`` for k <= l, k' <= l'), d1, d2 (n, nq; a row per function), the rule w, xq (nq,), the rows at the tip FL (3, n)
     and G there GL (n, n), read where the tip mass is not 0 (with the mass's part: the moving
     mass's terms at s = L, s' = s'' = 0, docs/theory.md 9.5), the mass rule's tabulated weights
     wm (nm,) and slopes dm (n, nm). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64).
@@ -234,9 +234,9 @@ def step_force(j, R, F, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm
     if C3:               # docs/theory.md 8.4: int N2 (v' dv' + w' dw'), N2 from a_x2 = u_tt - Wa^2 u
         if beam:
             # N2_beam(x) = rho A int_x^L E dxi with E(xi) = int_0^xi (v' v_tt' + w' w_tt' + v_t'^2 + w_t'^2
-            # - Wa^2 a / 2) = sum_kl W_kl G_kl(xi): Q = rho A (int_0^L E G dxi) z
-            # G is symmetric in (k, l): on its upper triangles Gu (nq, n (n + 1) / 2), W symmetrized
-            Wu = np.empty(Gu.shape[1])
+            # - Wa^2 a / 2) = sum_kl W_kl G_kl(xi): Q = rho A (int_0^L E G dxi) z, int_0^L E G = GG W
+            # G is symmetric in (k, l): on its upper triangles (n (n + 1) / 2), W symmetrized
+            Wu = np.empty(GG.shape[0])
             t = 0
             for k in range(n):
                 for l in range(k, n):
@@ -246,19 +246,14 @@ def step_force(j, R, F, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm
                         Wu[t] += (Z[0, l] * Z[4, k] + Z[1, l] * Z[5, k] + Z[2, l] * Z[2, k] + Z[3, l] * Z[3, k]
                                   - 0.5 * Wa2 * (Z[0, l] * Z[0, k] + Z[1, l] * Z[1, k]))
                     t += 1
-            Mu = np.zeros(Gu.shape[1])                                    # int_0^L E G dxi
-            for i in range(w.shape[0]):
-                E = 0.0
-                for t in range(Gu.shape[1]):
-                    E += Wu[t] * Gu[i, t]
-                E *= w[i]
-                for t in range(Gu.shape[1]):
-                    Mu[t] += E * Gu[i, t]
-            M = np.empty((n, n))
+            M = np.empty((n, n))                                          # int_0^L E G dxi
             t = 0
             for k in range(n):
                 for l in range(k, n):
-                    M[k, l] = M[l, k] = Mu[t]
+                    mu = 0.0
+                    for t2 in range(GG.shape[1]):
+                        mu += GG[t, t2] * Wu[t2]
+                    M[k, l] = M[l, k] = mu
                     t += 1
             for e in range(2):
                 for k in range(n):
@@ -333,8 +328,8 @@ def curvature_band(d1, d2, w, EI, x):
 def _step_of(j, pieces, fixed, x, v, a):
     """:func:`step_force` on its pieces and fixed arrays as tuples (what the lagged loop calls)."""
     R, Fs, Gs, rule_s, d1s, below = pieces
-    H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on = fixed
-    return step_force(j, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a)
+    H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on = fixed
+    return step_force(j, R, Fs, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a)
 
 
 @plain_jit
@@ -346,25 +341,25 @@ def _tangent_of(fixed, x):
 
 @plain_jit
 def lagged_newmark(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq, FL, GL,
+                   fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL,
                    wm, dm, c, on):
     """The modal solver's compiled lagged step, for any half-bandwidth of the step's matrix:
     :func:`flexarm.timestep.kernels.lagged` (its arguments first) with :func:`step_force` (its
     pieces and fixed arrays, as there) and C1's tangent :func:`curvature_band`
     (EI = c[6]; the band of the paired operators' stacks, 4n - 1 wide for x (2n,))."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X, newmark,
-                  _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on), _tangent_of,
+                  _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on), _tangent_of,
                   (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)
 
 
 @plain_jit
 def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
-                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, Gu, d1, d2, w, xq,
+                         fixed_point, tol, passes, info, change, R, Fs, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq,
                          FL, GL, wm, dm, c, on):
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
     (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
-                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, Gu, d1, d2, w, xq, FL, GL, wm, dm, c, on),
+                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on),
                   _tangent_of, (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)
