@@ -149,7 +149,7 @@ def kinematics(system, kin, terms=None, parts=PARTS):
     if "C2" in terms and "mass" in parts:   # once per distinct s: the basis there costs (the mass is often parked)
         s, where = np.unique(kin.s, return_inverse=True)
         below, xs, ws = mass_rule(system.tables, s)
-        d1s = evaluate(xs.ravel())[1].reshape(*xs.shape, -1)
+        d1s = np.swapaxes(evaluate(xs.ravel())[1].reshape(*xs.shape, -1), 1, 2)          # a row per function
         k["below"], k["xs"], k["ws"], k["d1s"] = below[where], xs[where], ws[where], d1s[where]
     return k
 
@@ -159,7 +159,7 @@ def layout(k):
     :func:`~flexarm.modal.kernels.step_force` takes: the rates (nt, 10) in the order of
     :data:`~flexarm.modal.kernels.RATES`, F (nt, 3, n), Gs (nt, n, n), and of C2's mass rule
     (:func:`mass_rule`) the piece up to s's weights (nt, order) and the basis's slopes there
-    (nt, order, n) and the number of tabulated points below s (nt,; int64); those of no term
+    (nt, n, order; a row per function) and the number of tabulated points below s (nt,; int64); those of no term
     empty (zeros for the number)."""
     from .kernels import RATES
 

@@ -99,14 +99,15 @@ def step_force(j, R, F, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL, wm
     Per time of the block (leading axis): R the :data:`RATES` (nt, 10); F the rows f, f1, f2 of
     the basis at s (nt, 3, n) and Gs (nt, n, n), read where ``inertia``; with C2's mass part, its
     rule on [0, s] (:func:`~flexarm.modal.higher_order.mass_rule`): the piece up to s's weights
-    and the basis's slopes there rule_s, d1s (nt, nqs), (nt, nqs, n), and the number of the
-    tabulated points below s, below (nt,). The basis tables (:class:`~flexarm.modal.higher_order.Tables`):
-    H (n, n, n), GG (nu, nu) the rule's integral of the products of G's upper triangles (nu = n (n
-    + 1) / 2, row by row: ``int_0^L G_kl G_k'l' dx`` for k <= l, k' <= l'), d1, d2 (n, nq; a row per function), the rule w, xq (nq,), the rows at the tip FL (3, n)
-    and G there GL (n, n), read where the tip mass is not 0 (with the mass's part: the moving
-    mass's terms at s = L, s' = s'' = 0, docs/theory.md 9.5), the mass rule's tabulated weights
-    wm (nm,) and slopes dm (n, nm). c: the :data:`CONSTANTS`; on: the :data:`SWITCHES` (int64).
-    The state x, v, a (2n,): z = [p; q], z', z''.
+    rule_s (nt, nqs) and the basis's slopes there d1s (nt, n, nqs; a row per function), and the
+    number of the tabulated points below s, below (nt,). The basis tables
+    (:class:`~flexarm.modal.higher_order.Tables`): H (n, n, n), GG (nu, nu) the rule's integral
+    of the products of G's upper triangles (nu = n (n + 1) / 2, row by row: ``int_0^L G_kl
+    G_k'l' dx`` for k <= l, k' <= l'), d1, d2 (n, nq; a row per function), the rule w, xq (nq,),
+    the rows at the tip FL (3, n) and G there GL (n, n), read where the tip mass is not 0 (with
+    the mass's part: the moving mass's terms at s = L, s' = s'' = 0, docs/theory.md 9.5), the
+    mass rule's tabulated weights wm (nm,) and slopes dm (n, nm). c: the :data:`CONSTANTS`; on:
+    the :data:`SWITCHES` (int64). The state x, v, a (2n,): z = [p; q], z', z''.
     """
     n = x.shape[0] // 2
     rA, m_i, m, g, g_b, L, EI, chi, rh, Mt = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
@@ -204,32 +205,24 @@ def step_force(j, R, F, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL, wm
         N0 = m_i * (Wa2 * s - chi * dds) - m * g * S
         if rh != 0.0:
             N0 += m_i * Wa2 * rh
-        nb = below[j]                   # the tabulated pieces below s
-        sv, sw = np.zeros(nb), np.zeros(nb)
-        for k in range(n):
-            for i in range(nb):
-                sv[i] += dm[k, i] * Z[0, k]
-                sw[i] += dm[k, i] * Z[1, k]
-        for i in range(nb):
-            cc = 0.5 * N0 * wm[i] * (sv[i] * sv[i] + sw[i] * sw[i])
-            sv[i] *= cc
-            sw[i] *= cc
-        for k in range(n):
-            qv, qw = 0.0, 0.0
-            for i in range(nb):
-                qv += dm[k, i] * sv[i]
-                qw += dm[k, i] * sw[i]
-            Q[0, k] += qv
-            Q[1, k] += qw
-        for i in range(rule_s.shape[1]):          # the piece up to s
-            s1v, s1w = 0.0, 0.0
+        for part in range(2):           # the tabulated pieces below s, then the piece up to s
+            D, wr, nr = (dm, wm, below[j]) if part == 0 else (d1s[j], rule_s[j], rule_s.shape[1])
+            sv, sw = np.zeros(nr), np.zeros(nr)
             for k in range(n):
-                s1v += d1s[j, i, k] * Z[0, k]
-                s1w += d1s[j, i, k] * Z[1, k]
-            cc = 0.5 * N0 * rule_s[j, i] * (s1v * s1v + s1w * s1w)
+                for i in range(nr):
+                    sv[i] += D[k, i] * Z[0, k]
+                    sw[i] += D[k, i] * Z[1, k]
+            for i in range(nr):
+                cc = 0.5 * N0 * wr[i] * (sv[i] * sv[i] + sw[i] * sw[i])
+                sv[i] *= cc
+                sw[i] *= cc
             for k in range(n):
-                Q[0, k] += d1s[j, i, k] * (cc * s1v)
-                Q[1, k] += d1s[j, i, k] * (cc * s1w)
+                qv, qw = 0.0, 0.0
+                for i in range(nr):
+                    qv += D[k, i] * sv[i]
+                    qw += D[k, i] * sw[i]
+                Q[0, k] += qv
+                Q[1, k] += qw
 
     if C3:               # docs/theory.md 8.4: int N2 (v' dv' + w' dw'), N2 from a_x2 = u_tt - Wa^2 u
         if beam:
