@@ -285,15 +285,11 @@ def curvature_band(d1, d2, w, EI, x):
         wk[k] = EI * w[k]
         kw[k] = wk[k] * (s1[0, k] * s2[0, k] + s1[1, k] * s2[1, k])      # w kappa
     g, wg = np.empty((m, nq)), np.empty((m, nq))            # g = d kappa / dz = phi'' z' + phi' z'' per direction
-    k1, k2 = np.empty((n, nq)), np.empty((n, nq))           # w kappa phi', w kappa phi''
     for e in range(2):
         for i in range(n):
             for k in range(nq):
                 gk = d2[i, k] * s1[e, k] + d1[i, k] * s2[e, k]
                 g[e * n + i, k], wg[e * n + i, k] = gk, wk[k] * gk
-    for i in range(n):
-        for k in range(nq):
-            k1[i, k], k2[i, k] = kw[k] * d1[i, k], kw[k] * d2[i, k]
     u = 2 * n - 1
     band, Bx = np.zeros((m, 2 * u + 1)), np.zeros(m)
     for r in range(m):                        # the upper triangle: B is symmetric
@@ -306,7 +302,7 @@ def curvature_band(d1, d2, w, EI, x):
         for j in range(i, n):
             b = 0.0
             for k in range(nq):
-                b += k1[i, k] * d2[j, k] + k2[i, k] * d1[j, k]
+                b += kw[k] * (d1[i, k] * d2[j, k] + d2[i, k] * d1[j, k])
             band[j, i - j + u] += b
             band[n + j, i - j + u] += b
     for r in range(m):                        # the lower triangle mirrored; B x
@@ -353,6 +349,7 @@ def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, 
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
     (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
-                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s, below), (H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on),
+                  newmark_fixed, _step_of, (R, Fs, Gs, rule_s, d1s, below),
+                  (H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on),
                   _tangent_of, (d1, d2, w, c[6]),
                   2 * x.shape[0] - 1, stiff, fixed_point, tol, passes, info, change)

@@ -97,7 +97,8 @@ class ModalSystem(ArmSystem):
         :func:`~flexarm.modal.higher_order.curvature_stiffness` gives as a dense matrix)."""
         from .kernels import curvature_band         # numba, on first use
         tab, EI = self.tables, self.case.arm.EI_z
-        d1, d2, w = higher_order.by_function(tab.d1), higher_order.by_function(tab.d2), np.ascontiguousarray(tab.w, float)
+        d1, d2 = higher_order.by_function(tab.d1), higher_order.by_function(tab.d2)
+        w = np.ascontiguousarray(tab.w, float)
         return lambda i, x: curvature_band(d1, d2, w, EI, np.ascontiguousarray(x, dtype=float))
 
     def observe(self, t, left, X):
