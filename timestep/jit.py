@@ -18,6 +18,7 @@ from contextlib import contextmanager
 
 from numba import njit
 from numba.core import sigutils
+from numba.core.compiler_lock import global_compiler_lock
 
 try:
     import fcntl
@@ -67,7 +68,8 @@ def compile_once(dispatcher):
     file beside its cache: a process that needs a specialization another is compiling waits
     for it and loads it from the cache. The lock is held only while a specialization is missing
     in this process; a kernel compiled while compiling another (a callee) takes its own lock,
-    in the order of the calls, which have no cycle, so no two processes wait for each other.
+    in the order of the calls, which have no cycle, so no two processes wait for each other
+    (within a process, numba compiles in one thread at a time).
     Where the platform has no ``fcntl`` the dispatcher is returned as it is."""
     cache = dispatcher._cache
     if fcntl is None or not hasattr(cache, "cache_path"):
@@ -79,7 +81,9 @@ def compile_once(dispatcher):
         args, _ = sigutils.normalize_signature(sig)
         if tuple(args) in dispatcher.overloads:
             return compile(sig)
-        with _exclusive(lock):
+        # numba's own lock first: one thread of a process at a time then holds file locks, so that
+        # a thread waiting for numba's lock never holds the file lock of a kernel another compiles
+        with global_compiler_lock, _exclusive(lock):
             return compile(sig)
 
     dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
