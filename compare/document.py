@@ -9,6 +9,7 @@ import math
 import multiprocessing
 import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ..arm.files import atomic_path
@@ -124,8 +125,9 @@ def save_all(jobs):
     global _PENDING
     _PENDING = jobs
     try:
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
-            pool.map(_save_pending, range(len(jobs)), chunksize=1)
+        # a process pool of futures: a worker that dies fails the write instead of hanging it
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            list(pool.map(_save_pending, range(len(jobs))))
     finally:
         _PENDING = []
 
