@@ -95,13 +95,12 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
         for i in range(kl):
             col_j[kv + 1 + i] *= inv
         # the profile: row j's entries beyond its last nonzero one update nothing (their y is 0),
-        # nor do the column's multipliers beyond its last nonzero one (the FEM's node blocks of 4
-        # unknowns leave 7 - (j mod 4) of the 7 nonzero); skipped, the factors are the same
-        nu, nl = ku, kl
+        # nor, in the general loops, do the column's multipliers beyond its last nonzero one (the
+        # FEM's node blocks of 4 unknowns leave 7 - (j mod 4) of the 7 nonzero); skipped, the
+        # factors are the same
+        nu = ku
         while nu > 0 and W[j + nu, kv - nu] == 0.0:
             nu -= 1
-        while nl > 0 and col_j[kv + nl] == 0.0:
-            nl -= 1
         if kl == FIXED_BAND and ku == FIXED_BAND:   # the multipliers a tuple: in registers, not
             l = to_fixed_tuple(col_j[kv + 1:kv + 1 + FIXED_BAND], FIXED_BAND)   # reloaded after each store
             for c in range(1, nu + 1):
@@ -110,6 +109,9 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
                 for i in range(FIXED_BAND):
                     col[kv - c + 1 + i] -= l[i] * y
         else:
+            nl = kl
+            while nl > 0 and col_j[kv + nl] == 0.0:
+                nl -= 1
             for c in range(1, nu + 1):
                 col = W[j + c]
                 y = col[kv - c]
@@ -439,7 +441,7 @@ def _step_solve(t, terms, weights, W, u, piv, m, g, scratch, y):
     into W, piv (g, m work) unless it is the step before's (:func:`unchanged`), whose factors W
     holds already. False where S is singular."""
     if not _unchanged_inline(t, terms, weights):
-        combine(t, terms, weights, W, np.int64(u), scratch)     # int64: one compilation for every u (_LITERAL)
+        combine(t, terms, weights, W, np.int64(u), scratch)     # int64, not a literal: one compilation for every u
         pivot_weights(W, 2 * u, g)
         if _band_lu_inline(W, u, u, piv, m, g, PIVOT_THRESHOLD) >= 0:
             return False
@@ -790,7 +792,7 @@ def _newmark(terms, F, k, x, v, a, A, X, u):
             else:
                 xs[2, i], xs[1, i] = newmark_predict(x[i], v[i], a[i], h, b, g)
             r[i] = F[t, i]
-        apply(t, terms, xs, r, np.int64(1), np.int64(2), scratch)     # F + C v_pred + K x_pred
+        apply(t, terms, xs, r, np.int64(1), np.int64(2), scratch)     # F + C v_pred + K x_pred (int64: see combine)
         for i in range(n):
             r[i] = -r[i]
         if not _step_solve(t, terms, weights, W, u, piv, m, d, scratch, r):
