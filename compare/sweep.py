@@ -251,10 +251,13 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
     return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
 
 
-def kernel_key(spec: RunSpec) -> tuple[str, str, int | None]:
-    """What decides the compiled time loop a run takes: its solver, its scheme's family and its
-    order (:func:`spread`)."""
-    return spec.solver, spec.scheme().family, spec.order
+def kernel_key(spec: RunSpec) -> tuple[str, str, bool]:
+    """What decides the compiled time loop a run takes (:func:`spread`): its solver, its scheme's
+    family and whether it has terms beyond first order (orders 2 and 3 take the same lagged
+    loop). Each loop has two variants, for the step's band at FIXED_BAND and wider
+    (:func:`flexarm.timestep.kernels.kernel`), which the solver's operators decide; the key
+    does not see them."""
+    return spec.solver, spec.scheme().family, (spec.order or 1) > 1
 
 
 def spread(specs: list[RunSpec]) -> list[RunSpec]:
@@ -262,7 +265,7 @@ def spread(specs: list[RunSpec]) -> list[RunSpec]:
     then the others in theirs. The workers take runs in this order, so that with an empty
     compile cache they first compile different kernels at once rather than wait for the same
     one (a kernel is compiled by one process at a time, :func:`flexarm.timestep.jit.compile_once`)."""
-    first: dict[tuple[str, str, int | None], RunSpec] = {}
+    first: dict[tuple[str, str, bool], RunSpec] = {}
     for spec in specs:
         first.setdefault(kernel_key(spec), spec)
     leaders = set(map(id, first.values()))

@@ -1,16 +1,27 @@
 """A kernel is compiled by one process at a time (flexarm.timestep.jit.compile_once), and a sweep
 starts one run of each kernel first (flexarm.compare.sweep.spread), so that a cold sweep's workers
-compile different kernels at once instead of the same one side by side."""
+compile different kernels at once instead of the same one side by side; numba's inliner copies a
+callee in linear time while a kernel compiles (flexarm.timestep.jit._linear_inlining)."""
 
+import copy
 import fcntl
 import os
 import subprocess
 import sys
 import time
+from contextlib import nullcontext
 from dataclasses import replace
 
+import numpy as np
+from numba import njit
+from numba.core import inline_closurecall, ir
+from numba.core.compiler_lock import global_compiler_lock
+from numba.core.dispatcher import Dispatcher
+
+import flexarm
 from flexarm.arm import RunSpec, cases
 from flexarm.compare.sweep import kernel_key, spread
+from flexarm.timestep.jit import _inline_ir, _linear_inlining
 
 MODULE = """
 from flexarm.timestep.jit import jit
@@ -61,8 +72,89 @@ def test_a_sweep_starts_one_run_of_each_kernel_first():
             [RunSpec(case, "modal", n_modes=n) for n in (4, 8)] + \
             [RunSpec(case, "fem", n_elements=8, integrator="generalized-alpha"),      # the Newmark family's
              RunSpec(case, "fem", n_elements=8, order=3), RunSpec(case, "modal", n_modes=4, dt=1e-6,
-                                                                   integrator="central-difference")]
+                                                                   integrator="central-difference"),
+             RunSpec(case, "fem", n_elements=8, order=2)]                             # order 3's loop
     order = spread(specs)
     assert sorted(map(id, order)) == sorted(map(id, specs))
-    assert order == [specs[0], specs[2], specs[5], specs[6], specs[1], specs[3], specs[4]]
-    assert kernel_key(specs[4]) == kernel_key(specs[0]) == ("fem", "newmark", 1)
+    assert order == [specs[0], specs[2], specs[5], specs[6], specs[1], specs[3], specs[4], specs[7]]
+    assert kernel_key(specs[4]) == kernel_key(specs[0]) == ("fem", "newmark", False)
+
+
+def _specializations():
+    """The compiled specializations of flexarm's kernels in this process (compiled or loaded)."""
+    return {(name, attr, sig) for name, module in list(sys.modules.items()) if name.startswith("flexarm.")
+            for attr, d in list(vars(module).items()) if isinstance(d, Dispatcher) for sig in d.overloads}
+
+
+def _new_specializations(spec):
+    """The specializations that running ``spec`` adds in this process."""
+    before = _specializations()
+    flexarm.run(spec)
+    return _specializations() - before
+
+
+def test_runs_of_one_kernel_key_take_the_same_compiled_loop():
+    """kernel_key groups runs by the compiled loop they take: at one band (6 modes, the FEM's
+    fixed one), a run whose key's loop this process has adds no specialization; a run of another
+    key adds its own."""
+    case = replace(cases.get("case5"), t_end=0.002)
+    for first, same, other in [(RunSpec(case, "modal", n_modes=6, order=3), RunSpec(case, "modal", n_modes=6, order=2),
+                                RunSpec(case, "modal", n_modes=6, integrator="central-difference", dt=1e-6)),
+                               (RunSpec(case, "fem", n_elements=8), RunSpec(case, "fem", n_elements=4),
+                                RunSpec(case, "fem", n_elements=8, order=2))]:
+        assert kernel_key(first) == kernel_key(same) != kernel_key(other)
+        _new_specializations(first)
+        assert _new_specializations(same) == set()
+        assert _new_specializations(other)
+
+
+def _callee(x):
+    s = 0.0
+    for i in range(x.shape[0]):         # a loop a block or more: a callee of many blocks and variables
+        s += x[i]
+    for i in range(x.shape[0]):
+        if x[i] > s:
+            s -= x[i]
+    for i in range(x.shape[0]):
+        s *= 1.0 + 1e-3 * x[i]
+    for i in range(x.shape[0]):
+        if x[i] < 0.0:
+            s += 2.0 * x[i]
+    return s
+
+
+def _caller(x):
+    return _inlined(x) - 0.5 * _inlined(x[::-1])
+
+
+_inlined = njit(inline="always")(_callee)
+
+
+def _var_copies(linear):
+    """Compile _caller afresh; returns (its value at a vector, the IR variables deep-copied)."""
+    count = [0]
+    copy_var = ir.Var.__deepcopy__
+
+    def counted(self, memo):
+        count[0] += 1
+        return copy_var(self, memo)
+
+    ir.Var.__deepcopy__ = counted
+    try:
+        with global_compiler_lock, (_linear_inlining() if linear else nullcontext()):
+            value = njit(_caller)(np.linspace(-1.0, 2.0, 7))
+    finally:
+        ir.Var.__deepcopy__ = copy_var
+    return value, count[0]
+
+
+def test_the_inliner_copies_a_callee_once_not_once_a_block():
+    """Under _linear_inlining numba's inliner copies an inlined callee's IR with its scope once,
+    not once per block (numba issue #8989): the same machine code, far fewer copies; numba's
+    inliner is left as it was."""
+    value, linear = _var_copies(True)
+    same, quadratic = _var_copies(False)
+    assert value == same == _caller(np.linspace(-1.0, 2.0, 7))
+    assert 3 * linear < quadratic
+    assert inline_closurecall.copy is copy
+    assert inline_closurecall.InlineWorker.inline_ir is _inline_ir

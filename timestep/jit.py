@@ -10,14 +10,16 @@ its options: fastmath flags change the order of floating-point operations, so it
 
 A kernel's compilation is exclusive across processes (:func:`compile_once`): a sweep's workers
 that need the same kernel at once compile it once, the others wait and then load it from the
-cache, instead of each compiling it side by side.
+cache, instead of each compiling it side by side. While it compiles, numba's inliner copies a
+callee's IR in linear time (:func:`_linear_inlining`).
 """
 
+import copy
 import os
 from contextlib import contextmanager
 
 from numba import njit
-from numba.core import sigutils
+from numba.core import inline_closurecall, sigutils
 from numba.core.compiler_lock import global_compiler_lock
 
 try:
@@ -83,7 +85,7 @@ def compile_once(dispatcher):
             return compile(sig)
         # numba's own lock first: one thread of a process at a time then holds file locks, so that
         # a thread waiting for numba's lock never holds the file lock of a kernel another compiles
-        with global_compiler_lock, _exclusive(lock):
+        with global_compiler_lock, _exclusive(lock), _linear_inlining():
             return compile(sig)
 
     dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
@@ -105,3 +107,49 @@ def _exclusive(path):
         yield
     finally:
         os.close(fd)                        # closing the file releases the lock
+
+
+class _SharedMemo:
+    """The ``copy`` module as numba's inliner sees it under :func:`_linear_inlining`: one
+    inlining's ``deepcopy`` calls share one memo."""
+
+    memo = None
+
+    def deepcopy(self, x, memo=None):
+        return copy.deepcopy(x, self.memo if memo is None else memo)
+
+    def __getattr__(self, name):
+        return getattr(copy, name)
+
+
+_SHARED = _SharedMemo()
+_WORKER = getattr(inline_closurecall, "InlineWorker", None)
+_inline_ir = getattr(_WORKER, "inline_ir", None)
+
+
+def _inline_ir_shared(self, *args, **kwargs):
+    saved, _SHARED.memo = _SHARED.memo, {}
+    try:
+        return _inline_ir(self, *args, **kwargs)
+    finally:
+        _SHARED.memo = saved
+
+
+@contextmanager
+def _linear_inlining():
+    """While the block runs (under numba's compiler lock: no other thread compiles), numba's
+    inliner (``InlineWorker.inline_ir``, every ``inline="always"`` call site) copies a callee's
+    IR with one memo for all its blocks. numba deep-copies each block alone, and with it the
+    function's whole scope, every variable, once per block (numba issue #8989): quadratic in the
+    callee's size, and the kernels inline callees that inline others. Shared, the scope is copied
+    once; the IR, and so the machine code, are the same (the blocks numba copies share one scope
+    too). Nested (a callee compiled while its caller compiles), or where numba's inliner has
+    another form, nothing more is changed."""
+    if _inline_ir is None or getattr(inline_closurecall, "copy", None) is not copy:
+        yield
+        return
+    inline_closurecall.copy, _WORKER.inline_ir = _SHARED, _inline_ir_shared
+    try:
+        yield
+    finally:
+        inline_closurecall.copy, _WORKER.inline_ir = copy, _inline_ir
