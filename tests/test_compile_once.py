@@ -16,9 +16,7 @@ import numpy as np
 from numba import njit
 from numba.core import inline_closurecall, ir
 from numba.core.compiler_lock import global_compiler_lock
-from numba.core.dispatcher import Dispatcher
 
-import flexarm
 from flexarm.arm import RunSpec, cases
 from flexarm.compare.sweep import kernel_key, spread
 from flexarm.timestep.jit import _inline_ir, _linear_inlining
@@ -80,32 +78,45 @@ def test_a_sweep_starts_one_run_of_each_kernel_first():
     assert kernel_key(specs[4]) == kernel_key(specs[0]) == ("fem", "newmark", False)
 
 
-def _specializations():
-    """The compiled specializations of flexarm's kernels in this process (compiled or loaded)."""
+#: A child that runs three specs of case 5 (cut short) in a fresh process and prints how many
+#: compiled specializations of flexarm's kernels (compiled or loaded from the cache) the second
+#: and the third add after the first.
+NEW_SPECIALIZATIONS = """
+import sys
+from dataclasses import replace
+from numba.core.dispatcher import Dispatcher
+import flexarm
+from flexarm.arm import RunSpec, cases
+
+def specializations():
     return {(name, attr, sig) for name, module in list(sys.modules.items()) if name.startswith("flexarm.")
             for attr, d in list(vars(module).items()) if isinstance(d, Dispatcher) for sig in d.overloads}
 
-
-def _new_specializations(spec):
-    """The specializations that running ``spec`` adds in this process."""
-    before = _specializations()
+case = replace(cases.get("case5"), t_end=0.002)
+runs = [RunSpec(case, solver, **options) for solver, options in SPECS]
+flexarm.run(runs[0])
+for spec in runs[1:]:
+    before = specializations()
     flexarm.run(spec)
-    return _specializations() - before
+    print(len(specializations() - before))
+"""
 
 
-def test_runs_of_one_kernel_key_take_the_same_compiled_loop():
-    """kernel_key groups runs by the compiled loop they take: at one band (6 modes, the FEM's
-    fixed one), a run whose key's loop this process has adds no specialization; a run of another
-    key adds its own."""
+def test_runs_of_one_kernel_key_take_the_same_compiled_loop(tmp_path):
+    """kernel_key groups runs by the compiled loop they take: at one band (6 modes; the FEM's
+    fixed one), in a fresh process, a run whose key's loop the process has adds no
+    specialization, and a run of another key adds its own."""
     case = replace(cases.get("case5"), t_end=0.002)
-    for first, same, other in [(RunSpec(case, "modal", n_modes=6, order=3), RunSpec(case, "modal", n_modes=6, order=2),
-                                RunSpec(case, "modal", n_modes=6, integrator="central-difference", dt=1e-6)),
-                               (RunSpec(case, "fem", n_elements=8), RunSpec(case, "fem", n_elements=4),
-                                RunSpec(case, "fem", n_elements=8, order=2))]:
-        assert kernel_key(first) == kernel_key(same) != kernel_key(other)
-        _new_specializations(first)
-        assert _new_specializations(same) == set()
-        assert _new_specializations(other)
+    for specs in [[("modal", dict(n_modes=6, order=3)), ("modal", dict(n_modes=6, order=2)),
+                   ("modal", dict(n_modes=6, integrator="central-difference", dt=1e-6))],
+                  [("fem", dict(n_elements=8)), ("fem", dict(n_elements=4)), ("fem", dict(n_elements=8, order=2))]]:
+        first, same, other = (kernel_key(RunSpec(case, solver, **options)) for solver, options in specs)
+        assert first == same != other
+        code = f"SPECS = {specs!r}" + NEW_SPECIALIZATIONS
+        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=tmp_path)
+        added_same, added_other = map(int, out.stdout.split())
+        assert added_same == 0
+        assert added_other > 0
 
 
 def _callee(x):
