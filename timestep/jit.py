@@ -16,6 +16,7 @@ callee's IR in linear time (:func:`_linear_inlining`).
 
 import copy
 import os
+import threading
 from contextlib import contextmanager
 
 from numba import njit
@@ -109,9 +110,9 @@ def _exclusive(path):
         os.close(fd)                        # closing the file releases the lock
 
 
-class _SharedMemo:
+class _SharedMemo(threading.local):
     """The ``copy`` module as numba's inliner sees it under :func:`_linear_inlining`: one
-    inlining's ``deepcopy`` calls share one memo."""
+    inlining's ``deepcopy`` calls share one memo (per thread)."""
 
     memo = None
 
@@ -125,6 +126,10 @@ class _SharedMemo:
 _SHARED = _SharedMemo()
 _WORKER = getattr(inline_closurecall, "InlineWorker", None)
 _inline_ir = getattr(_WORKER, "inline_ir", None)
+#: The form of numba's inliner that :func:`_linear_inlining` is written for: ``inline_ir`` copies
+#: the callee's IR by a nested ``copy_ir`` (numba 0.68's, and the form numba issue #8989 quotes).
+_KNOWN_FORM = _inline_ir is not None and any(getattr(c, "co_name", None) == "copy_ir"
+                                             for c in _inline_ir.__code__.co_consts)
 
 
 def _inline_ir_shared(self, *args, **kwargs):
@@ -142,14 +147,17 @@ def _linear_inlining():
     IR with one memo for all its blocks. numba deep-copies each block alone, and with it the
     function's whole scope, every variable, once per block (numba issue #8989): quadratic in the
     callee's size, and the kernels inline callees that inline others. Shared, the scope is copied
-    once; the IR, and so the machine code, are the same (the blocks numba copies share one scope
-    too). Nested (a callee compiled while its caller compiles), or where numba's inliner has
-    another form, nothing more is changed."""
-    if _inline_ir is None or getattr(inline_closurecall, "copy", None) is not copy:
+    once; the IR, and so the machine code, are the same (numba renames the inlined variables
+    through the first block's scope alone, which the others' copies equal). Nested (a callee
+    compiled while its caller compiles), where numba's inliner has another form, or where
+    another party has replaced it, nothing is changed; on leaving, what was there is restored."""
+    if not _KNOWN_FORM or inline_closurecall.copy is not copy or _WORKER.inline_ir is not _inline_ir:
         yield
         return
-    inline_closurecall.copy, _WORKER.inline_ir = _SHARED, _inline_ir_shared
     try:
+        inline_closurecall.copy = _SHARED
+        _WORKER.inline_ir = _inline_ir_shared
         yield
     finally:
-        inline_closurecall.copy, _WORKER.inline_ir = copy, _inline_ir
+        _WORKER.inline_ir = _inline_ir
+        inline_closurecall.copy = copy
