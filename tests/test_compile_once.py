@@ -161,8 +161,9 @@ def _var_copies(linear):
 
 def test_the_inliner_copies_a_callee_once_not_once_a_block():
     """Under _linear_inlining numba's inliner copies an inlined callee's IR with its scope once,
-    not once per block (numba issue #8989): the same machine code, far fewer copies; numba's
-    inliner is left as it was."""
+    not once per block (numba issue #8989): the same result, far fewer copies (376 against 6392
+    when measured: linear, not quadratic, in the callee's blocks); numba's inliner is left as it
+    was. That the machine code is the same is benchmarks/check_numbers.py's check (docs/speed.md)."""
     value, linear = _var_copies(True)
     same, quadratic = _var_copies(False)
     assert value == same == _caller(np.linspace(-1.0, 2.0, 7))
