@@ -15,11 +15,13 @@ Each entry is an ``.npz`` file written whole or not at all (a temporary name, th
 so an interrupted sweep leaves finished entries complete and no half-written one.
 """
 
+import ast
 import errno
 import hashlib
 import importlib
 import json
 import os
+import struct
 import tempfile
 import zipfile
 import zlib
@@ -132,12 +134,12 @@ class Cache:
         if path is None or not path.is_file():
             return None
         try:
-            with np.load(path, allow_pickle=False) as data:
-                if json.loads(str(data["spec"])) != json.loads(json.dumps(spec.to_dict())):
-                    return None                          # a hash collision, or a foreign file
-                arrays = [data[name] for name in FIELDS]
-                wall_time = float(data["wall_time"]) if "wall_time" in data else None
-        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error):
+            data = read_entry(path)
+            if json.loads(str(data["spec"])) != json.loads(json.dumps(spec.to_dict())):
+                return None                              # a hash collision, or a foreign file
+            arrays = [data[name] for name in FIELDS]
+            wall_time = float(data["wall_time"]) if "wall_time" in data else None
+        except (OSError, EOFError, ValueError, KeyError, SyntaxError, zipfile.BadZipFile, zlib.error):
             return None                                  # unreadable (empty, truncated, foreign): recompute, replace
         self.hits += 1
         return Response(*arrays, params=spec, wall_time=wall_time)
@@ -176,3 +178,48 @@ class Cache:
             raise OSError(e.errno or errno.EIO, e.strerror or str(e), str(path)) from e
         self.stores += 1
         return path
+
+
+def read_entry(path):
+    """The arrays of an entry, by name: what ``np.load(path, allow_pickle=False)`` reads of the
+    ``.npz`` that :meth:`Cache.put` writes (``np.savez``: each member a stored ``.npy``), each
+    read into its array at once and its CRC checked as zipfile checks it. A ValueError (or
+    zipfile's, an OSError, an EOFError) for a file of another form, a member compressed, of
+    objects or of the wrong size."""
+    out = {}
+    with open(path, "rb") as f, zipfile.ZipFile(f) as z:
+        for info in z.infolist():
+            if info.compress_type != zipfile.ZIP_STORED or not info.filename.endswith(".npy"):
+                raise ValueError(f"{info.filename}: not a stored .npy member")
+            f.seek(info.header_offset)
+            local = f.read(30)                          # the member's local header, then its name and extra
+            if len(local) < 30 or local[:4] != b"PK\x03\x04":
+                raise zipfile.BadZipFile(f"{info.filename}: no local header")
+            f.seek(info.header_offset + 30 + sum(struct.unpack("<HH", local[26:30])))
+            head = f.read(10)                           # .npy: magic, version, the header's length, the header
+            if len(head) < 10 or head[:6] != b"\x93NUMPY" or head[6] not in (1, 2, 3):
+                raise ValueError(f"{info.filename}: not a .npy member")
+            if head[6] == 1:
+                size = struct.unpack("<H", head[8:10])[0]
+            else:
+                head += f.read(2)
+                size = struct.unpack("<I", head[8:12])[0]
+            head += f.read(size)
+            shape, fortran, dtype = _npy_header(head[-size:].decode("latin1"))
+            array = np.empty(int(np.prod(shape, dtype=np.int64)) * dtype.itemsize, np.uint8)
+            if len(head) + array.size != info.file_size or f.readinto(memoryview(array)) != array.size:
+                raise ValueError(f"{info.filename}: not of its header's size")
+            if zlib.crc32(array, zlib.crc32(head)) != info.CRC:
+                raise zipfile.BadZipFile(f"{info.filename}: a bad CRC")
+            out[info.filename[:-4]] = array.view(dtype).reshape(shape, order="F" if fortran else "C")
+    return out
+
+
+@lru_cache(maxsize=256)
+def _npy_header(text):
+    """A .npy header's shape, Fortran order and dtype (the entries' few shapes are parsed once)."""
+    header = ast.literal_eval(text)
+    dtype = np.dtype(header["descr"])
+    if dtype.hasobject:
+        raise ValueError("an array of objects")
+    return tuple(header["shape"]), bool(header["fortran_order"]), dtype

@@ -8,6 +8,7 @@ import html
 import math
 import multiprocessing
 import os
+import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -63,11 +64,17 @@ class Document:
                 out += [f"{block[1]}.{f}" for f in block[4]]
         return out
 
-    def write(self, folder):
-        """Write every figure and table, then ``index.md`` and ``index.html``; returns the folder."""
+    def write(self, folder, drawn=None):
+        """Write every figure and table, then ``index.md`` and ``index.html``; returns the folder.
+        ``drawn``: figure files already drawn, {file name: path}, moved in instead of drawn."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        save_all([(b[2], folder / f"{b[1]}.{f}") for b in self.blocks if b[0] == "figure" for f in b[4]])
+        drawn = drawn or {}
+        jobs = [(b[2], folder / f"{b[1]}.{f}") for b in self.blocks if b[0] == "figure" for f in b[4]]
+        for _, path in jobs:
+            if path.name in drawn:
+                shutil.move(drawn[path.name], path)
+        save_all([(fig, path) for fig, path in jobs if path.name not in drawn])
         md, body = [f"# {self.title}", ""], [f"<h1>{html.escape(self.title)}</h1>"]
         for block in self.blocks:
             kind = block[0]

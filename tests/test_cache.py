@@ -4,6 +4,7 @@ before any work, and a write that fails during a sweep keeps the sweep's results
 import errno
 import importlib
 import warnings
+import zipfile
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from flexarm.arm import ParameterError, RunSpec
 from flexarm.cli import main
 from flexarm.compare import sweep
-from flexarm.compare.cache import Cache
+from flexarm.compare.cache import Cache, read_entry
 from flexarm.compare.sweep import CacheWarning
 
 sweep_mod = importlib.import_module("flexarm.compare.sweep")     # the module; flexarm.compare.sweep is its function
@@ -35,6 +36,45 @@ def test_a_broken_entry_is_recomputed_and_replaced(tmp_path, content):
     (again,) = sweep([SPEC], cache=Cache(tmp_path), workers=1, progress=False)
     np.testing.assert_array_equal(again.tip_w, first.tip_w)
     assert Cache(tmp_path).get(SPEC) is not None            # replaced by a whole entry
+
+
+def test_an_entry_reads_back_as_numpy_reads_it(tmp_path):
+    store = Cache(tmp_path)
+    (run,) = sweep([SPEC], cache=store, workers=1, progress=False)
+    with np.load(store.path(SPEC), allow_pickle=False) as data:
+        expected = {name: data[name] for name in data.files}
+    got = read_entry(store.path(SPEC))
+    assert sorted(got) == sorted(expected) and {"spec", "t", "tip_w", "wall_time"} <= set(got)
+    for name, array in expected.items():
+        assert got[name].dtype == array.dtype and got[name].shape == array.shape
+        np.testing.assert_array_equal(got[name], array)
+    np.testing.assert_array_equal(store.get(SPEC).tip_w, run.tip_w)
+
+
+def _corrupt_last_number(path):
+    """Flip bits of the last number of the member tip_w."""
+    with zipfile.ZipFile(path) as z:
+        info = z.getinfo("tip_w.npy")
+    data = bytearray(path.read_bytes())
+    at = info.header_offset + 30 + int.from_bytes(data[info.header_offset + 26:info.header_offset + 28], "little") \
+        + int.from_bytes(data[info.header_offset + 28:info.header_offset + 30], "little") + info.file_size - 1
+    data[at] ^= 0x55
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("damage", [_corrupt_last_number, lambda path: np.savez_compressed(path, **read_entry(path))])
+def test_a_damaged_or_compressed_entry_is_not_read(tmp_path, damage):
+    """A flipped bit in an entry's numbers fails its CRC, and a compressed file (not what the cache
+    writes) is not read as one: both are recomputed."""
+    store = Cache(tmp_path)
+    sweep([SPEC], cache=store, workers=1, progress=False)
+    path = store.path(SPEC)
+    damage(path)
+    if damage is _corrupt_last_number:
+        with pytest.raises(Exception, match="CRC"):
+            with np.load(path, allow_pickle=False) as data:     # numpy's reader refuses it too
+                [data[name] for name in data.files]
+    assert Cache(tmp_path).get(SPEC) is None
 
 
 def test_an_unwritable_cache_is_refused_before_any_work(tmp_path, monkeypatch):

@@ -1,6 +1,8 @@
 """``flexarm reproduce --quick``: a complete, well-formed report, served from the cache the second time."""
 
+import os
 import re
+import sys
 from html.parser import HTMLParser
 
 import pandas as pd
@@ -93,6 +95,24 @@ def test_a_report_served_from_the_cache_is_the_same_but_for_its_timings(reports)
         return [s for line in lines for s in line.split(". ") if not re.search(r"Wall time|Per stage|cost", s)]
 
     assert untimed(cold) == untimed(warm)
+
+
+@pytest.mark.skipif(sys.platform != "linux" or (os.cpu_count() or 1) < 2, reason="drafts are drawn by forks beside the stages")
+def test_figures_drawn_while_the_stages_run_are_the_files_drawn_at_the_end(reports, tmp_path, monkeypatch):
+    """The figures a section's drafts drew as soon as its results were computed (compare.report.drafts)
+    are every PNG of the report, byte for byte those the report draws at the end without drafts."""
+    from flexarm.compare.report import drafts
+    cache = reports[3]
+    taken, files = [], drafts.Drafts.files
+    monkeypatch.setattr(drafts.Drafts, "files", lambda self: taken.append(files(self)) or taken[-1])
+    drafted = report.reproduce(tmp_path / "drafted", quick=True, cache=Cache(cache.root), progress=False)["folder"]
+    monkeypatch.setattr(drafts.Drafts, "offer", lambda self, results: None)
+    plain = report.reproduce(tmp_path / "plain", quick=True, cache=Cache(cache.root), progress=False)["folder"]
+    pngs = sorted(p.name for p in plain.glob("*.png"))
+    assert pngs and sorted(name for name in taken[0] if name.endswith(".png")) == pngs
+    assert sorted(p.name for p in drafted.iterdir()) == sorted(p.name for p in plain.iterdir())
+    for name in pngs:
+        assert (drafted / name).read_bytes() == (plain / name).read_bytes(), name
 
 
 def test_the_findings_are_the_ones_computed_here(reports):

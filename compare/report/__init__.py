@@ -28,6 +28,7 @@ from ..cache import Cache
 from ..document import Document
 from ..sweep import _cache
 from . import agreement, convergence, errata, exact, figures, findings, header, limits, outside, own_arm, residual
+from .drafts import Drafts
 from .header import LIBRARIES
 from .plan import CONVERGENCE, FIGURES, PLANS, PRINTED, Plan
 from .stages import Results, Stages, Timing, compute, convergence_studies, defaults_and_settings, figure_runs, references
@@ -46,17 +47,21 @@ _references, _figure_runs, _studied = references, figure_runs, studied
 TITLE = "flexarm: the paper reproduced and cross-checked"
 
 
-def write(plan, results, out):
+def write(plan, results, out, drafts=None):
     """Write the report of ``plan`` from its ``results`` (:class:`~.stages.Results`) to the folder
     ``out``, whole: into a new folder beside it, then moved into its place (a previous report
-    there is replaced with all its files, and is kept if the writing fails). Returns the folder."""
+    there is replaced with all its files, and is kept if the writing fails). ``drafts``: a
+    :class:`~.drafts.Drafts` whose figures are taken as they were drawn. Returns the folder."""
     out = target(out)
     doc = Document(TITLE)
     for section in SECTIONS:
         section.write(doc, plan, results)
     new = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}-new-"))
     try:
-        doc.write(new)
+        if drafts is None:
+            doc.write(new)
+        else:
+            doc.write(new, drafts.files())
         umask = os.umask(0)
         os.umask(umask)
         new.chmod(0o777 & ~umask)                    # mkdtemp's 0700 is not what a user expects
@@ -143,17 +148,21 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         store = kept or Cache(scratch)
         stores = store.stores
         stage = Stages(store, executor, workers, progress)
-        with warnings.catch_warnings(record=True) as caught:
-            # the model's warnings go into section 7 from every run's own check (results.warned),
-            # cached or computed; shown here, they would repeat it
-            warnings.simplefilter("always", ModelWarning)
-            results = compute(plan, stage)
-            results = outside.attach(results, outside.compute(plan, store, executor, workers, progress, timeout))
-        for w in caught:
-            if not issubclass(w.category, ModelWarning):
-                warnings.warn(w.message, w.category)
-        computed = store.stores - stores
-        timing = Timing(computed=computed, seconds=time.perf_counter() - start, stages=stage.times,
-                        cache=None if kept is None else str(store.root))
-        folder = write(plan, replace(results, timing=timing), out)
+        drafts = Drafts(plan, SECTIONS, Path(scratch) / "figures")
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                # the model's warnings go into section 7 from every run's own check (results.warned),
+                # cached or computed; shown here, they would repeat it
+                warnings.simplefilter("always", ModelWarning)
+                results = compute(plan, stage, ready=drafts.offer)
+                results = outside.attach(results, outside.compute(plan, store, executor, workers, progress, timeout))
+            for w in caught:
+                if not issubclass(w.category, ModelWarning):
+                    warnings.warn(w.message, w.category)
+            computed = store.stores - stores
+            timing = Timing(computed=computed, seconds=time.perf_counter() - start, stages=stage.times,
+                            cache=None if kept is None else str(store.root))
+            folder = write(plan, replace(results, timing=timing), out, drafts)
+        finally:
+            drafts.close()
     return dict(folder=folder, plan=plan, computed=computed, seconds=time.perf_counter() - start, stages=stage.times)

@@ -19,6 +19,9 @@ EXPECTED = {"mesh": 4.0, "dt": 2.0, "dt-2-modes": 2.0}
 #: The solvers as the text names them.
 SOLVER_NAMES = {"fem": "FEM"}
 
+#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
+READS = ("convergence", "settings", "defaults")
+
 
 def _modal(plan):
     """The time-step study's modal run of the first studied case, at its defaults."""

@@ -6,6 +6,9 @@ from ...arm.formulation import SWITCHES
 from .. import plots
 from .words import change, label, share, variants
 
+#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
+READS = ("errata",)
+
 
 def summary(df):
     """Per switch (and ``all``, the other preset): its largest and median impact and where."""

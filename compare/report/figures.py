@@ -13,6 +13,9 @@ from .words import integrator, listing, pct, resolution
 #: The critical time step of the paper's central difference on its single-DOF example, as it prints it (s).
 PAPER_CRITICAL_DT = 0.0283
 
+#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
+READS = ("figures", "defaults")
+
 
 def describe(plan, defaults):
     """The runs of the figures in words, from their specs; the consistent runs are called near

@@ -18,6 +18,9 @@ SAME_REACH = 2.0
 #: The variants that damp (each sets a damping property).
 DAMPED = tuple(v for v, fields in arms.ARMS.items() if {"structural_damping", "viscous_damping"} & set(fields))
 
+#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
+READS = ("own_arm",)
+
 
 def name(arm):
     """A variant in words: 'the paper's arm', or the arm variant's words."""

@@ -5,6 +5,9 @@ from .. import plots
 from ..residual import least, verdict
 from .words import listing, span
 
+#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
+READS = ("residual",)
+
 
 def agreement(df):
     """How far the solvers' tip amplitudes differ, in words: the largest relative difference of a

@@ -329,25 +329,35 @@ class Results:
     timing: Timing | None = None
 
 
-def compute(plan, stage, exudyn=None):
+def compute(plan, stage, exudyn=None, ready=None):
     """Every study of ``plan``, run by ``stage`` (a :class:`Stages`), as :class:`Results` (without
-    ``timing``). ``exudyn``: run the exact model's studies (default: where Exudyn is installed)."""
+    ``timing``). ``exudyn``: run the exact model's studies (default: where Exudyn is installed).
+    ``ready``: called after each stage with the Results computed so far (the later fields None)."""
     refs, convergence = references(plan), convergence_studies(plan)
+    fields = {}
+
+    def got(**more):
+        fields.update(more)
+        if ready is not None:
+            ready(Results(**fields))
+
     figures, = stage("figures", partial(sweep_figures, plan))
+    got(figures=figures)
     agree, = stage("agreement", partial(agreement.agreement, agreement.variants(**plan.agreement)))
+    got(agreement=agree)
     *tables, defaults = stage("convergence", *[s for *_, s in convergence], partial(defaults_and_settings, plan, refs))
+    got(convergence={(n, r, kind): df for (n, r, kind, _), df in zip(convergence, tables)},
+        defaults=defaults["defaults"], settings=defaults["settings"])
     impact, found = stage("errata", partial(errata.impact, **plan.errata), partial(errata.findings, run=plan.findings))
+    got(errata=impact, findings=found)
     run_exact = has_exudyn() if exudyn is None else exudyn
-    exact_results = ExactResults(**stage.named("exact", exact_studies(plan))) if run_exact else None
+    got(exact=ExactResults(**stage.named("exact", exact_studies(plan))) if run_exact else None)
     residual_table, = stage("residual", residual_study(plan))
-    own = None
+    got(residual=residual_table)
     if plan.own_arm:
         o = plan.own_arm
         own_tables = stage.named("own arm", own_arm_studies(plan, run_exact))
         runs = {key: stage.runs[spec] for key, spec in own_arm.specs(o["case"], o["variants"], o["runs"],
                                                                       o["start"]).items()}
-        own = OwnArmResults(own_tables["effects"], runs, own_tables.get("exact"))
-    return Results(figures=figures, agreement=agree,
-                   convergence={(n, r, kind): df for (n, r, kind, _), df in zip(convergence, tables)},
-                   defaults=defaults["defaults"], settings=defaults["settings"], errata=impact, findings=found,
-                   exact=exact_results, residual=residual_table, own_arm=own, warned=model_warnings(stage.runs))
+        got(own_arm=OwnArmResults(own_tables["effects"], runs, own_tables.get("exact")))
+    return Results(**fields, warned=model_warnings(stage.runs))
