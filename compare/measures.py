@@ -34,17 +34,23 @@ def on_common_grid(response: Response, reference: Response
     and the reference's. Where the two grids are the same nothing is interpolated; otherwise
     the finer one is interpolated linearly (its own step is the smaller error).
     """
-    tip = lambda r: np.column_stack([r.tip_v, r.tip_w])
+    t, d, ref = _tips_on_common_grid(response, reference)
+    return t, np.column_stack(d), np.column_stack(ref)
+
+
+def _tips_on_common_grid(response, reference):
+    """:func:`on_common_grid` with each deflection a pair of arrays (v, w), each (nt,)."""
+    tip = lambda r: (r.tip_v, r.tip_w)
     if response.t.shape == reference.t.shape and np.array_equal(response.t, reference.t):
         return response.t, tip(response), tip(reference)
     coarse, fine = (response, reference) if response.t.size <= reference.t.size else (reference, response)
     t = coarse.t[(coarse.t >= fine.t[0]) & (coarse.t <= fine.t[-1])]
 
     def at_t(r):
-        d = tip(r)
         if r is coarse:
-            return d[np.searchsorted(r.t, t)]
-        return np.column_stack([np.interp(t, r.t, d[:, k]) for k in range(2)])
+            rows = np.searchsorted(r.t, t)
+            return tuple(d[rows] for d in tip(r))
+        return tuple(np.interp(t, r.t, d) for d in tip(r))
     return t, at_t(response), at_t(reference)
 
 
@@ -105,21 +111,21 @@ def errors(response: Response, reference: Response, phase: str = "all") -> dict[
         its own component's peak).
     """
     _same_problem(response, reference)
-    t, d, ref = on_common_grid(response, reference)
+    t, d, ref = _tips_on_common_grid(response, reference)
     if phase == "free":
         keep = t >= rest_time(reference)
-        t, d, ref = t[keep], d[keep], ref[keep]
+        t, d, ref = t[keep], tuple(x[keep] for x in d), tuple(x[keep] for x in ref)
     elif phase != "all":
         raise ParameterError("phase", phase, "'all' or 'free'")
     if t.size == 0:
         return dict.fromkeys(("tip", "tip_rms", "v_abs", "w_abs", "v_rel", "w_rel"), math.nan)
-    diff = d - ref
-    size, gap = np.hypot(*ref.T), np.hypot(*diff.T)
+    diff = (d[0] - ref[0], d[1] - ref[1])
+    size, gap = np.hypot(*ref), np.hypot(*diff)
     out = {"tip": _relative(gap.max(), size.max()),
            "tip_rms": _relative(math.sqrt(np.mean(gap**2)), math.sqrt(np.mean(size**2)))}
     for k, name in enumerate("vw"):
-        out[f"{name}_abs"] = float(np.abs(diff[:, k]).max())
-        out[f"{name}_rel"] = _relative(out[f"{name}_abs"], np.abs(ref[:, k]).max())
+        out[f"{name}_abs"] = float(np.abs(diff[k]).max())
+        out[f"{name}_rel"] = _relative(out[f"{name}_abs"], np.abs(ref[k]).max())
     return out
 
 
