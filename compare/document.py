@@ -33,7 +33,7 @@ class Document:
 
     Each block is a tuple: ``("heading", level, text)``, ``("text", text)`` (Markdown with
     ``code`` and **bold** only), ``("table", name, df, columns)`` or ``("figure", name, fig,
-    caption, formats)``.
+    caption, formats)`` (``fig`` a Figure, or a callable that makes one: :func:`made`).
     """
 
     def __init__(self, title):
@@ -51,7 +51,8 @@ class Document:
 
     def figure(self, name, fig, caption, formats=("png",)):
         """A matplotlib Figure written as ``name.png`` (shown, and embedded in the HTML) and in
-        the other ``formats``."""
+        the other ``formats``; ``fig`` may be a callable of no arguments that makes it, called
+        only where the figure is drawn."""
         self.blocks.append(("figure", name, fig, caption, ("png",) + tuple(f for f in formats if f != "png")))
 
     def files(self):
@@ -127,7 +128,7 @@ def save_all(jobs):
     workers = min(len(jobs), os.cpu_count() or 1)
     if sys.platform != "linux" or workers < 2:
         for fig, path in jobs:
-            save(fig, path)
+            save(made(fig), path)
         return
     global _PENDING
     _PENDING = jobs
@@ -141,7 +142,12 @@ def save_all(jobs):
 
 def _save_pending(i):
     fig, path = _PENDING[i]
-    save(fig, path)
+    save(made(fig), path)
+
+
+def made(fig):
+    """A figure block's Figure: ``fig``, or what it makes if it is a callable."""
+    return fig() if callable(fig) else fig
 
 
 STYLE = ("body{font-family:sans-serif;max-width:75em;margin:2em auto;padding:0 1em;line-height:1.45}"

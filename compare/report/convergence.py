@@ -2,6 +2,7 @@
 accuracy, and what flexarm's defaults give."""
 
 import math
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -172,7 +173,7 @@ def write(doc, plan, results):
         where = "every case studied" if len(done) > 1 else done[0][0]
         dashed = "; dashed: with ramps" if any(r is not None for _, r, _ in done) else ""
         doc.heading(what[0].upper() + what[1:], 3)
-        doc.figure(f"converge_{study}", plots.convergence_set([(label(n, r), df) for n, r, df in done]),
+        doc.figure(f"converge_{study}", partial(plots.convergence_set, [(label(n, r), df) for n, r, df in done]),
                    f"{what[0].upper() + what[1:]}: the tip deflection's error against the reference ({values} = "
                    f"{reference}) on {where}{dashed}")
         for n, ramp, df in done:

@@ -1,5 +1,7 @@
 """Section 4, the errata: each switch flipped alone, its impact on the response."""
 
+from functools import partial
+
 import pandas as pd
 
 from ...arm.formulation import SWITCHES
@@ -35,7 +37,7 @@ def write(doc, plan, results):
              f"modes, dt = {run['dt']:g} s, {run['integrator']}). `d_peak_tip` is the change of the peak tip "
              "deflection |(v, w)| relative to the preset's (+0.1: 10 % larger); `tip` the primary measure of the "
              "whole response against the preset's. `all` is the other preset.")
-    doc.figure("errata", plots.errata(df), "Each switch's ratio of the peak tip deflection to its preset's", ("svg",))
+    doc.figure("errata", partial(plots.errata, df), "Each switch's ratio of the peak tip deflection to its preset's", ("svg",))
     table = summary(df)
     doc.table("errata_summary", table)
     for r in table.itertuples():

@@ -1,6 +1,8 @@
 """Section 1, the paper's runs redone: its figures of responses as printed and consistent, and
 its stability limit (Fig. 2)."""
 
+from functools import partial
+
 import numpy as np
 import pandas as pd
 
@@ -48,7 +50,7 @@ def write(doc, plan, results):
     critical = stability.critical_dt()
     dt = np.linspace(1e-4, 0.04, 400)
     doc.heading("Fig. 2: stability of the paper's central difference", 3)
-    doc.figure("fig2_spectral_radius", plots.spectral_radius(dt, stability.spectral_radius(dt), critical),
+    doc.figure("fig2_spectral_radius", partial(plots.spectral_radius, dt, stability.spectral_radius(dt), critical),
                "Spectral radius of the amplification matrix against dt, the paper's single-DOF example", ("svg",))
     doc.text(f"The spectral radius first exceeds 1 at dt = {critical:.5f} s; the paper gives {PAPER_CRITICAL_DT:g} s. "
              "The amplification matrix is one step of the scheme applied to unit states, not the printed Eq. 44.")
@@ -62,7 +64,7 @@ def write(doc, plan, results):
                                  modal_peak_v=pm["peak_v"], fem_peak_v=pf["peak_v"], modal_peak_w=pm["peak_w"],
                                  fem_peak_w=pf["peak_w"], modal_vs_fem=measures.errors(m, f)["tip"]))
         doc.heading(f"Fig. {number}: {FIGURES[number][1]}", 3)
-        doc.figure(f"fig{number}", plots.paper_figure(groups, f"Fig. {number}: {FIGURES[number][1]}"),
+        doc.figure(f"fig{number}", partial(plots.paper_figure, groups, f"Fig. {number}: {FIGURES[number][1]}"),
                    f"Paper Fig. {number} redone: as printed (left) and consistent (right), modal and FEM", ("svg",))
         table = pd.DataFrame(rows)
         doc.table(f"fig{number}_peaks", table)

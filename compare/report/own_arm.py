@@ -2,6 +2,8 @@
 arm's own properties (docs/theory.md section 9) does to a paper case, by modal and FEM, and the
 linear model against the geometrically exact one with each."""
 
+from functools import partial
+
 from .. import arms, plots
 from .words import NOT_INSTALLED, change, listing, pct
 
@@ -170,9 +172,9 @@ def write(doc, plan, results):
         groups = {}
         for (arm, solver), response in r.runs.items():
             groups.setdefault(arm, []).append(response)
-        doc.figure("own_arm", plots.own_arm([(name(arm), rs) for arm, rs in groups.items()],
-                                            f"{a['case']}, {a['start']} start: each arm variant against the paper's "
-                                            "arm (grey), " + " (thin) and ".join(a["runs"]) + " (thick)"),
+        doc.figure("own_arm", partial(plots.own_arm, [(name(arm), rs) for arm, rs in groups.items()],
+                                                    f"{a['case']}, {a['start']} start: each arm variant against the "
+                                                    "paper's arm (grey), " + " (thin) and ".join(a["runs"]) + " (thick)"),
                    f"{a['case']} with each arm of your own: tip deflections, modal thin, FEM thick")
     doc.table("own_arm", table(df), ["variant", "solver", "peak_v", "peak_w", "peak_tip", "free", "kept", "f1",
                                      "zeta1", "peak_change", "free_change", "vs"])

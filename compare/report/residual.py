@@ -1,6 +1,8 @@
 """Section 8, motion design: the residual vibration that rest-to-rest moves of each profile and
 duration leave on a paper-like arm."""
 
+from functools import partial
+
 from .. import plots
 from ..residual import least, verdict
 from .words import listing, span
@@ -56,5 +58,5 @@ def write(doc, plan, results):
              "harmonic's at 1.5, 2.5, ..., the trapezoid's (acceleration time r T) at T f1 = k / r and k / (1 - r) "
              "(docs/compare.md).")
     doc.text(verdict(df) + " " + ranking(df) + (" " + agreement(df) if agreement(df) else ""))
-    doc.figure("residual", plots.residual(df), "Residual amplitude of the tip against T f1, per profile and solver")
+    doc.figure("residual", partial(plots.residual, df), "Residual amplitude of the tip against T f1, per profile and solver")
     doc.table("residual", df, ["solver", "profile", "T", "T_f1", "v", "w", "tip"])
