@@ -261,15 +261,19 @@ def kernel_key(spec: RunSpec) -> tuple[str, str, bool]:
 
 
 def spread(specs: list[RunSpec]) -> list[RunSpec]:
-    """``specs`` with the first of each :func:`kernel_key` moved to the front, in their order,
-    then the others in theirs. The workers take runs in this order, so that with an empty
-    compile cache they first compile different kernels at once rather than wait for the same
-    one (a kernel is compiled by one process at a time, :func:`flexarm.timestep.jit.compile_once`)."""
+    """``specs`` with the first of each :func:`kernel_key` moved to the front, those of the
+    central-difference loop first, then the others in their order. The workers take runs in this
+    order, so that with an empty compile cache they first compile different kernels at once
+    rather than wait for the same one (a kernel is compiled by one process at a time,
+    :func:`flexarm.timestep.jit.compile_once`), the longest to compile started first: the
+    central-difference loop compiles its mass block's Woodbury solve besides the band solve
+    (docs/speed.md, "The cold quick report's compile, by worker")."""
     first: dict[tuple[str, str, bool], RunSpec] = {}
     for spec in specs:
         first.setdefault(kernel_key(spec), spec)
-    leaders = set(map(id, first.values()))
-    return list(first.values()) + [s for s in specs if id(s) not in leaders]
+    leaders = sorted(first.values(), key=lambda s: kernel_key(s)[1] != "central-difference")
+    chosen = set(map(id, leaders))
+    return leaders + [s for s in specs if id(s) not in chosen]
 
 
 def _stored(store, response):

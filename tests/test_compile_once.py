@@ -74,7 +74,8 @@ def test_a_sweep_starts_one_run_of_each_kernel_first():
              RunSpec(case, "fem", n_elements=8, order=2)]                             # order 3's loop
     order = spread(specs)
     assert sorted(map(id, order)) == sorted(map(id, specs))
-    assert order == [specs[0], specs[2], specs[5], specs[6], specs[1], specs[3], specs[4], specs[7]]
+    # the central-difference loop's leader first (it compiles the longest), then the others' in order
+    assert order == [specs[6], specs[0], specs[2], specs[5], specs[1], specs[3], specs[4], specs[7]]
     assert kernel_key(specs[4]) == kernel_key(specs[0]) == ("fem", "newmark", False)
 
 
