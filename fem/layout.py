@@ -11,7 +11,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import sparse
 
-from ..timestep.layout import DIRECTION_BAND, FIXED_BAND, band_from_coo
+from ..timestep.layout import DIRECTION_BAND, FIXED_BAND
 
 # The bandwidths are the compiled kernels' constants (flexarm.timestep.layout), which are this
 # layout's: one direction, an element spans 4 consecutive DOFs (DIRECTION_BAND = 3); the coupled
@@ -29,9 +29,23 @@ def element_rows(cells):
 def coupled(A, pattern, n):
     """The coupled-system band (n, 2 HALF_BAND + 1) of a per-direction matrix A and a 2 x 2
     pattern: entry (2i + d, 2j + e) = A[i, j] pattern[d, e]; root unknowns removed."""
-    K = sparse.kron(sparse.csr_matrix(A), sparse.csr_matrix(np.asarray(pattern, float))).tocoo()
-    keep = (K.row >= CLAMPED) & (K.col >= CLAMPED)
-    return band_from_coo(K.row[keep] - CLAMPED, K.col[keep] - CLAMPED, K.data[keep], n, HALF_BAND)
+    D = diagonals(A, DIRECTION_BAND)                              # D[k, j] = A[j + k - p, j]
+    into, entry, de = _coupled_index(D.shape[1], n)
+    B = np.zeros((n, 2 * HALF_BAND + 1))
+    B.reshape(-1)[into] += D.reshape(-1)[entry] * np.asarray(pattern, float).reshape(-1)[de]   # each entry once
+    return B
+
+
+@lru_cache(maxsize=16)
+def _coupled_index(n_dir, n):
+    """Where :func:`coupled` puts each product: flat indices into the band (n, 2 HALF_BAND + 1),
+    into the diagonals (2p + 1, n_dir) and into the 2 x 2 pattern, of the entries in the band."""
+    p = DIRECTION_BAND
+    k, j, d, e = np.meshgrid(np.arange(2 * p + 1), np.arange(n_dir), np.arange(2), np.arange(2), indexing="ij")
+    rows, cols = 2 * (j + k - p) + d - CLAMPED, 2 * j + e - CLAMPED
+    keep = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
+    into = cols * (2 * HALF_BAND + 1) + HALF_BAND + rows - cols
+    return into[keep], (k * n_dir + j)[keep], (2 * d + e)[keep]
 
 
 def coupled_vector(b, direction):

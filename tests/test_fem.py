@@ -288,3 +288,19 @@ def test_the_meshs_bandwidths_are_the_compiled_kernels_constants():
         assert widest(A.toarray()) == DIRECTION_BAND == layout.DIRECTION_BAND, name
     matrices = system.operators(np.array([3.0]))[:].dense()      # rotating: C and K couple v and w
     assert max(widest(A[0]) for A in matrices) == FIXED_BAND == layout.HALF_BAND
+
+
+@pytest.mark.parametrize("n_elements, grading", [(3, 1.0), (8, 2.0)])
+def test_a_coupled_band_is_the_kronecker_product_of_form_and_pattern(n_elements, grading):
+    """layout.coupled against the dense Kronecker product: entry (2i + d, 2j + e) = A[i, j] P[d, e],
+    the clamped root's unknowns removed, in band storage B[j, k] = S[j + k - u, j]."""
+    from flexarm.fem import layout
+    from flexarm.timestep.layout import dense_from_band
+
+    mesh = Mesh(PAPER_ARM.L, n_elements, grading)
+    pattern = np.array([[0.3, -2.5], [1e-3, 7.0]])
+    for name, A in mesh.matrices.items():
+        S = np.kron(A.toarray(), pattern)[layout.CLAMPED:, layout.CLAMPED:]
+        B = layout.coupled(A, pattern, mesh.n)
+        assert B.shape == (mesh.n, 2 * layout.HALF_BAND + 1)
+        np.testing.assert_array_equal(dense_from_band(B[None], layout.HALF_BAND)[0], S, err_msg=name)
