@@ -340,3 +340,26 @@ def test_the_header_names_the_run_cache_only_where_there_is_one():
     assert "the rest read from the run cache `/cache`" in written(header, results)
     uncached = written(header, replace(results, timing=Timing(3, 1.0, {"figures": 1.0}, None)))
     assert "run cache `" not in uncached and "3 runs computed, none kept (no run cache)" in uncached
+
+
+def test_the_later_stages_kernels_are_compiled_ahead_by_one_short_run_each(monkeypatch):
+    """compile_ahead's process runs, for each kernel key a later stage takes and the first does not,
+    the costliest run of that stage cut to AHEAD_STEPS steps, once; none of a solver without a
+    flexarm time loop."""
+    import flexarm
+    from flexarm.compare.report import stages
+    from flexarm.compare.sweep import kernel_key
+    ran = []
+    monkeypatch.setattr(flexarm, "run", ran.append)
+    monkeypatch.setattr(stages.os, "nice", lambda increment: None)
+    first = RunSpec("case5", "modal", n_modes=4, dt=0.01)
+    fem, finer = RunSpec("case5", "fem", n_elements=8, dt=0.01), RunSpec("case5", "fem", n_elements=16, dt=0.002)
+    third = RunSpec("case5", "modal", n_modes=4, dt=0.01, order=3)
+    exact = RunSpec("case5", "exudyn", n_elements=4, dt=0.01)
+    study = lambda *specs: (lambda **options: sweep(list(specs), **options))
+    stages._compile_ahead({"a": {"x": study(first)}, "b": {"y": study(fem, finer), "z": study(third, first)},
+                           "c": {"w": study(exact, finer, third)}})
+    assert sorted(kernel_key(s) for s in ran) == [("fem", "newmark", False), ("modal", "newmark", True)]
+    assert [s.n_elements for s in ran if s.solver == "fem"] == [16]               # the costliest of its key
+    assert all(math.isclose(s.case.t_end, stages.AHEAD_STEPS * s.dt) for s in ran)
+    assert stages.compile_ahead({}, workers=1) is None

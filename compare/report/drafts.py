@@ -11,6 +11,7 @@ not finish, the figure is drawn at the end with the others.
 
 import multiprocessing
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -55,6 +56,7 @@ class Drafts:
 
 def _draw(section, plan, results, folder):
     """In a drawer: the section written into a document of its own, its figures saved into ``folder``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)            # Ctrl-C is the report's: it stops the drawers
     doc = Document("")
     section.write(doc, plan, results)
     for block in doc.blocks:

@@ -7,6 +7,10 @@ memory (:class:`Held`) in front of the run cache. :func:`compute` runs the stage
 read by name.
 """
 
+import multiprocessing
+import os
+import signal
+import sys
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -22,7 +26,7 @@ from ...arm import solvers
 from ...arm.spec import RunSpec
 from .. import agreement, errata, exact, measures, own_arm, residual, studies
 from ..cache import Cache
-from ..sweep import planned, sweep
+from ..sweep import kernel_key, planned, sweep
 from .plan import EXACT_CONVERGENCE_CASE, EXACT_SOLVER, FEW_MODES, FIGURES, PRINTED
 
 
@@ -329,11 +333,74 @@ class Results:
     timing: Timing | None = None
 
 
+def stage_studies(plan, run_exact):
+    """The report's stages in their order, each its studies by name (callables taking sweep
+    options); the exact model's stage only with ``run_exact``, the own arm's where the plan has it."""
+    convergence = {(n, r, kind): study for n, r, kind, study in convergence_studies(plan)}
+    out = {"figures": {"figures": partial(sweep_figures, plan)},
+           "agreement": {"agreement": partial(agreement.agreement, agreement.variants(**plan.agreement))},
+           "convergence": {**convergence, "defaults": partial(defaults_and_settings, plan, references(plan))},
+           "errata": {"impact": partial(errata.impact, **plan.errata),
+                      "findings": partial(errata.findings, run=plan.findings)}}
+    if run_exact:
+        out["exact"] = exact_studies(plan)
+    out["residual"] = {"residual": residual_study(plan)}
+    if plan.own_arm:
+        out["own arm"] = own_arm_studies(plan, run_exact)
+    return out
+
+
+#: The steps of a run that compiles a kernel ahead of its stage (:func:`compile_ahead`).
+AHEAD_STEPS = 4
+
+
+def compile_ahead(stages, workers=None, executor=None):
+    """Compile the time loops of the later ``stages`` (:func:`stage_studies`) ahead, in a forked
+    process of low priority (nice 10) that takes the cores the stages' workers leave idle (a
+    worker waiting for another's compile, the last runs of a stage): per kernel
+    (:func:`~flexarm.compare.sweep.kernel_key`) that the first stage does not take, a run of
+    :data:`AHEAD_STEPS` steps of its stage's costliest run, whose numbers are not kept. The
+    stages' workers then load those loops from numba's cache (:func:`flexarm.timestep.jit.compile_once`:
+    a worker that needs one being compiled waits for it). Returns the process, or None where
+    there is no idle core to take: one core, ``workers=1``, or the runs computed by an
+    ``executor`` (its own machines), or not on Linux (no fork)."""
+    if executor is not None or workers == 1 or (os.cpu_count() or 1) < 2 or sys.platform != "linux":
+        return None
+    process = multiprocessing.get_context("fork").Process(target=_compile_ahead, args=(stages,), daemon=True)
+    process.start()
+    return process
+
+
+def _compile_ahead(stages):
+    from ... import run
+    signal.signal(signal.SIGINT, signal.SIG_IGN)            # Ctrl-C is the report's: it stops this process
+    os.nice(10)
+    quiet = dict(cache=False, progress=False)
+    names = list(stages)
+    taken = {kernel_key(s) for study in stages[names[0]].values() for s in planned(partial(study, **quiet))}
+    for name in names[1:]:
+        specs = {s for study in stages[name].values() for s in planned(partial(study, **quiet))}
+        for spec in sorted(specs, key=cost, reverse=True):
+            record = solvers.get(spec.solver)
+            if kernel_key(spec) in taken or not record.builtin or record.system is None:
+                continue                                    # taken, or no flexarm time loop
+            taken.add(kernel_key(spec))
+            short = replace(spec, case=replace(spec.case, t_end=min(spec.case.t_end, AHEAD_STEPS * spec.dt)))
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    run(short)
+            except Exception:                               # the stage's own run will say what is wrong
+                pass
+
+
 def compute(plan, stage, exudyn=None, ready=None):
     """Every study of ``plan``, run by ``stage`` (a :class:`Stages`), as :class:`Results` (without
     ``timing``). ``exudyn``: run the exact model's studies (default: where Exudyn is installed).
-    ``ready``: called after each stage with the Results computed so far (the later fields None)."""
-    refs, convergence = references(plan), convergence_studies(plan)
+    ``ready``: called after each stage with the Results computed so far (the later fields None).
+    The later stages' time loops are compiled ahead on the idle cores (:func:`compile_ahead`)."""
+    run_exact = has_exudyn() if exudyn is None else exudyn
+    stages = stage_studies(plan, run_exact)
     fields = {}
 
     def got(**more):
@@ -341,23 +408,25 @@ def compute(plan, stage, exudyn=None, ready=None):
         if ready is not None:
             ready(Results(**fields))
 
-    figures, = stage("figures", partial(sweep_figures, plan))
-    got(figures=figures)
-    agree, = stage("agreement", partial(agreement.agreement, agreement.variants(**plan.agreement)))
-    got(agreement=agree)
-    *tables, defaults = stage("convergence", *[s for *_, s in convergence], partial(defaults_and_settings, plan, refs))
-    got(convergence={(n, r, kind): df for (n, r, kind, _), df in zip(convergence, tables)},
-        defaults=defaults["defaults"], settings=defaults["settings"])
-    impact, found = stage("errata", partial(errata.impact, **plan.errata), partial(errata.findings, run=plan.findings))
-    got(errata=impact, findings=found)
-    run_exact = has_exudyn() if exudyn is None else exudyn
-    got(exact=ExactResults(**stage.named("exact", exact_studies(plan))) if run_exact else None)
-    residual_table, = stage("residual", residual_study(plan))
-    got(residual=residual_table)
-    if plan.own_arm:
-        o = plan.own_arm
-        own_tables = stage.named("own arm", own_arm_studies(plan, run_exact))
-        runs = {key: stage.runs[spec] for key, spec in own_arm.specs(o["case"], o["variants"], o["runs"],
-                                                                      o["start"]).items()}
-        got(own_arm=OwnArmResults(own_tables["effects"], runs, own_tables.get("exact")))
+    ahead = compile_ahead(stages, stage.options["workers"], stage.options["executor"])
+    try:
+        got(figures=stage.named("figures", stages["figures"])["figures"])
+        got(agreement=stage.named("agreement", stages["agreement"])["agreement"])
+        convergence = stage.named("convergence", stages["convergence"])
+        defaults = convergence.pop("defaults")
+        got(convergence=convergence, defaults=defaults["defaults"], settings=defaults["settings"])
+        errata_tables = stage.named("errata", stages["errata"])
+        got(errata=errata_tables["impact"], findings=errata_tables["findings"])
+        got(exact=ExactResults(**stage.named("exact", stages["exact"])) if run_exact else None)
+        got(residual=stage.named("residual", stages["residual"])["residual"])
+        if plan.own_arm:
+            o = plan.own_arm
+            own_tables = stage.named("own arm", stages["own arm"])
+            runs = {key: stage.runs[spec] for key, spec in own_arm.specs(o["case"], o["variants"], o["runs"],
+                                                                          o["start"]).items()}
+            got(own_arm=OwnArmResults(own_tables["effects"], runs, own_tables.get("exact")))
+    finally:
+        if ahead is not None:
+            ahead.terminate()
+            ahead.join()
     return Results(**fields, warned=model_warnings(stage.runs))
