@@ -20,6 +20,7 @@ import errno
 import hashlib
 import importlib
 import json
+import math
 import os
 import struct
 import tempfile
@@ -139,7 +140,7 @@ class Cache:
                 return None                              # a hash collision, or a foreign file
             arrays = [data[name] for name in FIELDS]
             wall_time = float(data["wall_time"]) if "wall_time" in data else None
-        except (OSError, EOFError, ValueError, KeyError, SyntaxError, zipfile.BadZipFile, zlib.error):
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error):
             return None                                  # unreadable (empty, truncated, foreign): recompute, replace
         self.hits += 1
         return Response(*arrays, params=spec, wall_time=wall_time)
@@ -199,16 +200,19 @@ def read_entry(path):
             head = f.read(10)                           # .npy: magic, version, the header's length, the header
             if len(head) < 10 or head[:6] != b"\x93NUMPY" or head[6] not in (1, 2, 3):
                 raise ValueError(f"{info.filename}: not a .npy member")
-            if head[6] == 1:
-                size = struct.unpack("<H", head[8:10])[0]
-            else:
+            if head[6] > 1:
                 head += f.read(2)
-                size = struct.unpack("<I", head[8:12])[0]
+            if len(head) < (10 if head[6] == 1 else 12):
+                raise ValueError(f"{info.filename}: a header cut short")
+            size = struct.unpack("<H", head[8:10])[0] if head[6] == 1 else struct.unpack("<I", head[8:12])[0]
             head += f.read(size)
             shape, fortran, dtype = _npy_header(head[-size:].decode("latin1"))
-            array = np.empty(int(np.prod(shape, dtype=np.int64)) * dtype.itemsize, np.uint8)
-            if len(head) + array.size != info.file_size or f.readinto(memoryview(array)) != array.size:
+            nbytes = math.prod(shape) * dtype.itemsize
+            if len(head) + nbytes != info.file_size:    # before any allocation
                 raise ValueError(f"{info.filename}: not of its header's size")
+            array = np.empty(nbytes, np.uint8)
+            if f.readinto(memoryview(array)) != nbytes:
+                raise EOFError(f"{info.filename}: cut short")
             if zlib.crc32(array, zlib.crc32(head)) != info.CRC:
                 raise zipfile.BadZipFile(f"{info.filename}: a bad CRC")
             out[info.filename[:-4]] = array.view(dtype).reshape(shape, order="F" if fortran else "C")
@@ -217,9 +221,15 @@ def read_entry(path):
 
 @lru_cache(maxsize=256)
 def _npy_header(text):
-    """A .npy header's shape, Fortran order and dtype (the entries' few shapes are parsed once)."""
-    header = ast.literal_eval(text)
-    dtype = np.dtype(header["descr"])
-    if dtype.hasobject:
-        raise ValueError("an array of objects")
-    return tuple(header["shape"]), bool(header["fortran_order"]), dtype
+    """A .npy header's shape, Fortran order and dtype (the entries' few shapes are parsed once);
+    a ValueError for any header that is not one of numbers."""
+    try:
+        header = ast.literal_eval(text)
+        dtype = np.dtype(header["descr"])
+        shape = tuple(int(n) for n in header["shape"])
+        fortran = header["fortran_order"]
+    except (SyntaxError, ValueError, TypeError, KeyError, MemoryError, RecursionError) as e:
+        raise ValueError(f"not a .npy header: {text[:80]!r}") from e
+    if dtype.hasobject or min(shape, default=0) < 0 or not isinstance(fortran, bool):
+        raise ValueError(f"not a .npy header of numbers: {text[:80]!r}")
+    return shape, fortran, dtype

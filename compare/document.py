@@ -52,7 +52,7 @@ class Document:
     def figure(self, name, fig, caption, formats=("png",)):
         """A matplotlib Figure written as ``name.png`` (shown, and embedded in the HTML) and in
         the other ``formats``; ``fig`` may be a callable of no arguments that makes it, called
-        only where the figure is drawn."""
+        once where the figure is drawn (not for files drawn already, :meth:`write`'s ``drawn``)."""
         self.blocks.append(("figure", name, fig, caption, ("png",) + tuple(f for f in formats if f != "png")))
 
     def files(self):
@@ -70,12 +70,17 @@ class Document:
         ``drawn``: figure files already drawn, {file name: path}, moved in instead of drawn."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        drawn = drawn or {}
-        jobs = [(b[2], folder / f"{b[1]}.{f}") for b in self.blocks if b[0] == "figure" for f in b[4]]
-        for _, path in jobs:
-            if path.name in drawn:
-                shutil.move(drawn[path.name], path)
-        save_all([(fig, path) for fig, path in jobs if path.name not in drawn])
+        drawn, jobs = drawn or {}, []
+        for b in self.blocks:
+            if b[0] == "figure":
+                paths = [folder / f"{b[1]}.{f}" for f in b[4]]
+                for path in paths:
+                    if path.name in drawn:
+                        shutil.move(drawn[path.name], path)
+                todo = [path for path in paths if path.name not in drawn]
+                fig = made(b[2]) if todo else None                      # made once for all its formats
+                jobs += [(fig, path) for path in todo]
+        save_all(jobs)
         md, body = [f"# {self.title}", ""], [f"<h1>{html.escape(self.title)}</h1>"]
         for block in self.blocks:
             kind = block[0]
@@ -128,7 +133,7 @@ def save_all(jobs):
     workers = min(len(jobs), os.cpu_count() or 1)
     if sys.platform != "linux" or workers < 2:
         for fig, path in jobs:
-            save(made(fig), path)
+            save(fig, path)
         return
     global _PENDING
     _PENDING = jobs
@@ -142,7 +147,7 @@ def save_all(jobs):
 
 def _save_pending(i):
     fig, path = _PENDING[i]
-    save(made(fig), path)
+    save(fig, path)
 
 
 def made(fig):

@@ -40,7 +40,7 @@ def on_common_grid(response: Response, reference: Response
 
 def _tips_on_common_grid(response, reference):
     """:func:`on_common_grid` with each deflection a pair of arrays (v, w), each (nt,)."""
-    tip = lambda r: (r.tip_v, r.tip_w)
+    tip = lambda r: (np.asarray(r.tip_v, float), np.asarray(r.tip_w, float))
     if response.t.shape == reference.t.shape and np.array_equal(response.t, reference.t):
         return response.t, tip(response), tip(reference)
     coarse, fine = (response, reference) if response.t.size <= reference.t.size else (reference, response)

@@ -3,6 +3,7 @@ before any work, and a write that fails during a sweep keeps the sweep's results
 
 import errno
 import importlib
+import re
 import warnings
 import zipfile
 
@@ -62,10 +63,23 @@ def _corrupt_last_number(path):
     path.write_bytes(bytes(data))
 
 
-@pytest.mark.parametrize("damage", [_corrupt_last_number, lambda path: np.savez_compressed(path, **read_entry(path))])
+def _unknown_dtype(path):
+    path.write_bytes(path.read_bytes().replace(b"'<f8'", b"'<f9'", 1))
+
+
+def _other_shape(path):
+    """The first member of numbers claims another length (its first digit changed)."""
+    data = path.read_bytes()
+    at = re.search(rb"'shape': \(\d", data).end() - 1
+    path.write_bytes(data[:at] + (b"8" if data[at:at + 1] == b"9" else b"9") + data[at + 1:])
+
+
+@pytest.mark.parametrize("damage", [_corrupt_last_number, _unknown_dtype, _other_shape,
+                                    lambda path: np.savez_compressed(path, **read_entry(path))])
 def test_a_damaged_or_compressed_entry_is_not_read(tmp_path, damage):
-    """A flipped bit in an entry's numbers fails its CRC, and a compressed file (not what the cache
-    writes) is not read as one: both are recomputed."""
+    """A flipped bit in an entry's numbers fails its CRC, a header of an unknown type or of a shape
+    other than its member's is refused before anything is allocated, and a compressed file (not
+    what the cache writes) is not read as one: each is recomputed."""
     store = Cache(tmp_path)
     sweep([SPEC], cache=store, workers=1, progress=False)
     path = store.path(SPEC)

@@ -1,6 +1,9 @@
 """The report's folder is written whole: a previous report there is replaced with all its files,
 a folder of other files is refused before any work, and a failed write leaves the old one."""
 
+import os
+import sys
+
 import pytest
 
 from flexarm.arm import ParameterError
@@ -78,3 +81,28 @@ def test_figures_drawn_on_every_core_are_the_files_drawn_one_by_one(tmp_path, mo
         assert (forked / f"f{k}.png").read_bytes() == (here / f"f{k}.png").read_bytes()
     assert (forked / "index.html").read_text() == (here / "index.html").read_text()
     assert document._PENDING == []
+
+
+@pytest.mark.skipif(sys.platform != "linux" or (os.cpu_count() or 1) < 2, reason="drafts are drawn by forks")
+def test_a_drafted_figure_is_the_section_s_and_its_warnings_are_given_here(tmp_path):
+    """A section whose READS are computed is drawn by a drawer (compare.report.drafts); the file
+    is the one its write makes, and a warning its figure gave is given in the report's process."""
+    import warnings
+    from types import SimpleNamespace
+    from matplotlib.figure import Figure
+    from flexarm.compare.report import Results, drafts
+
+    def plot():
+        warnings.warn("a warning of the figure's", UserWarning)
+        fig = Figure(figsize=(2, 2))
+        fig.add_subplot().plot([0, 1], [1, 0])
+        return fig
+
+    section = SimpleNamespace(READS=("errata",), write=lambda doc, plan, results: doc.figure("drafted", plot, "x"))
+    later = SimpleNamespace(READS=("residual",), write=lambda doc, plan, results: doc.figure("later", plot, "y"))
+    d = drafts.Drafts(None, [section, later], tmp_path / "scratch")
+    d.offer(Results(errata="computed"))
+    with pytest.warns(UserWarning, match="of the figure's"):
+        files = d.files()
+    assert sorted(files) == ["drafted.png"] and later in d.waiting
+    assert files["drafted.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

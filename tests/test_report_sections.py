@@ -352,6 +352,7 @@ def test_the_later_stages_kernels_are_compiled_ahead_by_one_short_run_each(monke
     ran = []
     monkeypatch.setattr(flexarm, "run", ran.append)
     monkeypatch.setattr(stages.os, "nice", lambda increment: None)
+    monkeypatch.setattr(stages.signal, "signal", lambda *args: None)               # pytest's Ctrl-C stays
     first = RunSpec("case5", "modal", n_modes=4, dt=0.01)
     fem, finer = RunSpec("case5", "fem", n_elements=8, dt=0.01), RunSpec("case5", "fem", n_elements=16, dt=0.002)
     third = RunSpec("case5", "modal", n_modes=4, dt=0.01, order=3)

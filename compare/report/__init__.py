@@ -148,7 +148,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
         store = kept or Cache(scratch)
         stores = store.stores
         stage = Stages(store, executor, workers, progress)
-        drafts = Drafts(plan, SECTIONS, Path(scratch) / "figures")
+        drafts = Drafts(plan, SECTIONS, Path(scratch) / "figures", executor)
         try:
             with warnings.catch_warnings(record=True) as caught:
                 # the model's warnings go into section 7 from every run's own check (results.warned),

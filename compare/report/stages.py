@@ -363,11 +363,16 @@ def compile_ahead(stages, workers=None, executor=None):
     stages' workers then load those loops from numba's cache (:func:`flexarm.timestep.jit.compile_once`:
     a worker that needs one being compiled waits for it). Returns the process, or None where
     there is no idle core to take: one core, ``workers=1``, or the runs computed by an
-    ``executor`` (its own machines), or not on Linux (no fork)."""
+    ``executor`` (its own machines), or not on Linux (no fork). At its low priority, a stage's
+    worker waiting for a loop it is compiling waits longer while the other processes keep
+    both cores busy (a drafter's figures, :mod:`.drafts`, a few seconds)."""
     if executor is not None or workers == 1 or (os.cpu_count() or 1) < 2 or sys.platform != "linux":
         return None
     process = multiprocessing.get_context("fork").Process(target=_compile_ahead, args=(stages,), daemon=True)
-    process.start()
+    try:
+        process.start()
+    except OSError:                                         # no process to be had: the stages compile
+        return None
     return process
 
 
