@@ -55,6 +55,12 @@ class Document:
         once where the figure is drawn (not for files drawn already, :meth:`write`'s ``drawn``)."""
         self.blocks.append(("figure", name, fig, caption, ("png",) + tuple(f for f in formats if f != "png")))
 
+    def figure_files(self, folder):
+        """Each figure block's figure (or what makes it, :func:`made`) and its files in ``folder``:
+        [(fig, [path, ...]), ...], in order."""
+        folder = Path(folder)
+        return [(b[2], [folder / f"{b[1]}.{f}" for f in b[4]]) for b in self.blocks if b[0] == "figure"]
+
     def files(self):
         """The file names the report links to, in order."""
         out = []
@@ -71,14 +77,13 @@ class Document:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         drawn, jobs = drawn or {}, []
-        for b in self.blocks:
-            if b[0] == "figure":
-                paths = [folder / f"{b[1]}.{f}" for f in b[4]]
-                for path in paths:
-                    if path.name in drawn:
-                        shutil.move(drawn[path.name], path)
-                todo = [path for path in paths if path.name not in drawn]
-                fig = made(b[2]) if todo else None                      # made once for all its formats
+        for fig, paths in self.figure_files(folder):
+            for path in paths:
+                if path.name in drawn:
+                    shutil.move(drawn[path.name], path)
+            todo = [path for path in paths if path.name not in drawn]
+            if todo:
+                fig = made(fig)                                     # made once for all its formats
                 jobs += [(fig, path) for path in todo]
         save_all(jobs)
         md, body = [f"# {self.title}", ""], [f"<h1>{html.escape(self.title)}</h1>"]

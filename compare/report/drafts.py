@@ -25,17 +25,22 @@ from ..plots import save
 DRAW_TIMEOUT = 300.0
 
 
+def forks_beside(executor=None):
+    """Whether a forked helper of the report can take a core its runs leave idle: on Linux
+    (fork), with more than one core, and the runs not on an ``executor``'s machines (this
+    process may then hold threads, which a fork does not take along safely)."""
+    return sys.platform == "linux" and (os.cpu_count() or 1) > 1 and executor is None
+
+
 class Drafts:
     """The figures of the sections of ``sections`` that name their ``READS``, drawn into
-    ``folder`` (made here) as :meth:`offer` finds their results computed. None are drafted
-    with an ``executor`` (the report's runs on other machines: this process may hold threads,
-    which a fork does not take along safely)."""
+    ``folder`` (made here) as :meth:`offer` finds their results computed; none where no fork
+    can be had beside the runs (:func:`forks_beside`)."""
 
     def __init__(self, plan, sections, folder, executor=None):
         self.plan, self.folder = plan, Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
-        forks = sys.platform == "linux" and (os.cpu_count() or 1) > 1 and executor is None
-        self.waiting = [s for s in sections if getattr(s, "READS", None)] if forks else []
+        self.waiting = [s for s in sections if getattr(s, "READS", None)] if forks_beside(executor) else []
         self.drawers = []
 
     def offer(self, results):
@@ -84,9 +89,8 @@ def _draw(section, plan, results, folder, send):
         warnings.simplefilter("default")
         doc = Document("")
         section.write(doc, plan, results)
-        for block in doc.blocks:
-            if block[0] == "figure":
-                fig = made(block[2])
-                for suffix in block[4]:
-                    save(fig, folder / f"{block[1]}.{suffix}")
+        for fig, paths in doc.figure_files(folder):
+            fig = made(fig)
+            for path in paths:
+                save(fig, path)
     send.send([(str(w.message), w.category) for w in caught])

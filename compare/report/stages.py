@@ -10,7 +10,6 @@ read by name.
 import multiprocessing
 import os
 import signal
-import sys
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -27,6 +26,7 @@ from ...arm.spec import RunSpec
 from .. import agreement, errata, exact, measures, own_arm, residual, studies
 from ..cache import Cache
 from ..sweep import kernel_key, planned, sweep
+from .drafts import forks_beside
 from .plan import EXACT_CONVERGENCE_CASE, EXACT_SOLVER, FEW_MODES, FIGURES, PRINTED
 
 
@@ -366,7 +366,7 @@ def compile_ahead(stages, workers=None, executor=None):
     ``executor`` (its own machines), or not on Linux (no fork). At its low priority, a stage's
     worker waiting for a loop it is compiling waits longer while the other processes keep
     both cores busy (a drafter's figures, :mod:`.drafts`, a few seconds)."""
-    if executor is not None or workers == 1 or (os.cpu_count() or 1) < 2 or sys.platform != "linux":
+    if workers == 1 or not forks_beside(executor):
         return None
     process = multiprocessing.get_context("fork").Process(target=_compile_ahead, args=(stages,), daemon=True)
     try:
