@@ -12,7 +12,10 @@ source), so two such solvers of one name never share entries. Entries live in on
 fingerprint, so a folder of stale entries can be deleted whole.
 
 Each entry is an ``.npz`` file written whole or not at all (a temporary name, then a rename),
-so an interrupted sweep leaves finished entries complete and no half-written one.
+so an interrupted sweep leaves finished entries complete and no half-written one. Beside a
+run's entry, :meth:`Cache.keep` keeps a few numbers a study derives from the spec alone (a
+final pose's natural frequency and sag, say) as a ``.json`` file, keyed also by the source of
+the studies that compute them.
 """
 
 import ast
@@ -88,6 +91,25 @@ def fingerprint():
     return h.hexdigest()[:16]
 
 
+@_memo
+def studies_code():
+    """A hash (hex, 8 characters) of the source files of the studies (``flexarm.compare``'s own
+    modules): the code that derives :meth:`Cache.keep`'s numbers from the runs' layers."""
+    h = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f"{path.name}\0".encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:8]
+
+
+def opened(cache):
+    """The Cache that a ``cache`` argument of the studies names (True: the user cache; a path: a
+    cache there; a Cache: itself), or None (False, None: no cache)."""
+    if cache is None or cache is False or isinstance(cache, Cache):
+        return cache or None
+    return Cache() if cache is True else Cache(cache)
+
+
 def default_dir():
     """``$XDG_CACHE_HOME/flexarm`` (``~/.cache/flexarm`` where it is unset)."""
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
@@ -145,6 +167,39 @@ class Cache:
         self.hits += 1
         return Response(*arrays, params=spec, wall_time=wall_time)
 
+    def recalled(self, kind, spec):
+        """The numbers of ``kind`` that :meth:`keep` kept for ``spec``, or None (none kept, an
+        entry unreadable or of another spec, a spec not cacheable)."""
+        path = self._value_path(kind, spec)
+        try:
+            data = json.loads(path.read_text())
+            if data["spec"] == json.loads(json.dumps(spec.to_dict())):
+                return _tuples(data["value"])
+        except (AttributeError, OSError, ValueError, KeyError, TypeError):
+            pass                                        # none, unreadable or foreign: computed again
+        return None
+
+    def keep(self, kind, spec, value):
+        """Keep ``value``, numbers (floats, nested in tuples) that a study derived from ``spec``
+        alone (a final pose's frequency, say), beside the spec's entry as
+        ``<key>.<kind>-<studies_code()>.json``, for :meth:`recalled` to return the same numbers
+        (JSON writes a float's shortest exact repr). Not kept where the spec is not cacheable or
+        the file cannot be written (a read-only cache, a full disk: the study computes it again
+        next time; the sweep's own writes warn of a full disk)."""
+        path = self._value_path(kind, spec)
+        if path is None:
+            return
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(path) as tmp:
+                tmp.write_text(json.dumps({"spec": spec.to_dict(), "value": value}))
+        except OSError:
+            pass
+
+    def _value_path(self, kind, spec):
+        path = self.path(spec)
+        return None if path is None else path.with_name(f"{path.stem}.{kind}-{studies_code()}.json")
+
     def check_writable(self, names=(solvers.DEFAULT,)):
         """Refuse, before any work, a cache whose entries of the solvers ``names`` cannot be
         written: a ParameterError naming the folder, or None. Their folders are made here."""
@@ -179,6 +234,11 @@ class Cache:
             raise OSError(e.errno or errno.EIO, e.strerror or str(e), str(path)) from e
         self.stores += 1
         return path
+
+
+def _tuples(value):
+    """A JSON value with its lists as tuples (:meth:`Cache.keep` keeps tuples)."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 
 def read_entry(path):

@@ -18,6 +18,7 @@ from ..arm.cases import Case
 from ..arm.motion import Motion, Profile
 from ..arm.spec import RunSpec
 from . import arms, exact, measures
+from .cache import opened
 from .sweep import sweep
 
 #: The variants of the study: the paper's arm (None), then every one of :data:`~.arms.ARMS`.
@@ -45,11 +46,22 @@ def specs(case="case5", variants=VARIANTS, runs=None, start="static", formulatio
             for v in modelled_by(runs, variants) for name, fields in runs.items()}
 
 
-def _at_rest(spec):
+def _at_rest(spec, cache):
     """(lowest natural frequency (Hz), its damping ratio, the tip's static deflection (v, w) (m))
     of ``spec``'s final pose: its discretization's frozen-time modes at rest (``system(spec).modes``,
     docs/theory.md 9.6; the natural frequency ``|l|``, the damping ratio ``-Re(l) / |l|``) and its
-    static equilibrium under gravity."""
+    static equilibrium under gravity; kept in the run cache ``cache`` (a ``cache`` argument of
+    :func:`effects`)."""
+    store = opened(cache)
+    kept = store.recalled("own-arm-at-rest", spec) if store is not None else None
+    if kept is None:
+        kept = _final_state(spec)
+        if store is not None:
+            store.keep("own-arm-at-rest", spec, kept)
+    return kept
+
+
+def _final_state(spec):
     from .residual import equilibrium
     pose = replace(spec, case=final_pose(spec.case))
     m = solvers.get(spec.solver).load("system")(pose).modes(0.0)
@@ -113,7 +125,7 @@ def effects(case="case5", variants=VARIANTS, runs=None, start="static", formulat
     for i, v in enumerate(variants):
         group, group_specs = done[i * n:(i + 1) * n], listed[i * n:(i + 1) * n]
         for spec, r in zip(group_specs, group):
-            f1, zeta1, rest = _at_rest(spec)
+            f1, zeta1, rest = _at_rest(spec, sweep_options.get("cache", True))
             p = measures.peaks(r)
             rows.append(dict(arm=v, solver=spec.solver, peak_v=p["peak_v"], peak_w=p["peak_w"],
                              peak_tip=p["peak_tip"], **residual(r, rest), f1=f1, zeta1=zeta1,

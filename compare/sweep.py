@@ -42,7 +42,7 @@ from ..arm.errors import NonFiniteError, ParameterError, checked, integer_in
 from ..arm.progress import tqdm
 from ..arm.spec import RunSpec
 from ..arm.response import Response
-from .cache import Cache, spec_key
+from .cache import Cache, opened, spec_key
 
 _Array = NDArray[np.float64]
 #: What a run sends back: its arrays (t, tip_v, tip_w, mass_v, mass_w), wall time (s) and warnings.
@@ -62,13 +62,6 @@ def _compute(payload: dict[str, Any] | RunSpec) -> _Result:
 
 def _payload(spec):
     return spec.to_dict() if spec_key(spec) is not None else spec
-
-
-def _cache(cache):
-    """The Cache that ``sweep``'s ``cache`` argument names, or None."""
-    if cache is None or cache is False or isinstance(cache, Cache):
-        return cache or None
-    return Cache() if cache is True else Cache(cache)
 
 
 def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
@@ -192,7 +185,7 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
         integer_in("workers", workers, 1, 4096)
     if timeout is not None:
         checked("timeout", timeout, lambda v: 0.0 < v <= 1e7, "a time limit of a run > 0 s (or None: none)")
-    store = _cache(cache)
+    store = opened(cache)
     counts = Counter(specs)                          # equal specs are read and computed once
     hits = {s: store.get(s) for s in counts} if store is not None else {}
     done = {s: r for s, r in hits.items() if r is not None}

@@ -131,3 +131,41 @@ def test_the_command_line_refuses_an_unwritable_cache_in_one_line(tmp_path, caps
                  "--workers", "1", "--cache", str(blocker)])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--cache" in err and "--no-cache" in err
+
+
+def test_a_studys_numbers_are_kept_beside_the_runs_and_read_back_the_same(tmp_path):
+    """Cache.keep stores numbers (nested tuples of floats) as JSON beside the spec's entry and
+    Cache.recalled returns them bit for bit, tuples again; a damaged entry, or one of another
+    spec, is none."""
+    store, value = Cache(tmp_path), (0.2 / 3.0, (1.0 / 3.0, float("nan")))
+    assert store.recalled("probe", SPEC) is None
+    store.keep("probe", SPEC, value)
+    again = Cache(tmp_path).recalled("probe", SPEC)
+    assert again[0] == value[0] and again[1][0] == value[1][0] and np.isnan(again[1][1])
+    assert type(again) is tuple and type(again[1]) is tuple
+    assert store.recalled("other", SPEC) is None and store.recalled("probe", RunSpec("case5", "modal", dt=0.01)) is None
+    (entry,) = tmp_path.rglob("*.probe-*.json")
+    assert entry.name.startswith(store.path(SPEC).stem + ".") and entry.parent == store.path(SPEC).parent
+    entry.write_text(entry.read_text().replace('"n_modes": 2', '"n_modes": 3'))     # of another spec
+    assert store.recalled("probe", SPEC) is None
+    entry.write_text("{ not json")
+    assert store.recalled("probe", SPEC) is None
+    store.keep("probe", SPEC, value)
+    assert store.recalled("probe", SPEC)[0] == value[0]
+
+
+def test_the_residual_study_reads_its_final_pose_from_the_cache(tmp_path, monkeypatch):
+    """The residual study's lowest frequency and sag of the final pose are computed by the first
+    study, read from the run cache by a later one (in a new process: no memo of this one)."""
+    from flexarm.compare import residual
+    kw = dict(profiles="cycloidal", durations=2.0, solvers=("modal",), dt=0.01,
+              resolution={"modal": 2}, workers=1, progress=False)
+    first = residual.residual("case5", cache=Cache(tmp_path), **kw)
+    residual._final_state.cache_clear()
+    monkeypatch.setattr(residual, "lowest_frequency", lambda spec: pytest.fail("computed again"))
+    again = residual.residual("case5", cache=Cache(tmp_path), **kw)
+    assert again.attrs["equilibrium"] == first.attrs["equilibrium"]
+    assert again["f1"].tolist() == first["f1"].tolist()
+    residual._final_state.cache_clear()
+    with pytest.raises(pytest.fail.Exception, match="computed again"):
+        residual.residual("case5", cache=False, **kw)

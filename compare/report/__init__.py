@@ -24,9 +24,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from ...arm.errors import ModelWarning, ParameterError
-from ..cache import Cache
+from ..cache import Cache, opened
 from ..document import Document
-from ..sweep import _cache
 from . import agreement, convergence, errata, exact, figures, findings, header, limits, outside, own_arm, residual
 from .drafts import Drafts
 from .header import LIBRARIES
@@ -144,7 +143,7 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     plan = replace(plan, solvers=outside.check(solvers)) if solvers else plan
     target(out)                                     # before any work
     with tempfile.TemporaryDirectory() as scratch:
-        kept = _cache(cache)
+        kept = opened(cache)
         store = kept or Cache(scratch)
         stores = store.stores
         stage = Stages(store, executor, workers, progress)
