@@ -264,7 +264,8 @@ def curvature_band(B, hw, EI, u, x):
     n_e, q = hw.shape
     n = x.shape[0]
     z = np.zeros(n + 4)
-    z[4:] = x
+    for k in range(n):                      # element by element: see step_force's Z
+        z[4 + k] = x[k]
     band, out = np.zeros((n, 2 * u + 1)), np.zeros(n + 4)
     T = np.zeros((8, 8))
     g = np.zeros(8)

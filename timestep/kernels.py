@@ -860,6 +860,8 @@ def _lagged(terms, F, t0, t1, p0, k, x, v, a, A, X, kernel, step, pieces, fixed,
     start = np.empty((4, n))
     one_F = np.empty((1, n))
     one_bands = np.zeros((1, 3, n, width if (stiff or bands.shape[0] > 0) else 0))
+    if stiff and bands.shape[0] > 0 and bands.shape[3] != width:
+        raise ValueError("the tangent's band and the step's bands differ in width")
     tries = passes + 1 if fixed_point else 1
     for t in range(t0, t1):
         info[0] = t
@@ -913,11 +915,18 @@ def _lagged_solve(terms, F, t, j, k, start, zx, zv, za, y, X, kernel, step, piec
         B, Bx = stiffness(stiff_fixed, zx)
         for i in range(n):
             one_F[0, i] = F[t, i] + (Q[i] - Bx[i])
+        # element by element: numba compiles an array assignment with its shape check's message,
+        # seconds of string formatting
+        w = one_bands.shape[3]
         if bands.shape[0] > 0:
-            one_bands[0] = bands[t]
-            one_bands[0, 2] += B
+            for op in range(3):
+                for i in range(n):
+                    for c in range(w):
+                        one_bands[0, op, i, c] = bands[t, op, i, c] + B[i, c] if op == 2 else bands[t, op, i, c]
         else:                                   # M's and C's bands stay the zeros they were made
-            one_bands[0, 2] = B
+            for i in range(n):
+                for c in range(w):
+                    one_bands[0, 2, i, c] = B[i, c]
         one = one_bands[0:1]
     else:
         for i in range(n):
