@@ -428,6 +428,34 @@ def test_singular_step_matrix_is_refused_like_todays_kernels():
             integrate(singular, 1.0, h, np.array([1.0]), np.zeros(1), schemes.newmark(), lambda t, l, X: X, kernel)
 
 
+def test_ieee_kernels_are_optimized_at_their_own_level(tmp_path, monkeypatch):
+    """flexarm.timestep.jit compiles a kernel of IEEE semantics at LLVM level IEEE_OPT and one
+    with fastmath flags at numba's own (read while numba compiles each; a cached function, so
+    that compile_once wraps it), and leaves numba's level as it was."""
+    from numba.core import config, event
+    from flexarm.timestep import jit
+    if jit._USER_OPT:
+        pytest.skip("NUMBA_OPT is set: flexarm leaves numba's level alone")
+    (tmp_path / "opt_probe.py").write_text(
+        "from flexarm.timestep.jit import REASSOCIATE, jit\n\n@jit\ndef plain(x):\n    return x + 1.0\n\n"
+        "@jit(fastmath=REASSOCIATE)\ndef fast(x):\n    return x * 2.0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import opt_probe
+    seen = {}
+
+    class Levels(event.Listener):
+        def on_start(self, e):
+            seen[e.data["dispatcher"].py_func.__name__] = int(config.OPT)
+
+        def on_end(self, e):
+            pass
+
+    with event.install_listener("numba:compile", Levels()):
+        assert opt_probe.plain(1.0) == 2.0 and opt_probe.fast(1.5) == 3.0
+    assert seen == {"plain": jit.IEEE_OPT, "fast": int(jit._NUMBA_OPT)} and jit.IEEE_OPT != int(jit._NUMBA_OPT)
+    assert config.OPT == jit._NUMBA_OPT
+
+
 def test_one_jit_configuration_keeps_each_kernels_options():
     """flexarm.timestep.jit compiles every kernel: nogil, cached on disk, and each kernel's own
     options (fastmath flags change the round-off): the modal terms reassociate, the FEM's and the

@@ -11,7 +11,8 @@ its options: fastmath flags change the order of floating-point operations, so it
 A kernel's compilation is exclusive across processes (:func:`compile_once`): a sweep's workers
 that need the same kernel at once compile it once, the others wait and then load it from the
 cache, instead of each compiling it side by side. While it compiles, numba's inliner copies a
-callee's IR in linear time (:func:`_linear_inlining`).
+callee's IR in linear time (:func:`_linear_inlining`), and LLVM optimizes a kernel of IEEE
+semantics at :data:`IEEE_OPT` (:func:`_opt_level`).
 """
 
 import copy
@@ -20,7 +21,7 @@ import threading
 from contextlib import contextmanager
 
 from numba import njit
-from numba.core import inline_closurecall, sigutils
+from numba.core import config, inline_closurecall, sigutils
 from numba.core.compiler_lock import global_compiler_lock
 
 try:
@@ -31,6 +32,14 @@ except ImportError:                     # Windows: no advisory locks; each proce
 #: Fastmath flags that let numba reassociate sums and contract a * b + c to a fused multiply-add
 #: (so that dot products vectorize); NaN and infinities keep their meaning.
 REASSOCIATE = frozenset({"reassoc", "contract"})
+#: LLVM's optimization level for the kernels of IEEE semantics (no fastmath): their loops stay
+#: scalar (no reordered sums, nothing for the vectorizers), and at level 1 they compile 13-15 %
+#: faster than at numba's default 3 with the same speed and the same numbers (docs/speed.md).
+#: The kernels with fastmath flags keep numba's level, where their dot products vectorize; so
+#: does everything where ``NUMBA_OPT`` is set.
+IEEE_OPT = 1
+#: numba's own level (``NUMBA_OPT``, default 3), and whether the environment set it.
+_NUMBA_OPT, _USER_OPT = config.OPT, "NUMBA_OPT" in os.environ  # type: ignore[attr-defined]
 
 
 def jit(f=None, *, fastmath=None, inline=None):
@@ -86,11 +95,28 @@ def compile_once(dispatcher):
             return compile(sig)
         # numba's own lock first: one thread of a process at a time then holds file locks, so that
         # a thread waiting for numba's lock never holds the file lock of a kernel another compiles
-        with global_compiler_lock, _exclusive(lock), _linear_inlining():
+        with global_compiler_lock, _exclusive(lock), _linear_inlining(), _opt_level(dispatcher):
             return compile(sig)
 
     dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
     return dispatcher
+
+
+@contextmanager
+def _opt_level(dispatcher):
+    """While the block runs (under numba's compiler lock), numba's optimization level is
+    :data:`IEEE_OPT` for a ``dispatcher`` without fastmath flags, numba's own for one with them
+    (a callee compiled inside its caller's block too); restored on leaving. numba reads the
+    level each time it optimizes a module. Nothing is changed where ``NUMBA_OPT`` is set."""
+    if _USER_OPT:
+        yield
+        return
+    level = _NUMBA_OPT if dispatcher.targetoptions.get("fastmath") else config._OptLevel(IEEE_OPT)
+    saved, config.OPT = config.OPT, level
+    try:
+        yield
+    finally:
+        config.OPT = saved
 
 
 @contextmanager
