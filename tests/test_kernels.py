@@ -429,16 +429,17 @@ def test_singular_step_matrix_is_refused_like_todays_kernels():
 
 
 def test_ieee_kernels_are_optimized_at_their_own_level(tmp_path, monkeypatch):
-    """flexarm.timestep.jit compiles a kernel of IEEE semantics at LLVM level IEEE_OPT and one
-    with fastmath flags at numba's own (read while numba compiles each; a cached function, so
-    that compile_once wraps it), and leaves numba's level as it was."""
+    """flexarm.timestep.jit compiles a kernel of IEEE semantics at LLVM level IEEE_OPT, one with
+    fastmath flags or ``vectorize`` at numba's own (read while numba compiles each; cached
+    functions, so that compile_once wraps them), and leaves numba's level as it was."""
     from numba.core import config, event
     from flexarm.timestep import jit
     if jit._USER_OPT:
         pytest.skip("NUMBA_OPT is set: flexarm leaves numba's level alone")
     (tmp_path / "opt_probe.py").write_text(
         "from flexarm.timestep.jit import REASSOCIATE, jit\n\n@jit\ndef plain(x):\n    return x + 1.0\n\n"
-        "@jit(fastmath=REASSOCIATE)\ndef fast(x):\n    return x * 2.0\n")
+        "@jit(fastmath=REASSOCIATE)\ndef fast(x):\n    return x * 2.0\n\n"
+        "@jit(vectorize=True)\ndef wide(x):\n    return x - 1.0\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     import opt_probe
     seen = {}
@@ -451,8 +452,9 @@ def test_ieee_kernels_are_optimized_at_their_own_level(tmp_path, monkeypatch):
             pass
 
     with event.install_listener("numba:compile", Levels()):
-        assert opt_probe.plain(1.0) == 2.0 and opt_probe.fast(1.5) == 3.0
-    assert seen == {"plain": jit.IEEE_OPT, "fast": int(jit._NUMBA_OPT)} and jit.IEEE_OPT != int(jit._NUMBA_OPT)
+        assert opt_probe.plain(1.0) == 2.0 and opt_probe.fast(1.5) == 3.0 and opt_probe.wide(1.5) == 0.5
+    numba_level = int(jit._NUMBA_OPT)
+    assert seen == {"plain": jit.IEEE_OPT, "fast": numba_level, "wide": numba_level} and jit.IEEE_OPT != numba_level
     assert config.OPT == jit._NUMBA_OPT
 
 

@@ -32,17 +32,19 @@ except ImportError:                     # Windows: no advisory locks; each proce
 #: Fastmath flags that let numba reassociate sums and contract a * b + c to a fused multiply-add
 #: (so that dot products vectorize); NaN and infinities keep their meaning.
 REASSOCIATE = frozenset({"reassoc", "contract"})
-#: LLVM's optimization level for the kernels of IEEE semantics (no fastmath): their loops stay
-#: scalar (no reordered sums, nothing for the vectorizers), and at level 1 they compile 13-15 %
-#: faster than at numba's default 3 with the same speed and the same numbers (docs/speed.md).
-#: The kernels with fastmath flags keep numba's level, where their dot products vectorize; so
-#: does everything where ``NUMBA_OPT`` is set.
+#: LLVM's optimization level for the kernels of IEEE semantics (no fastmath) whose loops stay
+#: scalar (no reordered sums; loops of constant bounds unrolled): at level 1 they compile 13-15 %
+#: faster than at numba's default 3, with the same speed and the same numbers (docs/speed.md).
+#: The kernels with fastmath flags keep numba's level, where their dot products vectorize, and
+#: so do those compiled with ``vectorize`` (loops over a bandwidth known at run time, which
+#: LLVM's loop vectorizer speeds up without reordering a sum); so does everything where
+#: ``NUMBA_OPT`` is set.
 IEEE_OPT = 1
 #: numba's own level (``NUMBA_OPT``, default 3), and whether the environment set it.
 _NUMBA_OPT, _USER_OPT = config.OPT, "NUMBA_OPT" in os.environ  # type: ignore[attr-defined]
 
 
-def jit(f=None, *, fastmath=None, inline=None):
+def jit(f=None, *, fastmath=None, inline=None, vectorize=False):
     """``f`` compiled by numba (``nopython``, ``nogil``), cached on disk where a cache folder is
     writable.
 
@@ -55,6 +57,8 @@ def jit(f=None, *, fastmath=None, inline=None):
     inline : {'always'}, optional
         Inline the function's numba IR where it is called (so that a constant argument there
         reaches every loop); default a call.
+    vectorize : bool
+        Optimize at numba's level rather than :data:`IEEE_OPT` (implied by ``fastmath``).
 
     Returns
     -------
@@ -66,22 +70,25 @@ def jit(f=None, *, fastmath=None, inline=None):
     if inline is not None:
         options["inline"] = inline
 
+    level = None if (fastmath or vectorize or _USER_OPT) else config._OptLevel(IEEE_OPT)
+
     def compiled(f):
         try:
-            return compile_once(njit(cache=True, **options)(f))
+            return compile_once(njit(cache=True, **options)(f), level)
         except RuntimeError:                # "cannot cache function ...: no locator available"
             return njit(**options)(f)
 
     return compiled if f is None else compiled(f)
 
 
-def compile_once(dispatcher):
+def compile_once(dispatcher, level=None):
     """``dispatcher`` (cached on disk) with each compilation done under an exclusive lock on a
     file beside its cache: a process that needs a specialization another is compiling waits
     for it and loads it from the cache. The lock is held only while a specialization is missing
     in this process; a kernel compiled while compiling another (a callee) takes its own lock,
     in the order of the calls, which have no cycle, so no two processes wait for each other
-    (within a process, numba compiles in one thread at a time).
+    (within a process, numba compiles in one thread at a time). Each compilation optimizes at
+    LLVM level ``level`` (None: numba's own; :func:`jit` gives :data:`IEEE_OPT` or None).
     Where the platform has no ``fcntl`` the dispatcher is returned as it is."""
     cache = dispatcher._cache
     if fcntl is None or not hasattr(cache, "cache_path"):
@@ -95,7 +102,7 @@ def compile_once(dispatcher):
             return compile(sig)
         # numba's own lock first: one thread of a process at a time then holds file locks, so that
         # a thread waiting for numba's lock never holds the file lock of a kernel another compiles
-        with global_compiler_lock, _exclusive(lock), _linear_inlining(), _opt_level(dispatcher):
+        with global_compiler_lock, _exclusive(lock), _linear_inlining(), _opt_level(level):
             return compile(sig)
 
     dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
@@ -103,16 +110,11 @@ def compile_once(dispatcher):
 
 
 @contextmanager
-def _opt_level(dispatcher):
+def _opt_level(level):
     """While the block runs (under numba's compiler lock), numba's optimization level is
-    :data:`IEEE_OPT` for a ``dispatcher`` without fastmath flags, numba's own for one with them
-    (a callee compiled inside its caller's block too); restored on leaving. numba reads the
-    level each time it optimizes a module. Nothing is changed where ``NUMBA_OPT`` is set."""
-    if _USER_OPT:
-        yield
-        return
-    level = _NUMBA_OPT if dispatcher.targetoptions.get("fastmath") else config._OptLevel(IEEE_OPT)
-    saved, config.OPT = config.OPT, level
+    ``level`` (None: numba's own; a callee compiled inside its caller's block takes its own);
+    restored on leaving. numba reads the level each time it optimizes a module."""
+    saved, config.OPT = config.OPT, _NUMBA_OPT if level is None else level
     try:
         yield
     finally:

@@ -33,6 +33,7 @@ from .layout import DIRECTION_BAND, FIXED_BAND
 
 _jit = jit                          # flexarm.timestep.jit: cached on disk, IEEE semantics
 _inline = jit(inline="always")      # a constant bandwidth where it is called reaches every loop
+_vector_jit = jit(vectorize=True)   # loops over a bandwidth known at run time: LLVM vectorizes them
 
 
 cd_combination = _jit(schemes.cd_combination)
@@ -701,7 +702,7 @@ def _dense_lu_solve(A, piv, k, b):
         b[j] /= A[j, j]
 
 
-@_jit
+@_vector_jit
 def central_difference(bands, forms, coef, limit, local, offset, skip, F, k, x, x_prev, X):
     """Central difference (:class:`~flexarm.timestep.schemes.CentralDifference`) over the nt
     times of a block's :class:`~flexarm.timestep.operators.Terms` (its fields in order, F
@@ -762,7 +763,7 @@ def _central_difference(terms, F, k, x, x_prev, X, u):
     return nt
 
 
-@_jit
+@_vector_jit
 def newmark(bands, forms, coef, limit, local, offset, skip, F, k, x, v, a, A, X):
     """Newmark and generalized-alpha (:class:`~flexarm.timestep.schemes.NewmarkFamily`), as
     :func:`central_difference`, from (x, v, a, A) (n,) (A unused by Newmark, n_state = 3)."""
