@@ -15,6 +15,8 @@ per machine and cached on disk (:mod:`flexarm.timestep.jit`); imported on first 
 import numpy as np
 
 from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
+
+_inline_jit = _jit(inline="always")
 from ..timestep.kernels import lagged, newmark, newmark_fixed
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
@@ -332,17 +334,19 @@ def element_blocks(outer, weights, out):
                                 block[2 * a + d, 2 * b + e] += o[4 * a + b] * w[2 * d + e]
 
 
-@_jit
+@_inline_jit
 def _step_of(j, pieces, fixed, x, v, a):
-    """:func:`step_force` on its pieces and fixed arrays as tuples (what the lagged loop calls)."""
+    """:func:`step_force` on its pieces and fixed arrays as tuples, inlined into the lagged loop
+    (no library of its own, which numba would optimize with step_force's code linked in)."""
     R, cells, at, dy = pieces
     B, BT, axial, to_point, from_point, c, on = fixed
     return step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x, v, a)
 
 
-@_jit
+@_inline_jit
 def _tangent_of(fixed, x):
-    """:func:`curvature_band` on (B, hw, EI, u) as a tuple (what the lagged loop calls)."""
+    """:func:`curvature_band` on (B, hw, EI, u) as a tuple, inlined into the lagged loop (as
+    :func:`_step_of`)."""
     B, hw, EI, u = fixed
     return curvature_band(B, hw, EI, u, x)
 

@@ -313,17 +313,19 @@ def curvature_band(d1, d2, w, EI, x):
     return band, Bx
 
 
-@plain_jit
+@inline_jit
 def _step_of(j, pieces, fixed, x, v, a):
-    """:func:`step_force` on its pieces and fixed arrays as tuples (what the lagged loop calls)."""
+    """:func:`step_force` on its pieces and fixed arrays as tuples, inlined into the lagged loop
+    (no library of its own, which numba would optimize with step_force's code linked in)."""
     R, Fs, Gs, rule_s, d1s, below = pieces
     H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on = fixed
     return step_force(j, R, Fs, Gs, rule_s, d1s, below, H, GG, d1, d2, w, xq, FL, GL, wm, dm, c, on, x, v, a)
 
 
-@plain_jit
+@inline_jit
 def _tangent_of(fixed, x):
-    """:func:`curvature_band` on (d1, d2, w, EI) as a tuple (what the lagged loop calls)."""
+    """:func:`curvature_band` on (d1, d2, w, EI) as a tuple, inlined into the lagged loop (as
+    :func:`_step_of`)."""
     d1, d2, w, EI = fixed
     return curvature_band(d1, d2, w, EI, x)
 
