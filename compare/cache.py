@@ -171,11 +171,13 @@ class Cache:
         """The numbers of ``kind`` that :meth:`keep` kept for ``spec``, or None (none kept, an
         entry unreadable or of another spec, a spec not cacheable)."""
         path = self._value_path(kind, spec)
+        if path is None:
+            return None
         try:
             data = json.loads(path.read_text())
             if data["spec"] == json.loads(json.dumps(spec.to_dict())):
                 return _tuples(data["value"])
-        except (AttributeError, OSError, ValueError, KeyError, TypeError):
+        except (OSError, ValueError, KeyError, TypeError):
             pass                                        # none, unreadable or foreign: computed again
         return None
 

@@ -15,9 +15,9 @@ per machine and cached on disk (:mod:`flexarm.timestep.jit`); imported on first 
 import numpy as np
 
 from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
+from ..timestep.kernels import lagged, newmark, newmark_fixed
 
 _inline_jit = _jit(inline="always")
-from ..timestep.kernels import lagged, newmark, newmark_fixed
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
