@@ -32,13 +32,15 @@ except ImportError:                     # Windows: no advisory locks; each proce
 #: Fastmath flags that let numba reassociate sums and contract a * b + c to a fused multiply-add
 #: (so that dot products vectorize); NaN and infinities keep their meaning.
 REASSOCIATE = frozenset({"reassoc", "contract"})
-#: LLVM's optimization level for the kernels of IEEE semantics (no fastmath) whose loops stay
-#: scalar (no reordered sums; loops of constant bounds unrolled): at level 1 they compile 13-15 %
-#: faster than at numba's default 3, with the same speed and the same numbers (docs/speed.md).
-#: The kernels with fastmath flags keep numba's level, where their dot products vectorize, and
-#: so do those compiled with ``vectorize`` (loops over a bandwidth known at run time, which
-#: LLVM's loop vectorizer speeds up without reordering a sum); so does everything where
-#: ``NUMBA_OPT`` is set.
+#: The level of LLVM's optimization passes for the kernels of IEEE semantics (no fastmath), whose
+#: loops gain nothing from level 3's (no reordered sums; loops of constant bounds unrolled by
+#: numba): at level 1 they compile 13-15 % faster than at numba's default 3, with the same speed
+#: and the same numbers (docs/speed.md). The kernels with fastmath flags keep numba's level,
+#: where their dot products vectorize, and so do those compiled with ``vectorize`` (loops over a
+#: bandwidth known at run time, which LLVM's loop vectorizer speeds up without reordering a sum);
+#: so does everything where ``NUMBA_OPT`` is set when flexarm is imported. The level is not part
+#: of numba's cache key: machine code cached before (at numba's level) is loaded as it is. A
+#: caller re-optimizes its callees' linked code at its own level (the numbers stay the same).
 IEEE_OPT = 1
 #: numba's own level (``NUMBA_OPT``, default 3), and whether the environment set it.
 _NUMBA_OPT, _USER_OPT = config.OPT, "NUMBA_OPT" in os.environ  # type: ignore[attr-defined]
@@ -113,7 +115,9 @@ def compile_once(dispatcher, level=None):
 def _opt_level(level):
     """While the block runs (under numba's compiler lock), numba's optimization level is
     ``level`` (None: numba's own; a callee compiled inside its caller's block takes its own);
-    restored on leaving. numba reads the level each time it optimizes a module."""
+    restored on leaving. numba reads the level each time it runs its module passes (its target
+    machine keeps the level it was made with), unless its environment changed since, which it
+    then reads again, level included."""
     saved, config.OPT = config.OPT, _NUMBA_OPT if level is None else level
     try:
         yield

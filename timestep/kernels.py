@@ -861,8 +861,8 @@ def _lagged(terms, F, t0, t1, p0, k, x, v, a, A, X, kernel, step, pieces, fixed,
     start = np.empty((4, n))
     one_F = np.empty((1, n))
     one_bands = np.zeros((1, 3, n, width if (stiff or bands.shape[0] > 0) else 0))
-    if stiff and bands.shape[0] > 0 and bands.shape[3] != width:
-        raise ValueError("the tangent's band and the step's bands differ in width")
+    if stiff and bands.shape[0] > 0 and (bands.shape[2] != n or bands.shape[3] != width):
+        raise ValueError("the tangent's band and the step's bands differ in shape")
     tries = passes + 1 if fixed_point else 1
     for t in range(t0, t1):
         info[0] = t
@@ -917,8 +917,10 @@ def _lagged_solve(terms, F, t, j, k, start, zx, zv, za, y, X, kernel, step, piec
         for i in range(n):
             one_F[0, i] = F[t, i] + (Q[i] - Bx[i])
         # element by element: numba compiles an array assignment with its shape check's message,
-        # seconds of string formatting
+        # seconds of string formatting (the shapes checked here instead, the message a constant)
         w = one_bands.shape[3]
+        if B.shape[0] != n or B.shape[1] != w:
+            raise ValueError("the tangent's band is not of the step's unknowns and width")
         if bands.shape[0] > 0:
             for op in range(3):
                 for i in range(n):
