@@ -126,16 +126,10 @@ def _final(case: Case, move: Mapping[str, float]) -> Case:
                 beam_weight=case.beam_weight)
 
 
-def _at_rest(spec, store):
-    """(f1, equilibrium) of a final pose's spec, and whether it was computed here (not read from
-    the run cache ``store``, a Cache or None): computed once in a process (a report plans, then
-    runs)."""
-    kept = store.recalled("at-rest", spec) if store is not None else None
-    return (_final_state(spec), True) if kept is None else (kept, False)
-
-
 @lru_cache(maxsize=64)
 def _final_state(spec):
+    """(f1, equilibrium) of a final pose's spec, computed once in a process (a report plans,
+    then runs); the study keeps it in the run cache too ("at-rest")."""
     return lowest_frequency(spec), equilibrium(spec)
 
 
@@ -285,10 +279,10 @@ def residual(case: Any, profiles: Sequence[str] | str | None, durations: Sequenc
     store = opened(sweep_options.get("cache", True))
     for solver in names:                            # every case built, and checked, before any run
         at_rest = spec(solver, final)
-        rest, fresh = _at_rest(at_rest, store)
+        rest = store.recalled("at-rest", at_rest) if store is not None else None
+        if rest is None:
+            rest = computed[at_rest] = _final_state(at_rest)
         (f1, equilibria[solver]), finals[solver] = rest, repr(at_rest)
-        if fresh and store is not None:
-            computed[at_rest] = rest
         if max(durations) * f1 > MAX_PERIODS:
             raise ParameterError("durations", max(durations), f"moves of at most {MAX_PERIODS:g} lowest periods, "
                                  f"T <= {MAX_PERIODS / f1:.4g} s with f1 = {f1:.4g} Hz ({solver}); a longer move "
@@ -298,8 +292,9 @@ def residual(case: Any, profiles: Sequence[str] | str | None, durations: Sequenc
                 c = study_case(base, profile, T, move, hold_periods / f1, accel_time)
                 plan.append((solver, profile, T, f1, spec(solver, c)))
     done = sweep([s for *_, s in plan], **sweep_options)
-    for at_rest, rest in computed.items():         # kept once the input is checked and the runs done
-        store.keep("at-rest", at_rest, rest)
+    if store is not None:                           # kept once the input is checked and the runs done
+        for at_rest, rest in computed.items():
+            store.keep("at-rest", at_rest, rest)
     rows = []
     for (solver, profile, T, f1, _), r in zip(plan, done):
         peak = float(np.max(np.hypot(r.tip_v, r.tip_w)))       # over the whole run, the move too

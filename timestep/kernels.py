@@ -925,7 +925,10 @@ def _lagged_solve(terms, F, t, j, k, start, zx, zv, za, y, X, kernel, step, piec
             for op in range(3):
                 for i in range(n):
                     for c in range(w):
-                        one_bands[0, op, i, c] = bands[t, op, i, c] + B[i, c] if op == 2 else bands[t, op, i, c]
+                        one_bands[0, op, i, c] = bands[t, op, i, c]
+            for i in range(n):
+                for c in range(w):
+                    one_bands[0, 2, i, c] += B[i, c]
         else:                                   # M's and C's bands stay the zeros they were made
             for i in range(n):
                 for c in range(w):

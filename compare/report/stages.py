@@ -76,7 +76,7 @@ class Stages:
         """The results of ``studies``, in their order."""
         start = time.perf_counter()
         quiet = dict(self.options, progress=False)
-        specs = sorted(set(s for study in studies for s in planned(partial(study, **quiet))), key=cost, reverse=True)
+        specs = sorted(planned_by(studies, quiet), key=cost, reverse=True)
         held = Held(self.cache, zip(specs, sweep(specs, desc=name, progress=self.progress, **self.options)))
         out = [study(**dict(quiet, cache=held)) for study in studies]
         self.runs.update(held.held)
@@ -86,6 +86,12 @@ class Stages:
     def named(self, name, studies):
         """The results of ``studies`` (a dict, name: callable) by the same names."""
         return dict(zip(studies, self(name, *studies.values())))
+
+
+def planned_by(studies, options):
+    """The distinct specs that ``studies`` (callables taking sweep options) would sweep first,
+    called with ``options`` (:func:`~flexarm.compare.sweep.planned`)."""
+    return {s for study in studies for s in planned(partial(study, **options))}
 
 
 def model_warnings(runs):
@@ -382,10 +388,9 @@ def _compile_ahead(stages):
     os.nice(10)
     quiet = dict(cache=False, progress=False)
     names = list(stages)
-    taken = {kernel_key(s) for study in stages[names[0]].values() for s in planned(partial(study, **quiet))}
+    taken = {kernel_key(s) for s in planned_by(stages[names[0]].values(), quiet)}
     for name in names[1:]:
-        specs = {s for study in stages[name].values() for s in planned(partial(study, **quiet))}
-        for spec in sorted(specs, key=cost, reverse=True):
+        for spec in sorted(planned_by(stages[name].values(), quiet), key=cost, reverse=True):
             record = solvers.get(spec.solver)
             if kernel_key(spec) in taken or not record.builtin or record.system is None:
                 continue                                    # taken, or no flexarm time loop
