@@ -14,11 +14,15 @@ fingerprint, so a folder of stale entries can be deleted whole.
 Each entry is an ``.npz`` file written whole or not at all (a temporary name, then a rename),
 so an interrupted sweep leaves finished entries complete and no half-written one. Beside a
 run's entry, :meth:`Cache.keep` keeps a few numbers a study derives from the spec alone (a
-final pose's natural frequency and sag, say) as a ``.json`` file, keyed also by the source of
-the studies that compute them.
+final pose's natural frequency and sag, say), or from the runs of a few specs (an error
+between two runs), as a ``.json`` file, keyed also by the source of the studies that compute
+them. While a report computes (:func:`remembering`), :func:`remembered` keeps so what the
+measures derive from runs read from or stored in a cache: a report served from the cache
+reads those numbers instead of deriving them again.
 """
 
 import ast
+import contextvars
 import errno
 import hashlib
 import importlib
@@ -29,6 +33,7 @@ import struct
 import tempfile
 import zipfile
 import zlib
+from contextlib import contextmanager
 from functools import cache as _memo, lru_cache
 from importlib import metadata
 from pathlib import Path
@@ -158,49 +163,54 @@ class Cache:
             return None
         try:
             data = read_entry(path)
-            if json.loads(str(data["spec"])) != json.loads(json.dumps(spec.to_dict())):
+            if json.loads(str(data["spec"])) != _as_json(spec):
                 return None                              # a hash collision, or a foreign file
             arrays = [data[name] for name in FIELDS]
             wall_time = float(data["wall_time"]) if "wall_time" in data else None
         except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error):
             return None                                  # unreadable (empty, truncated, foreign): recompute, replace
         self.hits += 1
-        return Response(*arrays, params=spec, wall_time=wall_time)
+        return _entry_of(Response(*arrays, params=spec, wall_time=wall_time), self)
 
-    def recalled(self, kind, spec):
-        """The numbers of ``kind`` that :meth:`keep` kept for ``spec``, or None (none kept, an
-        entry unreadable or of another spec, a spec not cacheable)."""
-        path = self._value_path(kind, spec)
+    def recalled(self, kind, spec, others=()):
+        """The numbers of ``kind`` that :meth:`keep` kept for ``spec`` (and ``others``), or None
+        (none kept, an entry unreadable or of other specs, a spec not cacheable)."""
+        path = self._value_path(kind, spec, others)
         if path is None:
             return None
         try:
             data = json.loads(path.read_text())
-            if data["spec"] == json.loads(json.dumps(spec.to_dict())):
+            if data["spec"] == _as_json(spec) and data.get("with", []) == [_as_json(o) for o in others]:
                 return _tuples(data["value"])
         except (OSError, ValueError, KeyError, TypeError):
             pass                                        # none, unreadable or foreign: computed again
         return None
 
-    def keep(self, kind, spec, value):
-        """Keep ``value``, numbers (floats, nested in tuples) that a study derived from ``spec``
-        alone (a final pose's frequency, say), beside the spec's entry as
-        ``<key>.<kind>-<studies_code()>.json``, for :meth:`recalled` to return the same numbers
-        (JSON writes a float's shortest exact repr). Not kept where the spec is not cacheable or
-        the file cannot be written (a read-only cache, a full disk: the study computes it again
-        next time; the sweep's own writes warn of a full disk)."""
-        path = self._value_path(kind, spec)
+    def keep(self, kind, spec, value, others=()):
+        """Keep ``value``, numbers (floats, strings, nested in tuples or dicts of str keys) that a
+        study derived from ``spec`` alone (a final pose's frequency, say), or from the runs of
+        ``spec`` and ``others`` (specs; an error between two runs), beside the spec's entry as
+        ``<key>.<kind>[-<key of each other>]-<studies_code()>.json``, for :meth:`recalled` to
+        return the same numbers (JSON writes a float's shortest exact repr, NaN and infinities
+        included). Not kept where a spec is not cacheable or the file cannot be written (a
+        read-only cache, a full disk: the study computes it again next time; the sweep's own
+        writes warn of a full disk)."""
+        path = self._value_path(kind, spec, others)
         if path is None:
             return
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with atomic_path(path) as tmp:
-                tmp.write_text(json.dumps({"spec": spec.to_dict(), "value": value}))
+                tmp.write_text(json.dumps({"spec": spec.to_dict(), "with": [o.to_dict() for o in others],
+                                           "value": value}))
         except OSError:
             pass
 
-    def _value_path(self, kind, spec):
-        path = self.path(spec)
-        return None if path is None else path.with_name(f"{path.stem}.{kind}-{studies_code()}.json")
+    def _value_path(self, kind, spec, others=()):
+        path, keys = self.path(spec), [_other_key(o) for o in others]
+        if path is None or None in keys:
+            return None
+        return path.with_name(f"{path.stem}.{'-'.join([kind, *keys, studies_code()])}.json")
 
     def check_writable(self, names=(solvers.DEFAULT,)):
         """Refuse, before any work, a cache whose entries of the solvers ``names`` cannot be
@@ -235,11 +245,76 @@ class Cache:
         except OSError as e:
             raise OSError(e.errno or errno.EIO, e.strerror or str(e), str(path)) from e
         self.stores += 1
+        _entry_of(response, self)
         return path
 
 
+def _other_key(spec):
+    """The key of a spec whose run a kept number also derives from: its entry's folder (the code
+    that computed it) and its spec's key, hashed (hex, 32 characters); None if not cacheable."""
+    key = spec_key(spec)
+    return None if key is None else hashlib.sha256(f"{folder(spec.solver)}/{key}".encode()).hexdigest()[:32]
+
+
+@lru_cache(maxsize=65536)
+def _as_json(spec):
+    """A spec's dict as JSON reads it back (tuples as lists); shared between calls: compared,
+    never changed."""
+    return json.loads(json.dumps(spec.to_dict()))
+
+
+#: The attribute by which a Response names the Cache it was read from or stored in: its arrays
+#: are that cache's entry of its spec, so numbers derived from it may be kept there. Not a
+#: field: a Response made anew (``dataclasses.replace``, other arrays) does not carry it.
+_ENTRY = "_flexarm_cache"
+#: Whether :func:`remembered` reads and keeps numbers (:func:`remembering`).
+_REMEMBERING = contextvars.ContextVar("flexarm_remembering", default=False)
+
+
+def _entry_of(response, cache):
+    """``response``, marked as ``cache``'s entry of its spec (:data:`_ENTRY`)."""
+    object.__setattr__(response, _ENTRY, cache)      # a frozen dataclass: not one of its fields
+    return response
+
+
+def carried(response, source):
+    """``response`` (made from ``source``'s arrays, with an equal spec), marked as the cache
+    entry that ``source`` is, if it is one."""
+    cache = getattr(source, _ENTRY, None)
+    return response if cache is None else _entry_of(response, cache)
+
+
+@contextmanager
+def remembering():
+    """While the block runs, :func:`remembered` keeps and reads the numbers it is given."""
+    token = _REMEMBERING.set(True)
+    try:
+        yield
+    finally:
+        _REMEMBERING.reset(token)
+
+
+def remembered(kind, responses, compute):
+    """``compute()``, numbers (as :meth:`Cache.keep` takes) that depend on the arrays of
+    ``responses`` and on their specs alone: inside :func:`remembering`, where every one of
+    ``responses`` is an entry of one cache (read from it or stored in it), the numbers that
+    cache kept for the same ``kind`` and specs, or computed and kept there."""
+    caches = [getattr(r, _ENTRY, None) for r in responses]
+    store = caches[0]
+    if not _REMEMBERING.get() or store is None or any(c is None or c.root != store.root for c in caches):
+        return compute()
+    spec, others = responses[0].params, tuple(r.params for r in responses[1:])
+    value = store.recalled(kind, spec, others)
+    if value is None:
+        value = compute()
+        store.keep(kind, spec, value, others)
+    return value
+
+
 def _tuples(value):
-    """A JSON value with its lists as tuples (:meth:`Cache.keep` keeps tuples)."""
+    """A JSON value with its lists as tuples (:meth:`Cache.keep` keeps tuples), in its dicts too."""
+    if isinstance(value, dict):
+        return {k: _tuples(v) for k, v in value.items()}
     return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 

@@ -7,6 +7,10 @@ The primary measure compares the tip deflection *vector* d = (v, w):
 Per-component relative errors are ill-conditioned where one component is tiny (in the paper
 formulation of case 1, max |tip v| is 7.7e-5 m against 4.4e-3 m for w), so they are reported
 beside it, never instead of it.
+
+While a report computes, :func:`errors` and :func:`peaks` of runs read from (or stored in) the
+run cache are kept there and read back (:func:`flexarm.compare.cache.remembered`): the same
+numbers, derived once.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from ..arm.cases import same_problem
 from ..arm.errors import ParameterError
 from ..arm.motion import FunctionProfile
 from ..arm.response import Response
+from .cache import remembered
 
 #: Relative tolerance below which a rate or acceleration of the prescribed motion counts as zero.
 REST_TOL = 1e-12
@@ -111,12 +116,17 @@ def errors(response: Response, reference: Response, phase: str = "all") -> dict[
         its own component's peak).
     """
     _same_problem(response, reference)
+    if phase not in ("all", "free"):
+        raise ParameterError("phase", phase, "'all' or 'free'")
+    return remembered(f"errors-{phase}", (response, reference), lambda: _errors(response, reference, phase))
+
+
+def _errors(response, reference, phase):
+    """:func:`errors`, computed."""
     t, d, ref = _tips_on_common_grid(response, reference)
     if phase == "free":
         keep = t >= rest_time(reference)
         t, d, ref = t[keep], tuple(x[keep] for x in d), tuple(x[keep] for x in ref)
-    elif phase != "all":
-        raise ParameterError("phase", phase, "'all' or 'free'")
     if t.size == 0:
         return dict.fromkeys(("tip", "tip_rms", "v_abs", "w_abs", "v_rel", "w_rel"), math.nan)
     diff = (d[0] - ref[0], d[1] - ref[1])
@@ -152,6 +162,11 @@ def _options(case):
 def peaks(response: Response) -> dict[str, float]:
     """A response's peaks (m): max |tip v|, max |tip w|, max |tip d| over the run, and the same
     over the free vibration (``free_v``, ``free_w``; NaN if the motion never stops)."""
+    return remembered("peaks", (response,), lambda: _peaks(response))
+
+
+def _peaks(response):
+    """:func:`peaks`, computed."""
     v, w, t = np.abs(response.tip_v), np.abs(response.tip_w), response.t
     free = t >= rest_time(response)
     out = {"peak_v": float(v.max()), "peak_w": float(w.max()), "peak_tip": float(np.hypot(v, w).max())}

@@ -42,7 +42,7 @@ from ..arm.errors import NonFiniteError, ParameterError, checked, integer_in
 from ..arm.progress import tqdm
 from ..arm.spec import RunSpec
 from ..arm.response import Response
-from .cache import Cache, opened, spec_key
+from .cache import Cache, carried, opened, spec_key
 
 _Array = NDArray[np.float64]
 #: What a run sends back: its arrays (t, tip_v, tip_w, mass_v, mass_w), wall time (s) and warnings.
@@ -241,7 +241,7 @@ def sweep(specs: Iterable[RunSpec], executor: Executor | None = None, cache: boo
             future.cancel()
         if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
-    return [done[s] if done[s].params is s else replace(done[s], params=s) for s in specs]
+    return [done[s] if done[s].params is s else carried(replace(done[s], params=s), done[s]) for s in specs]
 
 
 def kernel_key(spec: RunSpec) -> tuple[str, str, bool]:

@@ -169,3 +169,47 @@ def test_the_residual_study_reads_its_final_pose_from_the_cache(tmp_path, monkey
     residual._final_state.cache_clear()
     with pytest.raises(pytest.fail.Exception, match="computed again"):
         residual.residual("case5", cache=False, **kw)
+
+
+def test_the_measures_of_cached_runs_are_kept_while_a_report_computes_and_read_back(tmp_path, monkeypatch):
+    """Inside ``remembering()``, errors and peaks of runs read from (or stored in) a cache are
+    kept beside the first run's entry and read back, the same numbers, without being derived
+    again; of runs made anew (other arrays, the same specs) or outside ``remembering()`` they
+    are derived every time and nothing is kept."""
+    from dataclasses import replace
+
+    from flexarm.compare import measures
+    from flexarm.compare.cache import remembering
+    other = RunSpec("case5", "modal", n_modes=3, dt=0.01)
+    a, b = sweep([SPEC, other], cache=Cache(tmp_path), workers=1, progress=False)     # stored: entries
+    want = measures.errors(a, b), measures.errors(a, b, "free"), measures.peaks(a)
+    assert not list(tmp_path.rglob("*.json"))                                          # none kept outside
+    with remembering():
+        kept = measures.errors(a, b), measures.errors(a, b, "free"), measures.peaks(a)
+        assert kept == want
+        assert len(list(tmp_path.rglob(f"{Cache(tmp_path).path(SPEC).stem}.*.json"))) == 3
+        ra, rb = (Cache(tmp_path).get(s) for s in (SPEC, other))                        # read: entries too
+        monkeypatch.setattr(measures, "_errors", lambda *args: pytest.fail("derived again"))
+        monkeypatch.setattr(measures, "_peaks", lambda *args: pytest.fail("derived again"))
+        again = measures.errors(ra, rb), measures.errors(ra, rb, "free"), measures.peaks(ra)
+        assert again == want and all(type(x) is float for d in again for x in d.values())
+        shifted = replace(ra, tip_w=ra.tip_w + 1e-3)                                  # the same spec, other arrays
+        with pytest.raises(pytest.fail.Exception, match="derived again"):
+            measures.errors(shifted, rb)
+        with pytest.raises(pytest.fail.Exception, match="derived again"):
+            measures.peaks(shifted)
+    with pytest.raises(pytest.fail.Exception, match="derived again"):
+        measures.errors(ra, rb)                                                        # outside: derived
+
+
+def test_a_sweep_hands_out_its_cached_runs_as_entries_under_equal_specs(tmp_path):
+    """A sweep hands a run asked for twice, by equal specs, out under each spec: the second, made
+    anew for its spec, is the cache's entry still (``carried``), computed or read."""
+    from flexarm.compare import cache as cache_mod
+    equal = RunSpec("case5", "modal", n_modes=2, dt=0.01)
+    for _ in range(2):                                          # computed and stored, then read
+        first, second = sweep([SPEC, equal], cache=Cache(tmp_path), workers=1, progress=False)
+        assert first.params is SPEC and second.params is equal and second is not first
+        assert getattr(first, cache_mod._ENTRY).root == getattr(second, cache_mod._ENTRY).root == tmp_path
+    (alone,) = sweep([SPEC], cache=False, workers=1, progress=False)
+    assert getattr(alone, cache_mod._ENTRY, None) is None

@@ -20,11 +20,12 @@ import shutil
 import tempfile
 import time
 import warnings
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 
 from ...arm.errors import ModelWarning, ParameterError
-from ..cache import Cache, opened
+from ..cache import Cache, opened, remembering
 from ..document import Document
 from . import agreement, convergence, errata, exact, figures, findings, header, limits, outside, own_arm, residual
 from .drafts import Drafts
@@ -142,8 +143,10 @@ def reproduce(out="flexarm-report", quick=False, cache=True, executor=None, work
     plan = PLANS["quick" if quick else "full"]
     plan = replace(plan, solvers=outside.check(solvers)) if solvers else plan
     target(out)                                     # before any work
-    with tempfile.TemporaryDirectory() as scratch:
-        kept = opened(cache)
+    kept = opened(cache)
+    # what the measures derive from the cached runs is kept beside them and read back by the next
+    # report (:func:`~flexarm.compare.cache.remembered`); nothing kept of a temporary cache
+    with tempfile.TemporaryDirectory() as scratch, remembering() if kept is not None else nullcontext():
         store = kept or Cache(scratch)
         stores = store.stores
         stage = Stages(store, executor, workers, progress)

@@ -15,16 +15,20 @@ from .words import integrator, listing, pct, resolution
 #: The critical time step of the paper's central difference on its single-DOF example, as it prints it (s).
 PAPER_CRITICAL_DT = 0.0283
 
-#: The results this section reads (:mod:`.drafts` draws its figures once they are computed).
-READS = ("figures", "defaults")
+#: The results this section's figures read (:mod:`.drafts` draws them once they are computed; its
+#: text reads ``defaults`` too, which a drawer, whose text is not used, may not have yet).
+READS = ("figures",)
 
 
 def describe(plan, defaults):
     """The runs of the figures in words, from their specs; the consistent runs are called near
-    converged only where section 3's defaults check measured those runs (``defaults``: its table)."""
+    converged only where section 3's defaults check measured those runs (``defaults``: its table;
+    None, in a drawer of the figures alone: nothing said of the check)."""
     (_, moving), (printed, paper_fem, modal, fem) = figure_runs(plan, plan.figures[0])[0]
     names = list(dict.fromkeys(n for number in plan.figures for (n, _), _ in figure_runs(plan, number)))
-    if plan.figure_dt == DEFAULT_DT:
+    if defaults is None:
+        settings = ""
+    elif plan.figure_dt == DEFAULT_DT:
         checked = defaults[defaults.solver.isin([modal.solver, fem.solver]) & defaults.case.isin(names)]
         solvers = {(r.case, r.solver) for r in checked.itertuples()}
         if solvers >= {(n, s) for n in names for s in (modal.solver, fem.solver)}:

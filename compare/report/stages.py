@@ -24,7 +24,7 @@ from ...arm.run import check_model
 from ...arm import solvers
 from ...arm.spec import RunSpec
 from .. import agreement, errata, exact, measures, own_arm, residual, studies
-from ..cache import Cache
+from ..cache import Cache, remembered
 from ..sweep import kernel_key, planned, sweep
 from .drafts import forks_beside
 from .plan import EXACT_CONVERGENCE_CASE, EXACT_SOLVER, FEW_MODES, FIGURES, PRINTED
@@ -100,12 +100,18 @@ def model_warnings(runs):
     was computed here or read from the cache."""
     out = set()
     for spec, response in runs.items():
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ModelWarning)
-            check_model(spec, response)
-        out |= {f"{spec.case.name} ({spec.solver} {spec.resolution}, {spec.formulation}, dt = {spec.dt:g} s): "
-                f"{w.message}" for w in caught if issubclass(w.category, ModelWarning)}
+        said = remembered("model-warnings", (response,), lambda: _model_messages(spec, response))
+        out |= {f"{spec.case.name} ({spec.solver} {spec.resolution}, {spec.formulation}, dt = {spec.dt:g} s): {m}"
+                for m in said}
     return tuple(sorted(out))
+
+
+def _model_messages(spec, response):
+    """The messages of the ModelWarnings of ``check_model(spec, response)``, in order."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ModelWarning)
+        check_model(spec, response)
+    return tuple(str(w.message) for w in caught if issubclass(w.category, ModelWarning))
 
 
 def figure_runs(plan, number):
