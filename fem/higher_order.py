@@ -264,7 +264,7 @@ def stepper(system, kin, terms=None, parts=PARTS, compiled=True):
     if compiled:                                    # the driver's compiled lagged step, C1's tangent the system's
         from .kernels import lagged_newmark, lagged_newmark_fixed
         from .layout import HALF_BAND
-        loop = protocol.Loop((lagged_newmark, lagged_newmark_fixed), (_weights(system), HALF_BAND), HALF_BAND)
+        loop = protocol.Loop((lagged_newmark, lagged_newmark_fixed), tangent_tables(system) + (HALF_BAND,), HALF_BAND)
     return protocol.stepper(kin, pieces, step, fixed, loop)
 
 
@@ -280,13 +280,16 @@ def _stiffness(system, u, compiled=True):
     from .kernels import curvature_band
 
     band = curvature_band if compiled else curvature_band.py_func
-    quad = quadrature(system.mesh)
-    B = np.ascontiguousarray(quad.B, dtype=float)
-    hw = _weights(system)
-    EI = float(system.case.arm.EI_z)
-    return lambda i, x: band(B, hw, EI, u, np.ascontiguousarray(x, dtype=float))
+    S1, S2, W = tangent_tables(system)
+    return lambda i, x: band(S1, S2, W, u, np.ascontiguousarray(x, dtype=float))
 
 
-def _weights(system):
-    """The Gauss weights of every element (n_e, GAUSS), m: what C1's tangent integrates with."""
-    return np.ascontiguousarray(np.diff(system.mesh.nodes)[:, None] * quadrature(system.mesh).weights, dtype=float)
+def tangent_tables(system):
+    """What C1's tangent (:func:`~flexarm.fem.kernels.curvature_band`) integrates with, the
+    elements on the last axis: the Hermite functions' slopes and curvatures at the Gauss points
+    (q, 4, n_e each; 1/m, 1/m^2 per unit DOF) and EI times the points' weights (q, n_e), N m^3."""
+    quad, q = quadrature(system.mesh), GAUSS
+    h = np.diff(system.mesh.nodes)
+    flat = lambda y: np.ascontiguousarray(y, dtype=float)
+    return (flat(quad.B[:, q:2 * q].transpose(1, 2, 0)), flat(quad.B[:, 2 * q:].transpose(1, 2, 0)),
+            flat(float(system.case.arm.EI_z) * (h[:, None] * quad.weights).T))

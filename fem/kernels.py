@@ -18,6 +18,7 @@ from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
 from ..timestep.kernels import lagged, newmark, newmark_fixed
 
 _inline_jit = _jit(inline="always")
+_vector_jit = _jit(vectorize=True)           # loops over the elements side by side: LLVM vectorizes them
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
@@ -256,57 +257,71 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     return out[4:].copy()
 
 
-@_jit
-def curvature_band(B, hw, EI, u, x):
+@_vector_jit
+def curvature_band(S1, S2, W, u, x):
     """C1's tangent dC1/dx (docs/theory.md 8.4) at x (n_dof,) as the band (n_dof, 2u + 1) of the
     operators' stacks (entry [c, r - c + u] is row r of column c), and its product with x:
-    :func:`~flexarm.fem.higher_order.curvature_stiffness`, in loops over the elements. B: the
-    Hermite functions at the Gauss points (:attr:`~flexarm.fem.higher_order.Quadrature.B`,
-    (n_e, 3 q, 4)); hw: the points' weights (m) (n_e, q)."""
-    n_e, q = hw.shape
+    :func:`~flexarm.fem.higher_order.curvature_stiffness`. S1, S2: the Hermite functions' slopes
+    and curvatures at the Gauss points, (q, 4, n_e) (:func:`~flexarm.fem.higher_order.tangent_tables`);
+    W: EI times the points' weights (q, n_e), N m^3.
+
+    Each element's 8 x 8 matrix T is summed point by point over its Gauss points, the elements
+    side by side in the innermost loops (their own sums, in the same order: vectorized by LLVM
+    without reordering a sum), then placed into the band element after element."""
+    q, n_e = W.shape
     n = x.shape[0]
-    z = np.zeros(n + 4)
-    for k in range(n):                      # element by element: see step_force's Z
-        z[4 + k] = x[k]
-    band, out = np.zeros((n, 2 * u + 1)), np.zeros(n + 4)
-    T = np.zeros((8, 8))
-    g = np.zeros(8)
-    for e in range(n_e):
-        T[:, :] = 0.0
-        for i in range(q):
+    Z = np.empty((8, n_e))                  # element e's unknown c: x[4 e + c - 4], the root's zero
+    for c in range(8):
+        for e in range(n_e):
+            k = 4 * e + c - 4
+            Z[c, e] = x[k] if k >= 0 else 0.0
+    T = np.zeros((8, 8, n_e))
+    s = np.empty((4, n_e))                  # v', w', v'', w'' at the point
+    g = np.empty((8, n_e))                  # g = d kappa / dz = N'' v' + N' v'' (and w)
+    kappa = np.empty(n_e)
+    for i in range(q):
+        for e in range(n_e):
             s1v = s1w = s2v = s2w = 0.0
             for k in range(4):
-                b1, b2 = B[e, q + i, k], B[e, 2 * q + i, k]
-                s1v += b1 * z[4 * e + 2 * k]
-                s1w += b1 * z[4 * e + 2 * k + 1]
-                s2v += b2 * z[4 * e + 2 * k]
-                s2w += b2 * z[4 * e + 2 * k + 1]
-            W = EI * hw[e, i]
-            kappa = W * (s1v * s2v + s1w * s2w)
-            for k in range(4):              # g = d kappa / dz = N'' v' + N' v'' (and w)
-                b1, b2 = B[e, q + i, k], B[e, 2 * q + i, k]
-                g[2 * k] = b2 * s1v + b1 * s2v
-                g[2 * k + 1] = b2 * s1w + b1 * s2w
-            for r in range(8):              # the upper triangle: T is symmetric
-                wg = W * g[r]
-                for c in range(r, 8):
-                    T[r, c] += wg * g[c]
-            for k in range(4):              # kappa (N' N''^T + N'' N'^T), each direction
-                for l in range(k, 4):
-                    m = kappa * (B[e, q + i, k] * B[e, 2 * q + i, l] + B[e, 2 * q + i, k] * B[e, q + i, l])
-                    T[2 * k, 2 * l] += m
-                    T[2 * k + 1, 2 * l + 1] += m
+                s1v += S1[i, k, e] * Z[2 * k, e]
+                s1w += S1[i, k, e] * Z[2 * k + 1, e]
+                s2v += S2[i, k, e] * Z[2 * k, e]
+                s2w += S2[i, k, e] * Z[2 * k + 1, e]
+            s[0, e], s[1, e], s[2, e], s[3, e] = s1v, s1w, s2v, s2w
+        for e in range(n_e):
+            kappa[e] = W[i, e] * (s[0, e] * s[2, e] + s[1, e] * s[3, e])
+        for k in range(4):
+            for e in range(n_e):
+                g[2 * k, e] = S2[i, k, e] * s[0, e] + S1[i, k, e] * s[2, e]
+                g[2 * k + 1, e] = S2[i, k, e] * s[1, e] + S1[i, k, e] * s[3, e]
+        for r in range(8):                  # W g g^T, its upper triangle (T is symmetric)
+            for c in range(r, 8):
+                for e in range(n_e):
+                    T[r, c, e] += (W[i, e] * g[r, e]) * g[c, e]
+        for k in range(4):                  # kappa (N' N''^T + N'' N'^T), each direction
+            for l in range(k, 4):
+                for e in range(n_e):
+                    m = kappa[e] * (S1[i, k, e] * S2[i, l, e] + S2[i, k, e] * S1[i, l, e])
+                    T[2 * k, 2 * l, e] += m
+                    T[2 * k + 1, 2 * l + 1, e] += m
+    for r in range(8):
+        for c in range(r):
+            for e in range(n_e):
+                T[r, c, e] = T[c, r, e]
+    Tz = np.zeros((8, n_e))                 # T z, element by element
+    for r in range(8):
+        for c in range(8):
+            for e in range(n_e):
+                Tz[r, e] += T[r, c, e] * Z[c, e]
+    band, out = np.zeros((n, 2 * u + 1)), np.zeros(n + 4)
+    for e in range(n_e):                    # placed in the order of the elements (shared nodes summed)
+        first = 4 if e == 0 else 0          # the root's unknowns are not in the band
+        for c in range(first, 8):
+            col = 4 * e + c - 4
+            for r in range(first, 8):
+                band[col, r - c + u] += T[r, c, e]
         for r in range(8):
-            for c in range(r):
-                T[r, c] = T[c, r]
-        for r in range(8):
-            acc = 0.0
-            for c in range(8):
-                acc += T[r, c] * z[4 * e + c]
-                row, col = 4 * e + r - 4, 4 * e + c - 4
-                if row >= 0 and col >= 0:
-                    band[col, row - col + u] += T[r, c]
-            out[4 * e + r] += acc
+            out[4 * e + r] += Tz[r, e]
     return band, out[4:].copy()
 
 
@@ -345,31 +360,31 @@ def _step_of(j, pieces, fixed, x, v, a):
 
 @_inline_jit
 def _tangent_of(fixed, x):
-    """:func:`curvature_band` on (B, hw, EI, u) as a tuple, inlined into the lagged loop (as
+    """:func:`curvature_band` on (S1, S2, W, u) as a tuple, inlined into the lagged loop (as
     :func:`_step_of`)."""
-    B, hw, EI, u = fixed
-    return curvature_band(B, hw, EI, u, x)
+    S1, S2, W, u = fixed
+    return curvature_band(S1, S2, W, u, x)
 
 
 @_jit
 def lagged_newmark(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
                    fixed_point, tol, passes, info, change, R, cells, at, dy, B, BT, axial, to_point, from_point, c,
-                   on, hw, band):
+                   on, S1, S2, W, band):
     """The FEM's compiled lagged step, for any half-bandwidth of the step's matrix:
     :func:`flexarm.timestep.kernels.lagged` (its arguments first) with :func:`step_force` (its
-    pieces and fixed arrays, as there) and C1's tangent :func:`curvature_band`
-    (EI = c[1]; hw the elements' Gauss weights (n_e, q), m; a band of half-bandwidth ``band``)."""
+    pieces and fixed arrays, as there) and C1's tangent :func:`curvature_band` (its tables S1, S2,
+    W; a band of half-bandwidth ``band``)."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X, newmark,
                   _step_of, (R, cells, at, dy), (B, BT, axial, to_point, from_point, c, on), _tangent_of,
-                  (B, hw, c[1], band), 2 * band + 1, stiff, fixed_point, tol, passes, info, change)
+                  (S1, S2, W, band), 2 * band + 1, stiff, fixed_point, tol, passes, info, change)
 
 
 @_jit
 def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, t1, p0, k, x, v, a, A, X, stiff,
                          fixed_point, tol, passes, info, change, R, cells, at, dy, B, BT, axial, to_point,
-                         from_point, c, on, hw, band):
+                         from_point, c, on, S1, S2, W, band):
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
     (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
                   newmark_fixed, _step_of, (R, cells, at, dy), (B, BT, axial, to_point, from_point, c, on), _tangent_of,
-                  (B, hw, c[1], band), 2 * band + 1, stiff, fixed_point, tol, passes, info, change)
+                  (S1, S2, W, band), 2 * band + 1, stiff, fixed_point, tol, passes, info, change)

@@ -333,7 +333,8 @@ FORMED = 1.2e-15
 def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
     """The compiled kernels' M, C, K from the FEM's terms (per-direction forms, the mass's element,
     an added band as the lagged stiffness adds one) against the matrices today's kernels form,
-    to round-off, at times along case 3 (the mass in every element)."""
+    to round-off, at times along case 3 (the mass in every element); the added band as K's alone
+    (the compiled lagged step's layout) gives the same products and step matrix, bit for bit."""
     case = cases.get("case3")
     system = fem_system(RunSpec(case, "fem", dt=1e-3, n_elements=6, formulation=formulation, moving=moving))
     t = np.linspace(0.0, case.t_end, 40)
@@ -355,6 +356,12 @@ def test_fem_terms_form_the_operators_of_todays_kernels(formulation, moving):
             S = w[0] * M + w[1] * C + w[2] * K_added
             assert np.max(np.abs(dense_from_band(W[None, :, u:], u)[0] - S)) < FORMED * np.max(np.abs(S))
             assert not np.any(W[:, :u])                 # the fill starts zero
+            if one is not terms:                        # K's band alone (M's, C's zero): the same
+                alone = (np.ascontiguousarray(extra[None, None]),) + part[1:]
+                y_alone, W_alone = np.zeros(n), np.full_like(W, np.nan)
+                kernels.apply(0, alone, xs, y_alone, 0, 2, kernels.work(alone, n))
+                kernels.combine(0, alone, w, W_alone, u, kernels.work(alone, n))
+                assert np.array_equal(y_alone, y) and np.array_equal(W_alone, W)
 
 
 @pytest.mark.parametrize("integrator", ["newmark", "central-difference"])

@@ -219,8 +219,11 @@ def _apply(t, terms, xs, y, first, last, scratch):
     n = y.shape[0]
     if bands.shape[0] > 0:
         u = bands.shape[3] // 2
-        for op in range(first, last + 1):
-            _mv_add_inline(bands[t, op], xs[op], y, u)
+        if bands.shape[1] == 3:
+            for op in range(first, last + 1):
+                _mv_add_inline(bands[t, op], xs[op], y, u)
+        elif last == 2:                         # K's band alone
+            _mv_add_inline(bands[t, 0], xs[2], y, u)
     nf = forms.shape[0]
     if nf > 0:
         X, Z, Y, _ = scratch
@@ -294,13 +297,26 @@ def _combine_bands(W, M, C, K, am, ac, ak, u):
                 W[j, u + k] = am * M[j, k] + ac * C[j, k]
 
 
+def _combine_k_band(W, K, ak, u):
+    """W <- a_k K (a band (n, 2u + 1)) in the layout of :func:`band_lu` (n, 3u + 1), the fill
+    zero: :func:`_combine_bands` with M = C = 0, the same numbers (but the sign of a zero)."""
+    n = K.shape[0]
+    for j in range(n):
+        for r in range(u):
+            W[j, r] = 0.0
+        for k in range(2 * u + 1):
+            W[j, u + k] = ak * K[j, k]
+
+
 def _combine(t, terms, w, W, u, scratch):
     """W (n, 3u + 1) <- w[0] M + w[1] C + w[2] K at time t of a block's Terms (as :func:`_apply`)
     in the layout of :func:`band_lu`, the fill zero; an op of zero weight is not read."""
     bands, forms, coef, limit, local, offset, skip = terms
     n = W.shape[0]
-    if bands.shape[0] > 0:                      # the fill zero, the band w M + w C + w K
+    if bands.shape[0] > 0 and bands.shape[1] == 3:      # the fill zero, the band w M + w C + w K
         _combine_bands(W, bands[t, 0], bands[t, 1], bands[t, 2], w[0], w[1], w[2], u)
+    elif bands.shape[0] > 0:                            # K's band alone
+        _combine_k_band(W, bands[t, 0], w[2], u)
     else:
         flat = W.reshape(-1)
         for i in range(flat.shape[0]):
@@ -383,8 +399,9 @@ def _unchanged(t, terms, w):
         for i in range(now.shape[0]):
             if now[i] != before[i]:
                 return False
-        if bands.shape[0] > 0:
-            now, before = bands[t, op].reshape(-1), bands[t - 1, op].reshape(-1)
+        if bands.shape[0] > 0 and (bands.shape[1] == 3 or op == 2):
+            b = op if bands.shape[1] == 3 else 0
+            now, before = bands[t, b].reshape(-1), bands[t - 1, b].reshape(-1)
             for i in range(now.shape[0]):
                 if now[i] != before[i]:
                     return False
@@ -406,6 +423,7 @@ band_solve, _band_solve_inline = _jit(_band_solve), _inline(_band_solve)
 _mv_add_inline = _inline(_mv_add)
 _axpy, _axpy_pair, _scaled_add = _inline(_axpy), _inline(_axpy_pair), _inline(_scaled_add)
 _form_input, _combine_bands, _combine_forms = _inline(_form_input), _inline(_combine_bands), _inline(_combine_forms)
+_combine_k_band = _inline(_combine_k_band)
 apply, combine = _jit(_apply), _jit(_combine)
 unchanged, _unchanged_inline = _jit(_unchanged), _inline(_unchanged)
 work = _jit(_work)
@@ -860,7 +878,8 @@ def _lagged(terms, F, t0, t1, p0, k, x, v, a, A, X, kernel, step, pieces, fixed,
     guess, solved = np.empty((3, n)), np.empty((2, 4, n))
     start = np.empty((4, n))
     one_F = np.empty((1, n))
-    one_bands = np.zeros((1, 3, n, width if (stiff or bands.shape[0] > 0) else 0))
+    # the step's bands with the tangent added to K: M, C, K where the block has bands, else K alone
+    one_bands = np.zeros((1, 3 if bands.shape[0] > 0 else 1, n, width if (stiff or bands.shape[0] > 0) else 0))
     if stiff and bands.shape[0] > 0 and (bands.shape[2] != n or bands.shape[3] != width):
         raise ValueError("the tangent's band and the step's bands differ in shape")
     tries = passes + 1 if fixed_point else 1
@@ -929,10 +948,10 @@ def _lagged_solve(terms, F, t, j, k, start, zx, zv, za, y, X, kernel, step, piec
             for i in range(n):
                 for c in range(w):
                     one_bands[0, 2, i, c] += B[i, c]
-        else:                                   # M's and C's bands stay the zeros they were made
+        else:                                   # K's band alone: the tangent
             for i in range(n):
                 for c in range(w):
-                    one_bands[0, 2, i, c] = B[i, c]
+                    one_bands[0, 0, i, c] = B[i, c]
         one = one_bands[0:1]
     else:
         for i in range(n):

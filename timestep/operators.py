@@ -277,7 +277,8 @@ class Terms(NamedTuple):
         op(t) = bands[t, op] + sum_f sum_(d, e) coef[t, op, f, d, e] A_f (x) E_de + local[t, op]
 
     op 0, 1, 2 for M, C, K. ``bands`` are band stacks in the layout of
-    :mod:`flexarm.timestep.layout`. The forms carry two interleaved directions (the FEM's v, w)
+    :mod:`flexarm.timestep.layout`: M, C and K, or (a second axis of 1) K's alone, M's and C's
+    zero (the compiled lagged step's tangent on the FEM's forms). The forms carry two interleaved directions (the FEM's v, w)
     that share their matrices: unknown i is entry J = (i + skip) // 2 of direction d = (i + skip)
     % 2 (``skip`` leading entries removed, the clamped root's), A_f is form f's matrix in one
     direction, used on its first ``limit[t, f]`` columns (the others zero), stored by diagonals,
@@ -286,7 +287,7 @@ class Terms(NamedTuple):
     ``offset[t] + (0..m-1)`` (those outside the matrix dropped). A part that is absent has a
     zero-length axis (``bands`` no times, ``forms`` none, ``local`` m = 0).
 
-    bands (nb or 0, 3, n, 2u + 1); forms (nf, 2p + 1, n_dir); coef (nb, 3, nf, 2, 2);
+    bands (nb or 0, 3 or 1, n, 2u + 1); forms (nf, 2p + 1, n_dir); coef (nb, 3, nf, 2, 2);
     limit (nb, nf) int64; local (nb, 3, m, m); offset (nb,) int64; skip int; F (nb, n):
     C-ordered.
     """
