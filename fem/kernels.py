@@ -18,7 +18,6 @@ from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
 from ..timestep.kernels import lagged, newmark, newmark_fixed
 
 _inline_jit = _jit(inline="always")
-_vector_jit = _jit(vectorize=True)           # loops over the elements side by side: LLVM vectorizes them
 
 #: Columns of the per-time rates (:func:`~flexarm.fem.higher_order.layout`): the rows of
 #: :attr:`~flexarm.fem.higher_order.Pieces.axial` and ``transverse`` ([k, d] at column 2 k + d),
@@ -257,7 +256,7 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     return out[4:].copy()
 
 
-@_vector_jit
+@_jit
 def curvature_band(S1, S2, W, u, x):
     """C1's tangent dC1/dx (docs/theory.md 8.4) at x (n_dof,) as the band (n_dof, 2u + 1) of the
     operators' stacks (entry [c, r - c + u] is row r of column c), and its product with x:
@@ -266,8 +265,8 @@ def curvature_band(S1, S2, W, u, x):
     W: EI times the points' weights (q, n_e), N m^3.
 
     Each element's 8 x 8 matrix T is summed point by point over its Gauss points, the elements
-    side by side in the innermost loops (their own sums, in the same order: vectorized by LLVM
-    without reordering a sum), then placed into the band element after element."""
+    side by side in the innermost loops (each element's sums in the order of the points and of
+    k: no sum reordered), then placed into the band element after element."""
     q, n_e = W.shape
     n = x.shape[0]
     Z = np.empty((8, n_e))                  # element e's unknown c: x[4 e + c - 4], the root's zero
