@@ -485,3 +485,26 @@ def test_one_jit_configuration_keeps_each_kernels_options():
     compiled = jit(namespace["f"])
     assert compiled(1.5) == 4.0 and type(compiled._cache).__name__ == "NullCache"
     assert jit(fastmath=REASSOCIATE)(lambda x: x + 1.0).targetoptions["fastmath"] == set(REASSOCIATE)
+
+
+def test_a_kernel_cached_before_the_time_loops_changed_is_compiled_again(tmp_path, monkeypatch):
+    """numba checks a cached kernel against its own file alone, and a callee's machine code is
+    linked into its caller's: flexarm's jit stamps each kernel's cache with the sources of the
+    time loops and of the kernel's own package too (``sources_stamp``), so a kernel cached
+    before one of them changed is compiled again, not loaded; with them unchanged it is loaded."""
+    import sys
+    from flexarm.timestep import jit
+    stamp_of = jit.sources_stamp
+    (tmp_path / "stamp_probe.py").write_text("from flexarm.timestep.jit import jit\n\n@jit\ndef f(x):\n"
+                                             "    return x + 1.0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    stats = []
+    for stamp in ("before", "before", "after"):
+        monkeypatch.setattr(jit, "sources_stamp", lambda package, stamp=stamp: stamp)
+        sys.modules.pop("stamp_probe", None)
+        import stamp_probe
+        assert stamp_probe.f(1.0) == 2.0
+        stats.append((sum(stamp_probe.f.stats.cache_hits.values()), sum(stamp_probe.f.stats.cache_misses.values())))
+    sys.modules.pop("stamp_probe", None)
+    assert stats == [(0, 1), (1, 0), (0, 1)]
+    assert len({stamp_of("flexarm.fem"), stamp_of("flexarm.modal"), stamp_of("")}) == 3

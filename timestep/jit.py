@@ -8,6 +8,12 @@ process (a sweep's worker too) loads it instead of compiling. Where no cache fol
 numba refuses to cache, and the kernel is compiled in every process instead. Each kernel keeps
 its options: fastmath flags change the order of floating-point operations, so its round-off.
 
+numba checks a cached kernel against its own source file alone, while a kernel that calls or
+inlines another holds the other's machine code too: each kernel's cache is also stamped with the
+sources of the time loops and of its own package (:func:`sources_stamp`), so that editing
+``timestep/kernels.py`` recompiles the solvers' kernels that inline it instead of loading their
+old machine code.
+
 A kernel's compilation is exclusive across processes (:func:`compile_once`): a sweep's workers
 that need the same kernel at once compile it once, the others wait and then load it from the
 cache, instead of each compiling it side by side. While it compiles, numba's inliner copies a
@@ -16,9 +22,13 @@ semantics at :data:`IEEE_OPT` (:func:`_opt_level`).
 """
 
 import copy
+import hashlib
+import importlib.util
 import os
 import threading
 from contextlib import contextmanager
+from functools import lru_cache
+from pathlib import Path
 
 from numba import njit
 from numba.core import config, inline_closurecall, sigutils
@@ -83,6 +93,38 @@ def jit(f=None, *, fastmath=None, inline=None, vectorize=False):
     return compiled if f is None else compiled(f)
 
 
+#: flexarm's package name.
+_ROOT = __package__.rpartition(".")[0]
+
+
+@lru_cache(maxsize=None)
+def sources_stamp(package):
+    """A hash (hex) of the sources a kernel of ``package`` (a module's ``__package__``) may hold
+    compiled: this package's (the time loops, which every solver's kernels call or inline) and,
+    for one of flexarm's subpackages, its own. numba's cache checks a kernel against its own
+    file alone; a callee's machine code is linked into its caller's, so a caller cached before
+    a callee's file changed would still run the callee's old code."""
+    h = hashlib.sha256()
+    folders = dict.fromkeys([Path(__file__).parent])
+    if package and package.startswith(_ROOT + "."):
+        spec = importlib.util.find_spec(package)
+        folders.update(dict.fromkeys(Path(p) for p in (spec.submodule_search_locations or [])))
+    for folder in folders:
+        for path in sorted(folder.glob("*.py")):
+            h.update(f"{folder.name}/{path.name}\0".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _stamped(cache, package):
+    """Make ``cache`` (a dispatcher's numba cache) stale, as its own file's change does, when the
+    sources of :func:`sources_stamp` change: its index's stamp is numba's and theirs. Where
+    numba's cache has another form it is left as it is."""
+    file = getattr(cache, "_cache_file", None)
+    if file is not None and hasattr(file, "_source_stamp"):
+        file._source_stamp = (file._source_stamp, sources_stamp(package))
+
+
 def compile_once(dispatcher, level=None):
     """``dispatcher`` (cached on disk) with each compilation done under an exclusive lock on a
     file beside its cache: a process that needs a specialization another is compiling waits
@@ -90,9 +132,11 @@ def compile_once(dispatcher, level=None):
     in this process; a kernel compiled while compiling another (a callee) takes its own lock,
     in the order of the calls, which have no cycle, so no two processes wait for each other
     (within a process, numba compiles in one thread at a time). Each compilation optimizes at
-    LLVM level ``level`` (None: numba's own; :func:`jit` gives :data:`IEEE_OPT` or None).
-    Where the platform has no ``fcntl`` the dispatcher is returned as it is."""
+    LLVM level ``level`` (None: numba's own; :func:`jit` gives :data:`IEEE_OPT` or None). Its
+    cache is stamped with :func:`sources_stamp` (everywhere); where the platform has no
+    ``fcntl``, the compilations are not locked."""
     cache = dispatcher._cache
+    _stamped(cache, getattr(dispatcher.py_func, "__module__", "").rpartition(".")[0])
     if fcntl is None or not hasattr(cache, "cache_path"):
         return dispatcher
     lock = os.path.join(cache.cache_path, cache._impl.filename_base + ".lock")
