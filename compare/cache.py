@@ -180,7 +180,7 @@ class Cache:
             return None
         try:
             data = json.loads(path.read_text())
-            if data["spec"] == _as_json(spec) and data.get("with", []) == [_as_json(o) for o in others]:
+            if data["spec"] == _as_json(spec) and data["with"] == [_as_json(o) for o in others]:
                 return _tuples(data["value"])
         except (OSError, ValueError, KeyError, TypeError):
             pass                                        # none, unreadable or foreign: computed again
@@ -301,7 +301,7 @@ def remembered(kind, responses, compute):
     cache kept for the same ``kind`` and specs, or computed and kept there."""
     caches = [getattr(r, _ENTRY, None) for r in responses]
     store = caches[0]
-    if not _REMEMBERING.get() or store is None or any(c is None or c.root != store.root for c in caches):
+    if not _REMEMBERING.get() or any(c is None or c.root != store.root for c in caches):
         return compute()
     spec, others = responses[0].params, tuple(r.params for r in responses[1:])
     value = store.recalled(kind, spec, others)

@@ -313,14 +313,14 @@ def _combine(t, terms, w, W, u, scratch):
     in the layout of :func:`band_lu`, the fill zero; an op of zero weight is not read."""
     bands, forms, coef, limit, local, offset, skip = terms
     n = W.shape[0]
-    if bands.shape[0] > 0 and bands.shape[1] == 3:      # the fill zero, the band w M + w C + w K
-        _combine_bands(W, bands[t, 0], bands[t, 1], bands[t, 2], w[0], w[1], w[2], u)
-    elif bands.shape[0] > 0:                            # K's band alone
-        _combine_k_band(W, bands[t, 0], w[2], u)
-    else:
+    if bands.shape[0] == 0:
         flat = W.reshape(-1)
         for i in range(flat.shape[0]):
             flat[i] = 0.0
+    elif bands.shape[1] == 3:                   # the fill zero, the band w M + w C + w K
+        _combine_bands(W, bands[t, 0], bands[t, 1], bands[t, 2], w[0], w[1], w[2], u)
+    else:                                       # K's band alone
+        _combine_k_band(W, bands[t, 0], w[2], u)
     if forms.shape[0] > 0:
         p = forms.shape[1] // 2
         if p == DIRECTION_BAND and u == FIXED_BAND:         # the FEM's: constants in the loops
