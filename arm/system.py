@@ -117,18 +117,20 @@ class ArmSystem(System):
 
     def kinematics(self, t, left=None):
         """The motion at times t (nt,), ``left`` as in :meth:`operators`: the case's
-        :meth:`~flexarm.arm.motion.Motion.evaluate`, the last call's kept (the driver observes an
-        implicit scheme's steps at the times whose coefficients it has just evaluated)."""
+        :meth:`~flexarm.arm.motion.Motion.evaluate`, the last two calls' kept (the driver observes
+        an implicit scheme's steps at the times whose coefficients it has just evaluated, while it
+        evaluates the next chunk's)."""
         t = np.asarray(t, float)
         left = np.zeros(t.shape, bool) if left is None else np.asarray(left, bool)
-        last = self._last_kinematics
-        if last is not None and np.array_equal(last[0], t) and np.array_equal(last[1], left):
-            return last[2]
+        recent = self._recent_kinematics
+        for times, sides, kin in recent:
+            if np.array_equal(times, t) and np.array_equal(sides, left):
+                return kin
         kin = self.case.motion.evaluate(t, left)
-        self._last_kinematics = (t.copy(), left.copy(), kin)      # one assignment: safe for threads
+        self._recent_kinematics = ((t.copy(), left.copy(), kin),) + recent[:1]    # one assignment: safe for threads
         return kin
 
-    _last_kinematics = None
+    _recent_kinematics: tuple = ()
 
     def observe(self, t, left, X):
         """Tip v, tip w, v and w under the mass (m) for displacements X (nt, n_dof) at times t

@@ -498,3 +498,17 @@ def test_xdmf_of_an_extensible_arm_writes_its_stretch(tmp_path):
     A = xdmf.rotation(snaps.alpha[-1:], snaps.theta[-1:])[0]
     centre = np.column_stack([0.25 + snaps.x + snaps.u[-1], snaps.v[-1], snaps.w[-1]]) @ A.T
     assert np.allclose(pts + data["displacement"], centre, rtol=0, atol=1e-12)
+
+
+def test_the_last_two_kinematics_are_kept_and_no_older(monkeypatch):
+    """The driver observes chunk k's steps while chunk k + 1's operators are formed: both
+    chunks' motion is kept, evaluated once each; a third evicts the oldest."""
+    system = FemSystem(replace(cases.get("case3"), t_end=0.2), 4)
+    motion = type(system.case.motion)
+    evaluated, evaluate = [], motion.evaluate
+    monkeypatch.setattr(motion, "evaluate", lambda self, t, left=None: evaluated.append(t[0]) or evaluate(self, t, left))
+    a, b, c = (np.linspace(t0, t0 + 0.01, 5) for t0 in (0.0, 0.05, 0.1))
+    kin_a, kin_b = system.kinematics(a), system.kinematics(b)
+    assert system.kinematics(a) is kin_a and system.kinematics(b) is kin_b and evaluated == [0.0, 0.05]
+    system.kinematics(c)
+    assert system.kinematics(b) is kin_b and system.kinematics(a) is not kin_a and evaluated == [0.0, 0.05, 0.1, 0.0]

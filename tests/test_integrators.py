@@ -3,11 +3,13 @@
 ``run`` uses the default kernel (the compiled one); the order tests run against the numpy
 kernels too."""
 
+import threading
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from flexarm.timestep import schemes
+from flexarm.timestep import driver, schemes
 from flexarm.timestep.driver import KERNELS, System, integrate
 from flexarm.timestep.operators import DenseOps
 
@@ -150,3 +152,45 @@ def test_generalized_alpha_damps_high_frequencies_newmark_does_not():
     _, nm = run(sys_, SCHEMES["newmark"], 0.01, 1.0, [1.0], [0.0])
     _, ga = run(sys_, SCHEMES["generalized-alpha"], 0.01, 1.0, [1.0], [0.0])
     assert np.max(np.abs(nm[-20:])) > 0.9 and np.max(np.abs(ga[-20:])) < 0.01
+
+
+class RecordingPair(LinearSystem):
+    """The gyroscopic pair, 16 times a chunk; records each call of operators (first time, times,
+    thread) and raises ValueError for times past ``fail_after``."""
+
+    step_bytes = 10 ** 12                   # the driver's smallest chunk, 16 steps
+
+    def __init__(self, fail_after=np.inf):
+        g, c = 1.3, 0.2
+        super().__init__(np.eye(2), [[c, g], [-g, c]], [[9.0, 0.5], [0.3, 16.0]], F=[0.4, -0.7])
+        self.calls, self.fail_after = [], fail_after
+
+    def operators(self, t, left=None):
+        self.calls.append((float(t[0]), len(t), threading.current_thread().name))
+        if t[-1] > self.fail_after:
+            raise ValueError(f"no coefficients past t = {self.fail_after}")
+        return super().operators(t, left)
+
+
+@pytest.mark.parametrize("name", SCHEMES)
+def test_each_chunk_formed_once_ahead_in_order(name):
+    sys_ = RecordingPair()
+    t, X = run(sys_, SCHEMES[name], 0.01, 1.0, [0.1, -0.2], [0.3, 0.0], kernel="compiled")
+    offset = SCHEMES[name].offset
+    chunks = sys_.calls[1:-1] if offset == 0 else sys_.calls[1:]    # without the start's (and the end's)
+    firsts = np.array([first for first, _, _ in chunks])
+    lengths = np.array([length for _, length, _ in chunks])
+    ramp = 16 // driver.AHEAD_RAMP                   # the first chunk split: the later ones as without the thread
+    assert list(lengths[:2]) == [ramp, 16 - ramp] and set(lengths[2:-1]) == {16}
+    assert np.allclose(firsts, t[np.cumsum(np.r_[0, lengths[:-1]]) + offset]) and lengths.sum() == 100
+    assert all(thread.startswith("flexarm-operators") for _, _, thread in chunks[1:])
+    assert chunks[0][2] == threading.current_thread().name
+    _, direct = run(RecordingPair(), SCHEMES[name], 0.01, 1.0, [0.1, -0.2], [0.3, 0.0], kernel="direct")
+    assert np.max(np.abs(X - direct)) < 1e-12 * np.max(np.abs(direct))
+
+
+def test_a_chunk_formed_ahead_that_fails_stops_the_run_with_its_error():
+    threads = threading.active_count()
+    with pytest.raises(ValueError, match="no coefficients past t = 0.5"):
+        run(RecordingPair(fail_after=0.5), SCHEMES["newmark"], 0.01, 1.0, [0.1, -0.2], [0.3, 0.0], kernel="compiled")
+    assert threading.active_count() == threads

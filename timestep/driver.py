@@ -22,6 +22,7 @@ call of the solver's compiled lagged step where the force carries one (``force.l
 """
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from functools import cache
 
@@ -37,6 +38,9 @@ from .schemes import alpha_predict, newmark_correct, newmark_predict
 #: The lagged step's fixed point (:attr:`System.fixed_point`) stops when the correction is at most
 #: this fraction of the largest displacement, or fails after FIXED_POINT_PASSES passes.
 FIXED_POINT_TOL, FIXED_POINT_PASSES = 1e-10, 50
+#: With a chunk's operators formed while the chunk before steps, the first chunk is this many times
+#: shorter than the others, so that the steps wait less for the first operators.
+AHEAD_RAMP = 4
 TRANSITION_UP_TO = 24   # unknowns: kernel "numpy" takes the transition kernel up to here, else direct
 #: The kernels that run a segment (the ``kernel`` of :func:`integrate`); "compiled" runs the
 #: compiled time loops of :data:`flexarm.timestep.kernels.BY_FAMILY`.
@@ -213,18 +217,19 @@ def _integrate(system, t_end, dt, x0, v0, scheme, observe, kernel, progress, eve
     t_out, out = [np.zeros(1)], [observe(np.zeros(1), np.zeros(1, bool), x[None])]
     segments = grid(t_end, dt, system.breaks, system.min_steps)
     last, first = sum(len(t) - 1 for _, t in segments), 0
-    for h, t in segments:
-        left = np.zeros(len(t), bool)
-        left[-1] = True
-        kept = None
-        if every > 1:
-            index = first + np.arange(1, len(t))              # the steps' numbers, from 1
-            kept = (index % every == 0) | (index == last)
-        x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress, kept)
-        t_out.append(t[1:] if kept is None else t[1:][kept])
-        first += len(t) - 1
-        if t[-1] in jump_times and t[-1] < t_end:
-            v = v + system.velocity_jump(t[-1], x)
+    with ThreadPoolExecutor(1, thread_name_prefix="flexarm-operators") as ahead:
+        for h, t in segments:
+            left = np.zeros(len(t), bool)
+            left[-1] = True
+            kept = None
+            if every > 1:
+                index = first + np.arange(1, len(t))              # the steps' numbers, from 1
+                kept = (index % every == 0) | (index == last)
+            x, v = _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress, kept, ahead)
+            t_out.append(t[1:] if kept is None else t[1:][kept])
+            first += len(t) - 1
+            if t[-1] in jump_times and t[-1] < t_end:
+                v = v + system.velocity_jump(t[-1], x)
     return np.concatenate(t_out), np.concatenate(out)
 
 
@@ -250,10 +255,12 @@ def _col(x):
     return np.asarray(x, float)[None, :, None]
 
 
-def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=None, kept=None):
+def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=None, kept=None, ahead=None):
     """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
     observations at t[1:] (where ``kept``, bool (len(t) - 1,), if given) to ``out`` chunk by
-    chunk and return (x, v) at t[-1]."""
+    chunk and return (x, v) at t[-1]. With ``ahead`` (an executor of one thread), each chunk's
+    operators are formed there while the chunk before steps (the compiled kernels release
+    the GIL): the same operators, formed in the same order."""
     n_steps, n = len(t) - 1, system.n_dof
     first = system.operators(t[:1], left[:1])
     state = scheme.start(first, h, _col(x), _col(v))
@@ -266,19 +273,30 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
     else:                                   # about CHUNK_BYTES of coefficients at a time
         chunk = int(np.clip(CHUNK_BYTES // system.step_bytes, 16, 4096))
     displacements = np.empty((min(chunk, n_steps), n))     # a chunk's, the compiled kernels': reused
-    for i0 in range(0, n_steps, chunk):
-        i1 = min(i0 + chunk, n_steps)
+    ends = list(range(chunk, n_steps, chunk)) + [n_steps]
+    if ahead is not None and len(ends) > 1:     # a short first chunk: the next one is formed sooner
+        ends.insert(0, max(chunk // AHEAD_RAMP, 1))
+    chunks = list(zip([0] + ends[:-1], ends))
+
+    def formed(i0, i1):                     # with a compiled kernel's terms of a batch taken whole
         k = np.arange(i0, i1) + scheme.offset
         ops = system.operators(t[k], left[k])
+        return ops, ops.terms(0, len(ops)) if kernel == "compiled" and ops.block is None else None
+
+    coming = None
+    for c, (i0, i1) in enumerate(chunks):
+        k = np.arange(i0, i1) + scheme.offset
+        ops, whole = formed(i0, i1) if coming is None else coming.result()
+        coming = ahead.submit(formed, *chunks[c + 1]) if ahead is not None and c + 1 < len(chunks) else None
         X = displacements[:i1 - i0]
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled" and system.lagged:
                 state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], system.extra(t[k], left[k]),
-                                                system.fixed_point, system.extra_stiffness(t[k], left[k]), X)
+                                                system.fixed_point, system.extra_stiffness(t[k], left[k]), X, whole)
             elif kernel == "compiled":
-                state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1], X)
+                state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1], X, whole)
             elif system.lagged:
                 force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
                 state, X = _run_direct(scheme, ops, h, state, step=lambda o, h, state, i: lagged_step(
@@ -426,7 +444,7 @@ def _fixed_point(solve, guess, fixed_point, t):
                          f"(last correction {change:.3g})")
 
 
-def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness, X, check=64):
+def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness, X, whole=None, check=64):
     """:func:`lagged_step` in the compiled Newmark kernel, one step a call: each step's Q is
     evaluated in Python at :func:`_lagged_guess` and added to its F (and with ``stiffness``, its
     stiff part's tangent to K). Returns the final state and the displacements X (nt, n, filled
@@ -435,12 +453,11 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
 
     _check_family(scheme)
     if getattr(force, "loop", None) is not None:
-        return _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiffness is not None, X)
+        return _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiffness is not None, X, whole)
     k, nt = scheme.constants(h), len(ops)
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
-    block = ops.block or nt
     i = j = done = 0
     terms = kernel = None
 
@@ -454,8 +471,7 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
         done = min(done, kernel(*one, k, *y[:3], y[3] if len(y) == 4 else A, X[i:i + 1]))
         return y
 
-    for a0 in range(0, nt, block):
-        terms = ops.terms(a0, min(a0 + block, nt))
+    for a0, terms in _blocks(ops, whole):
         kernel = compiled("newmark", terms)
         for j in range(len(terms.F)):
             i, done = a0 + j, 1
@@ -468,7 +484,7 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
     return tuple(_col(s) for s in flat), X
 
 
-def _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiff, X):
+def _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiff, X, whole=None):
     """:func:`_run_compiled_lagged` for a ``force`` that carries its solver's compiled lagged step
     (``force.loop``, a :class:`flexarm.arm.terms.Loop`; ``force.block(i)`` its pieces of the
     block holding step i): the same steps, a block of them a call, with the solver's C1 tangent
@@ -482,10 +498,8 @@ def _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiff, X):
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
-    block = ops.block or nt
     info, change = np.zeros(1, np.int64), np.zeros(1)
-    for a0 in range(0, nt, block):
-        terms = ops.terms(a0, min(a0 + block, nt))
+    for a0, terms in _blocks(ops, whole):
         nb = len(terms.F)
         u = max(_half_band(terms.bands, terms.forms, terms.local), loop.band if stiff else 0)
         kernel = loop.kernels[u == FIXED_BAND]
@@ -530,21 +544,33 @@ def lagged_step(scheme, ops, h, state, force, fixed_point=False, t=None, stiffne
     return _fixed_point(solve, tuple(_col(y) for y in guess), fixed_point, t)
 
 
-def _run_compiled(scheme, ops, h, state, t, X):
+def _blocks(ops, whole=None):
+    """(first time, :meth:`~Operators.terms`) of each block of ``ops`` the compiled kernels take at a
+    call (:attr:`Operators.block` times); ``whole``: the terms of the batch taken whole
+    (``block`` None), if formed already."""
+    nt = len(ops)
+    if whole is not None:
+        yield 0, whole
+        return
+    block = ops.block or nt
+    for a in range(0, nt, block):
+        yield a, ops.terms(a, min(a + block, nt))
+
+
+def _run_compiled(scheme, ops, h, state, t, X, whole=None):
     """The compiled kernel of the scheme's family on a chunk of nt steps (at times t, (nt,)),
-    :attr:`Operators.block` times a call. Returns the final state and the displacements X (nt, n,
-    filled here: memory reused from chunk to chunk, where fresh pages cost more than filling them),
-    NaN after a non-finite one."""
+    :attr:`Operators.block` times a call (``whole``: the terms of the batch taken whole, if formed
+    already). Returns the final state and the displacements X (nt, n, filled here: memory reused
+    from chunk to chunk, where fresh pages cost more than filling them), NaN after a non-finite
+    one."""
     from .kernels import kernel                         # imported (numba, its cache) on first use
 
     k, nt = scheme.constants(h), len(ops)
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     args = flat + [np.empty(0)] * (scheme.family == "newmark" and scheme.n_state == 3)     # Newmark: no A
-    block = ops.block or nt
-    for a in range(0, nt, block):
-        b = min(a + block, nt)
-        terms = ops.terms(a, b)
+    for a, terms in _blocks(ops, whole):
+        b = a + len(terms.F)
         done = kernel(scheme.family, terms)(*terms, k, *args, X[a:b])
         if done < 0:
             raise np.linalg.LinAlgError(f"singular matrix at t = {t[a - 1 - done]:.6g} s")
