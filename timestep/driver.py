@@ -9,7 +9,9 @@ This is what keeps every scheme second order across a break (docs/theory.md,
 section 5).
 
 Three kernels run a segment; each evaluates the coefficients in numpy a chunk of times at
-a time (:meth:`System.operators`) and then steps through the chunk. ``compiled`` (the
+a time (:meth:`System.operators`) and then steps through the chunk, the next chunk's
+coefficients evaluated on a second thread meanwhile (the compiled loops release the GIL, so
+that one run takes two cores where they are free; :func:`_segment`). ``compiled`` (the
 default): the scheme's family's compiled loop (:mod:`flexarm.timestep.kernels`) on the
 coefficients as :class:`~flexarm.timestep.operators.Terms`, a block of times per call.
 ``transition`` (small dense systems): the scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
