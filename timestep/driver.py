@@ -98,7 +98,10 @@ class System:
     def operators(self, t, left):
         """The coefficients at times t (nt,), as operators of nt times.
 
-        ``left`` (bool (nt,)) asks for the one-sided limit from before t (at a break).
+        ``left`` (bool (nt,)) asks for the one-sided limit from before t (at a break). The driver
+        calls it for a segment's chunks in order, the first in the calling thread, the others on a
+        second thread while the chunk before steps and is observed: it must not change what the
+        operators it returned before, or ``observe``, read.
         """
         raise NotImplementedError
 
