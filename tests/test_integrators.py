@@ -4,6 +4,8 @@
 kernels too."""
 
 import threading
+from concurrent.futures import Future
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -194,3 +196,41 @@ def test_a_chunk_formed_ahead_that_fails_stops_the_run_with_its_error():
     with pytest.raises(ValueError, match="no coefficients past t = 0.5"):
         run(RecordingPair(fail_after=0.5), SCHEMES["newmark"], 0.01, 1.0, [0.1, -0.2], [0.3, 0.0], kernel="compiled")
     assert threading.active_count() == threads
+
+
+class InLine:
+    """A stand-in for the driver's executor that forms each chunk at once, in the calling thread."""
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def submit(self, f, *args):
+        done = Future()
+        done.set_result(f(*args))
+        return done
+
+
+@pytest.mark.parametrize("solver,order,arm", [("fem", 1, {}), ("fem", 3, {}), ("fem", 1, {"extensible": True}),
+                                              ("modal", 1, {}), ("modal", 3, {})], ids=str)
+def test_chunks_formed_on_the_second_thread_give_the_numbers_formed_in_line(solver, order, arm, monkeypatch):
+    """Many small chunks (the FEM's and the modal arrays' pools, the extensible arm's bands formed
+    on the second thread while the chunk before steps): the same numbers bit for bit as each
+    chunk formed in line, in the same chunks."""
+    from flexarm import run
+    from flexarm.arm import RunSpec, cases
+
+    monkeypatch.setattr(driver, "CHUNK_BYTES", 2e5)
+    case = cases.get("case5")
+    case = replace(case, t_end=0.4, start="static", arm=replace(case.arm, **arm))
+    spec = RunSpec(case, solver, dt=1e-3, order=order, **({"n_elements": 8} if solver == "fem" else {"n_modes": 4}))
+    threaded = run(spec)
+    monkeypatch.setattr(driver, "ThreadPoolExecutor", InLine)
+    in_line = run(spec)
+    assert np.array_equal(threaded.tip_v, in_line.tip_v) and np.array_equal(threaded.tip_w, in_line.tip_w)
+    assert np.max(np.abs(threaded.tip_w)) > 0.0

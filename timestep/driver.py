@@ -459,7 +459,7 @@ def _run_compiled_lagged(scheme, ops, h, state, t, force, fixed_point, stiffness
     _check_family(scheme)
     if getattr(force, "loop", None) is not None:
         return _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiffness is not None, X, whole)
-    k, nt = scheme.constants(h), len(ops)
+    k = scheme.constants(h)
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
@@ -499,7 +499,7 @@ def _run_compiled_loop(scheme, ops, h, state, t, force, fixed_point, stiff, X, w
     from .layout import FIXED_BAND
 
     loop = force.loop
-    k, nt = scheme.constants(h), len(ops)
+    k = scheme.constants(h)
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     A = flat[3] if scheme.n_state == 4 else np.empty(0)
@@ -570,7 +570,7 @@ def _run_compiled(scheme, ops, h, state, t, X, whole=None):
     one."""
     from .kernels import kernel                         # imported (numba, its cache) on first use
 
-    k, nt = scheme.constants(h), len(ops)
+    k = scheme.constants(h)
     X.fill(np.nan)
     flat = [np.array(s[0, :, 0]) for s in state]
     args = flat + [np.empty(0)] * (scheme.family == "newmark" and scheme.n_state == 3)     # Newmark: no A
