@@ -171,3 +171,38 @@ def test_the_inliner_copies_a_callee_once_not_once_a_block():
     assert 3 * linear < quadratic
     assert inline_closurecall.copy is copy
     assert inline_closurecall.InlineWorker.inline_ir is _inline_ir
+
+
+#: A child whose numba loses a Ctrl-C while compiling f, as llvmlite's ctypes callback does (Python
+#: reports the KeyboardInterrupt there as unraisable and goes on), and then fails on its own.
+LOSSY = """
+import ctypes
+from numba.core.dispatcher import Dispatcher
+
+def interrupt():
+    raise KeyboardInterrupt
+
+def lossy(self, sig):
+    ctypes.CFUNCTYPE(None)(interrupt)()
+    if {fails}:
+        raise RuntimeError("no compiled object yet for <Library 'f'>")
+    return Dispatcher.compile_for_real(self, sig)
+
+Dispatcher.compile_for_real, Dispatcher.compile = Dispatcher.compile, lossy
+import mod
+try:
+    mod.f(1.5)
+except KeyboardInterrupt as interrupt:
+    print("interrupted", type(interrupt.__cause__).__name__)
+else:
+    print("not interrupted")
+"""
+
+
+def test_a_ctrl_c_numba_loses_while_compiling_is_raised_after_all(tmp_path):
+    (tmp_path / "mod.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(tmp_path))
+    for fails, expected in ((True, "interrupted RuntimeError"), (False, "interrupted NoneType")):
+        cmd, kw = _python(LOSSY.format(fails=fails), env, tmp_path)
+        done = subprocess.run(cmd, check=True, **kw)
+        assert done.stdout.strip() == expected and "Exception ignored" not in done.stderr

@@ -17,14 +17,16 @@ old machine code.
 A kernel's compilation is exclusive across processes (:func:`compile_once`): a sweep's workers
 that need the same kernel at once compile it once, the others wait and then load it from the
 cache, instead of each compiling it side by side. While it compiles, numba's inliner copies a
-callee's IR in linear time (:func:`_linear_inlining`), and LLVM optimizes a kernel of IEEE
-semantics at :data:`IEEE_OPT` (:func:`_opt_level`).
+callee's IR in linear time (:func:`_linear_inlining`), LLVM optimizes a kernel of IEEE
+semantics at :data:`IEEE_OPT` (:func:`_opt_level`), and a Ctrl-C that numba loses is raised
+after all (:func:`_interrupt_kept`).
 """
 
 import copy
 import hashlib
 import importlib.util
 import os
+import sys
 import threading
 from contextlib import contextmanager
 from functools import lru_cache
@@ -148,11 +150,39 @@ def compile_once(dispatcher, level=None):
             return compile(sig)
         # numba's own lock first: one thread of a process at a time then holds file locks, so that
         # a thread waiting for numba's lock never holds the file lock of a kernel another compiles
-        with global_compiler_lock, _exclusive(lock), _linear_inlining(), _opt_level(level):
+        with global_compiler_lock, _interrupt_kept(), _exclusive(lock), _linear_inlining(), _opt_level(level):
             return compile(sig)
 
     dispatcher.compile = compile_locked     # numba's dispatcher calls self.compile for every new signature
     return dispatcher
+
+
+@contextmanager
+def _interrupt_kept():
+    """While the block runs (under numba's compiler lock), a Ctrl-C that numba's compilation loses
+    is raised after all: the KeyboardInterrupt can land in llvmlite's ctypes callback, where Python
+    reports it as unraisable and goes on, and numba then fails with a RuntimeError of its own ("no
+    compiled object yet"). Such an interrupt is kept from the report and raised when the block
+    ends, from the block's error if any."""
+    lost, report = [], sys.unraisablehook
+
+    def keep(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            lost.append(unraisable.exc_value)
+        else:
+            report(unraisable)
+
+    sys.unraisablehook = keep
+    try:
+        yield
+    except Exception as error:
+        if lost:
+            raise KeyboardInterrupt from error
+        raise
+    finally:
+        sys.unraisablehook = report
+    if lost:
+        raise KeyboardInterrupt
 
 
 @contextmanager
