@@ -282,7 +282,8 @@ class Terms(NamedTuple):
     interleaved directions (the FEM's v, w) that share their matrices: unknown i is entry
     J = (i + skip) // 2 of direction d = (i + skip) % 2 (``skip`` leading entries removed, the
     clamped root's), A_f is form f's matrix in one direction, used on its first
-    ``limit[t, f]`` columns (the others zero), stored by diagonals, ``forms[f, k, J] = A_f[J + k - p, J]`` (nf, 2p + 1, n_dir), and E_de couples direction e's
+    ``limit[t, f]`` columns (the others zero), stored by diagonals,
+    ``forms[f, k, J] = A_f[J + k - p, J]`` (nf, 2p + 1, n_dir), and E_de couples direction e's
     unknowns into direction d's equations. ``local[t, op]`` (m, m) is added at rows and columns
     ``offset[t] + (0..m-1)`` (those outside the matrix dropped). A part that is absent has a
     zero-length axis (``bands`` no times, ``forms`` none, ``local`` m = 0).
