@@ -35,6 +35,9 @@ from . import points
 #: Gauss points per element: exact to degree 11. The integrands are of degree <= 10 (C2's
 #: N0 a v' dv', C3's N2 v' dv'), the running integrands of degree <= 5 (C3's u_tt - Wa^2 u).
 GAUSS = 6
+#: Gauss points per element of C1's tangent: exact to degree 7, its integrand's degree 6 (EI
+#: (g g^T + kappa (N' N''^T + N'' N'^T)), g and kappa cubic).
+TANGENT_GAUSS = 4
 
 
 class Quadrature(NamedTuple):
@@ -286,10 +289,12 @@ def _stiffness(system, u, compiled=True):
 
 def tangent_tables(system):
     """What C1's tangent (:func:`~flexarm.fem.kernels.curvature_band`) integrates with, the
-    elements on the last axis: the Hermite functions' slopes and curvatures at the Gauss points
-    (q, 4, n_e each; 1/m, 1/m^2 per unit DOF) and EI times the points' weights (q, n_e), N m^3."""
-    quad, q = quadrature(system.mesh), GAUSS
-    h = np.diff(system.mesh.nodes)
-    flat = lambda y: np.ascontiguousarray(y, dtype=float)
-    return (flat(quad.B[:, q:2 * q].transpose(1, 2, 0)), flat(quad.B[:, 2 * q:].transpose(1, 2, 0)),
-            flat(float(system.case.arm.EI_z) * (h[:, None] * quad.weights).T))
+    elements on the last axis, at :data:`TANGENT_GAUSS` points of each element: the Hermite
+    functions' slopes and curvatures there (q, 4, n_e each; 1/m, 1/m^2 per unit DOF) and EI times
+    the points' weights (q, n_e), N m^3."""
+    mesh, (t, w) = system.mesh, np.polynomial.legendre.leggauss(TANGENT_GAUSS)
+    h = np.diff(mesh.nodes)
+    x = mesh.nodes[:-1, None] + h[:, None] * (t + 1) / 2
+    _, slope, curvature = points.shape(mesh, x.ravel(), np.repeat(np.arange(mesh.n_elements), TANGENT_GAUSS))
+    table = lambda f: np.ascontiguousarray(f.reshape(mesh.n_elements, TANGENT_GAUSS, 4).transpose(1, 2, 0))
+    return table(slope), table(curvature), np.ascontiguousarray(float(system.case.arm.EI_z) * (h[:, None] * w / 2).T)

@@ -1,7 +1,7 @@
 """The arm's mesh: a scikit-fem MeshLine on [0, L] with Hermite elements, and the forms of
 :mod:`flexarm.fem.forms` assembled on it (per direction)."""
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy import sparse
@@ -33,6 +33,9 @@ class Mesh:
         The Hermite basis of one direction (value and slope at each node).
     n_dir, n : int
         Unknowns per direction with the root, and of the coupled system without it.
+    assembled : dict
+        The coupled bands and diagonals of its forms that systems on it have asked for
+        (:class:`~flexarm.fem.system.FemSystem`), by key: they depend on the mesh alone.
     """
 
     def __init__(self, L, n_elements=32, grading=1.0):
@@ -52,6 +55,7 @@ class Mesh:
         self.basis = Basis(self.mesh, self.element, intorder=8)
         self.n_dir = self.basis.N                        # DOFs per direction, root included
         self.n = 2 * self.n_dir - CLAMPED                # unknowns of the coupled system
+        self.assembled = {}                              # the systems' coupled forms on it, by key
 
     @cached_property
     def matrices(self):
@@ -101,3 +105,15 @@ class Mesh:
     def slope_elements(self):
         """int u' v' over each element: (n_elements, 4, 4) local matrices."""
         return forms.slope_product.elemental(self.basis).tolocal()
+
+
+def shared(L, n_elements=32, grading=1.0):
+    """The :class:`Mesh` of these arguments (checked as there first), one per process: its forms,
+    assembled once (:attr:`Mesh.matrices`, the systems' :attr:`Mesh.assembled`), serve every run
+    on it."""
+    return _shared(float(L), resolution("fem", n_elements), option("fem", "grading", grading))
+
+
+@lru_cache(maxsize=16)
+def _shared(L, n_elements, grading):
+    return Mesh(L, n_elements, grading)

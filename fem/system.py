@@ -11,7 +11,7 @@ from . import higher_order, layout, points
 from .axial import Stretch
 from .assembly import Distributed, ElementTerms, FormedOps, Forms, Prefix
 from .layout import CLAMPED, HALF_BAND
-from .mesh import Mesh
+from . import mesh as meshes
 from .terms import BOTH, weak_form
 
 
@@ -31,11 +31,11 @@ class FemSystem(ArmSystem):
     def __init__(self, case, n_elements=FEM.resolution.default, formulation="consistent", moving="mass", grading=1.0,
                  **order):
         super().__init__(case, formulation, moving, **order)
-        self.mesh = Mesh(case.arm.L, n_elements, grading)
+        self.mesh = meshes.shared(case.arm.L, n_elements, grading)
         self.stretch = Stretch(self.mesh) if case.arm.extensible else None
         self.n_dof = self.mesh.n if self.stretch is None else self.stretch.n
         self.resolution = f"{self.mesh.n_elements} elements"
-        self._pool, self._assembled = Pool(), {}
+        self._pool, self._assembled = Pool(), self.mesh.assembled
 
     @property
     def step_bytes(self):

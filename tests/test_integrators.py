@@ -182,8 +182,12 @@ def test_each_chunk_formed_once_ahead_in_order(name):
     chunks = sys_.calls[1:-1] if offset == 0 else sys_.calls[1:]    # without the start's (and the end's)
     firsts = np.array([first for first, _, _ in chunks])
     lengths = np.array([length for _, length, _ in chunks])
-    ramp = 16 // driver.AHEAD_RAMP                   # the first chunk split: the later ones as without the thread
-    assert list(lengths[:2]) == [ramp, 16 - ramp] and set(lengths[2:-1]) == {16}
+    # the first chunk in parts from 16 / 2^AHEAD_RAMP, each at most twice the one before: the later ones as
+    # without the thread
+    parts = np.flatnonzero(np.cumsum(lengths) == 16)[0] + 1
+    ramp = lengths[:parts]
+    assert ramp[0] == 16 // 2**driver.AHEAD_RAMP and len(ramp) == driver.AHEAD_RAMP + 1
+    assert np.all(ramp[1:] >= ramp[:-1]) and np.all(ramp[1:] <= 2 * ramp[:-1]) and set(lengths[parts:-1]) == {16}
     assert np.allclose(firsts, t[np.cumsum(np.r_[0, lengths[:-1]]) + offset]) and lengths.sum() == 100
     assert all(thread.startswith("flexarm-operators") for _, _, thread in chunks[1:])
     assert chunks[0][2] == threading.current_thread().name
