@@ -292,9 +292,16 @@ def tangent_tables(system):
     elements on the last axis, at :data:`TANGENT_GAUSS` points of each element: the Hermite
     functions' slopes and curvatures there (q, 4, n_e each; 1/m, 1/m^2 per unit DOF) and EI times
     the points' weights (q, n_e), N m^3."""
-    mesh, (t, w) = system.mesh, np.polynomial.legendre.leggauss(TANGENT_GAUSS)
+    S1, S2, weights = tangent_rule(system.mesh)
+    return S1, S2, float(system.case.arm.EI_z) * weights
+
+
+@lru_cache(maxsize=8)
+def tangent_rule(mesh):
+    """:func:`tangent_tables` of a :class:`~flexarm.fem.mesh.Mesh` but the weights' EI."""
+    t, w = np.polynomial.legendre.leggauss(TANGENT_GAUSS)
     h = np.diff(mesh.nodes)
     x = mesh.nodes[:-1, None] + h[:, None] * (t + 1) / 2
     _, slope, curvature = points.shape(mesh, x.ravel(), np.repeat(np.arange(mesh.n_elements), TANGENT_GAUSS))
     table = lambda f: np.ascontiguousarray(f.reshape(mesh.n_elements, TANGENT_GAUSS, 4).transpose(1, 2, 0))
-    return table(slope), table(curvature), np.ascontiguousarray(float(system.case.arm.EI_z) * (h[:, None] * w / 2).T)
+    return table(slope), table(curvature), np.ascontiguousarray((h[:, None] * w / 2).T)

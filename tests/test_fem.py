@@ -186,6 +186,26 @@ def test_blocks_and_kernels_give_the_same_run(monkeypatch, integrator, dt, tol):
         assert errors(r, default)["tip"] < bound
 
 
+def test_systems_of_one_mesh_share_it_and_the_forms_assembled_on_it():
+    """A process builds a mesh and assembles its forms once (:func:`flexarm.fem.mesh.shared`): a
+    second system of the same L, n_elements and grading takes the first's mesh, with the bands it
+    assembled, and runs as on a mesh of its own, bit for bit; another resolution or grading is
+    another mesh, and a bad one is refused as before."""
+    from flexarm.fem import mesh as meshes
+    case = replace(cases.get("case3"), t_end=0.05)
+    first = FemSystem(case, 6)
+    run = fem.solve(case, n_elements=6, formulation="paper")
+    second = FemSystem(case, 6, formulation="paper")
+    assert second.mesh is first.mesh and second._assembled is first.mesh.assembled and first.mesh.assembled
+    assert FemSystem(case, 7).mesh is not first.mesh and FemSystem(case, 6, grading=2.0).mesh is not first.mesh
+    meshes._shared.cache_clear()
+    alone = fem.solve(case, n_elements=6, formulation="paper")
+    assert FemSystem(case, 6).mesh is not first.mesh
+    assert all(np.array_equal(getattr(run, c), getattr(alone, c)) for c in ("tip_v", "tip_w", "mass_v", "mass_w"))
+    with pytest.raises(ParameterError, match="n_elements"):
+        meshes.shared(1.0, 6.0)
+
+
 def test_rate_step_jump_converges_to_the_rigid_value():
     expected = -0.4 * math.pi * PAPER_ARM.L
     jumps = [FemSystem(cases.get("case1"), n).velocity_jump(5.0, np.zeros(4 * n))[-4] for n in (4, 16)]
