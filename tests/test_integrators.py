@@ -220,6 +220,33 @@ class InLine:
         return done
 
 
+@pytest.mark.parametrize("solver", ["fem", "modal"])
+def test_the_lagged_force_of_each_later_chunk_is_evaluated_on_the_second_thread(solver, monkeypatch):
+    """At order 3 the compiled lagged step's force, its kinematics-only pieces (the solvers'
+    ``higher_order.pieces`` and ``kinematics``), of every chunk but the first is evaluated on the
+    second thread with the chunk's operators: after the thread's first evaluation, none on the
+    calling thread."""
+    from flexarm import run
+    from flexarm.arm import RunSpec, cases
+    from flexarm.fem import higher_order as fem_terms
+    from flexarm.modal import higher_order as modal_terms
+
+    module, name = (fem_terms, "pieces") if solver == "fem" else (modal_terms, "kinematics")
+    threads, evaluate = [], getattr(module, name)
+
+    def recorded(*args, **kwargs):
+        threads.append(threading.current_thread().name)
+        return evaluate(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, recorded)
+    monkeypatch.setattr(driver, "CHUNK_BYTES", 2e5)
+    case = replace(cases.get("case5"), t_end=0.4)
+    run(RunSpec(case, solver, dt=1e-3, order=3, **({"n_elements": 8} if solver == "fem" else {"n_modes": 4})))
+    ahead = [thread.startswith("flexarm-operators") for thread in threads]
+    first = ahead.index(True)
+    assert first > 0 and all(ahead[first:]) and sum(ahead) >= 4
+
+
 @pytest.mark.parametrize("solver,order,arm", [("fem", 1, {}), ("fem", 3, {}), ("fem", 1, {"extensible": True}),
                                               ("modal", 1, {}), ("modal", 3, {})], ids=str)
 def test_chunks_formed_on_the_second_thread_give_the_numbers_formed_in_line(solver, order, arm, monkeypatch):

@@ -10,12 +10,13 @@ section 5).
 
 Three kernels run a segment; each evaluates the coefficients in numpy a chunk of times at
 a time (:meth:`System.operators`) and then steps through the chunk, the next chunk's
-coefficients evaluated on a second thread meanwhile (the compiled loops release the GIL, so
-that one run takes two cores where they are free; :func:`_segment`). ``compiled`` (the
-default): the scheme's family's compiled loop (:mod:`flexarm.timestep.kernels`) on the
-coefficients as :class:`~flexarm.timestep.operators.Terms`, a block of times per call.
-``transition`` (small dense systems): the scheme is applied to unit states for a whole chunk of steps at once, giving each step as one
-matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
+coefficients (and a lagged system's force, its kinematics-only part) evaluated on a second
+thread meanwhile (the compiled loops release the GIL, so that one run takes two cores where
+they are free; :func:`_segment`). ``compiled`` (the default): the scheme's family's compiled
+loop (:mod:`flexarm.timestep.kernels`) on the coefficients as
+:class:`~flexarm.timestep.operators.Terms`, a block of times per call. ``transition`` (small
+dense systems): the scheme is applied to unit states for a whole chunk of steps at once,
+giving each step as one matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
 applied step by step in Python (large or banded systems). The numbers agree to round-off.
 A system with a force of its state (:attr:`System.lagged`: the terms beyond first order) runs
 that force lagged on each step's predictor (:func:`lagged_step`): compiled, a block of steps a
@@ -112,7 +113,9 @@ class System:
 
     def extra(self, t, left):
         """With :attr:`lagged`, for times t (nt,) (``left`` as in :meth:`operators`): a callable
-        ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each."""
+        ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each. With the
+        compiled kernel the driver asks for a chunk's, and its :meth:`extra_stiffness`, with its
+        :meth:`operators`, on the same thread: what :meth:`operators` says of threads holds here."""
         raise NotImplementedError
 
     def extra_stiffness(self, t, left):
@@ -265,8 +268,9 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
     """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
     observations at t[1:] (where ``kept``, bool (len(t) - 1,), if given) to ``out`` chunk by
     chunk and return (x, v) at t[-1]. With ``ahead`` (an executor of one thread), each chunk's
-    operators are formed there while the chunk before steps (the compiled kernels release
-    the GIL): the same operators, formed in the same order."""
+    operators (and for the compiled lagged step, its force with its first block's pieces) are
+    formed there while the chunk before steps (the compiled kernels release the GIL): the same
+    operators, formed in the same order."""
     n_steps, n = len(t) - 1, system.n_dof
     first = system.operators(t[:1], left[:1])
     state = scheme.start(first, h, _col(x), _col(v))
@@ -284,23 +288,33 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         ends[:0] = sorted({max(chunk // 2**k, 1) for k in range(AHEAD_RAMP, 0, -1)})
     chunks = list(zip([0] + ends[:-1], ends))
 
-    def formed(i0, i1):                     # with a compiled kernel's terms of a batch taken whole
+    def formed(i0, i1):
+        """The chunk's operators; for a compiled kernel, the terms of a batch taken whole, and the
+        compiled lagged step's force (its first block's pieces evaluated) and tangent."""
         k = np.arange(i0, i1) + scheme.offset
         ops = system.operators(t[k], left[k])
-        return ops, ops.terms(0, len(ops)) if kernel == "compiled" and ops.block is None else None
+        whole = ops.terms(0, len(ops)) if kernel == "compiled" and ops.block is None else None
+        lagged = None
+        if kernel == "compiled" and system.lagged:
+            force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
+            if getattr(force, "loop", None) is not None:
+                force.block(0)
+            lagged = force, stiffness
+        return ops, whole, lagged
 
     coming = None
     for c, (i0, i1) in enumerate(chunks):
         k = np.arange(i0, i1) + scheme.offset
-        ops, whole = formed(i0, i1) if coming is None else coming.result()
+        ops, whole, lagged = formed(i0, i1) if coming is None else coming.result()
         coming = ahead.submit(formed, *chunks[c + 1]) if ahead is not None and c + 1 < len(chunks) else None
         X = displacements[:i1 - i0]
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled" and system.lagged:
-                state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], system.extra(t[k], left[k]),
-                                                system.fixed_point, system.extra_stiffness(t[k], left[k]), X, whole)
+                force, stiffness = lagged
+                state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], force, system.fixed_point,
+                                                stiffness, X, whole)
             elif kernel == "compiled":
                 state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1], X, whole)
             elif system.lagged:
