@@ -195,6 +195,18 @@ def test_each_chunk_formed_once_ahead_in_order(name):
     assert np.max(np.abs(X - direct)) < 1e-12 * np.max(np.abs(direct))
 
 
+def test_a_segment_shorter_than_a_chunk_is_cut_as_a_first_chunk():
+    """12 steps, a chunk of 16: the parts from 16 / 2^AHEAD_RAMP, each at most twice the one before,
+    all but the first formed on the second thread."""
+    sys_ = RecordingPair()
+    run(sys_, SCHEMES["newmark"], 0.01, 0.12, [0.1, -0.2], [0.3, 0.0], kernel="compiled")
+    parts = sys_.calls[1:]                    # without the start's (Newmark asks for none at the end)
+    lengths = np.array([length for _, length, _ in parts])
+    assert lengths.sum() == 12 and lengths[0] == 16 // 2**driver.AHEAD_RAMP and len(lengths) > 2
+    assert np.all(lengths[1:] >= lengths[:-1]) and np.all(lengths[1:] <= 2 * lengths[:-1])
+    assert all(thread.startswith("flexarm-operators") for _, _, thread in parts[1:])
+
+
 def test_a_chunk_formed_ahead_that_fails_stops_the_run_with_its_error():
     threads = threading.active_count()
     with pytest.raises(ValueError, match="no coefficients past t = 0.5"):

@@ -41,9 +41,10 @@ from .schemes import alpha_predict, newmark_correct, newmark_predict
 #: The lagged step's fixed point (:attr:`System.fixed_point`) stops when the correction is at most
 #: this fraction of the largest displacement, or fails after FIXED_POINT_PASSES passes.
 FIXED_POINT_TOL, FIXED_POINT_PASSES = 1e-10, 50
-#: With a chunk's operators formed while the chunk before steps, the first chunk is cut at 1/2^k of
-#: its length for k = AHEAD_RAMP ... 1: the steps wait for the first operators of a 2^-AHEAD_RAMP
-#: part alone, and each part's are formed while the one before, half its length or equal, steps.
+#: With a chunk's operators formed while the chunk before steps, a segment's first chunk (or the
+#: segment, if shorter) is cut at 1/2^k of a chunk for k = AHEAD_RAMP ... 1: the steps wait for the
+#: first operators of a 2^-AHEAD_RAMP part alone, and each part's are formed while the one before,
+#: half its length or equal, steps.
 AHEAD_RAMP = 4
 TRANSITION_UP_TO = 24   # unknowns: kernel "numpy" takes the transition kernel up to here, else direct
 #: The kernels that run a segment (the ``kernel`` of :func:`integrate`); "compiled" runs the
@@ -284,8 +285,8 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
         chunk = int(np.clip(CHUNK_BYTES // system.step_bytes, 16, 4096))
     displacements = np.empty((min(chunk, n_steps), n))     # a chunk's, the compiled kernels': reused
     ends = list(range(chunk, n_steps, chunk)) + [n_steps]
-    if ahead is not None and len(ends) > 1:     # the first chunk in doubling parts: each next one formed sooner
-        ends[:0] = sorted({max(chunk // 2**k, 1) for k in range(AHEAD_RAMP, 0, -1)})
+    if ahead is not None:                   # the first chunk in doubling parts: each next one formed sooner
+        ends[:0] = sorted(c for c in {chunk // 2**k for k in range(AHEAD_RAMP, 0, -1)} if 0 < c < ends[0])
     chunks = list(zip([0] + ends[:-1], ends))
 
     def formed(i0, i1):
