@@ -16,8 +16,9 @@ they are free; :func:`_segment`). ``compiled`` (the default): the scheme's famil
 loop (:mod:`flexarm.timestep.kernels`) on the coefficients as
 :class:`~flexarm.timestep.operators.Terms`, a block of times per call. ``transition`` (small
 dense systems): the scheme is applied to unit states for a whole chunk of steps at once,
-giving each step as one matrix, so the time loop is one matrix-vector product per step. ``direct``: the scheme is
-applied step by step in Python (large or banded systems). The numbers agree to round-off.
+giving each step as one matrix, so the time loop is one matrix-vector product per step.
+``direct``: the scheme is applied step by step in Python (large or banded systems). The
+numbers agree to round-off.
 A system with a force of its state (:attr:`System.lagged`: the terms beyond first order) runs
 that force lagged on each step's predictor (:func:`lagged_step`): compiled, a block of steps a
 call of the solver's compiled lagged step where the force carries one (``force.loop``, see
