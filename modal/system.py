@@ -51,17 +51,19 @@ class ModalSystem(ArmSystem):
         return fast.blocks(*args, pool) if fast else blocks(*args)
 
     def at_mass(self, s):
-        """The basis at the mass's positions s (nt,): (phi, phi', phi'') (nt, n) each; the last
-        call's kept (the observations follow the coefficients at the same kinematics)."""
-        last = self._last_at_mass
-        if last is not None and last[0] is s:      # held here, so no other array takes its id
-            return last[1]
+        """The basis at the mass's positions s (nt,): (phi, phi', phi'') (nt, n) each; the last two
+        calls' kept (the driver observes a chunk at the kinematics of its coefficients while the
+        next chunk's are evaluated)."""
+        recent = self._recent_at_mass
+        for held, rows in recent:
+            if held is s:                           # held here, so no other array takes its id
+                return rows
         fast = self._compiled()
         rows = fast.rows(self.basis, s) if fast else self.basis.evaluate(s)
-        self._last_at_mass = (s, rows)
+        self._recent_at_mass = ((s, rows),) + recent[:1]        # one assignment: safe for threads
         return rows
 
-    _last_at_mass = None
+    _recent_at_mass: tuple = ()
 
     def _compiled(self):
         """:mod:`flexarm.modal.compiled` (numba, imported on first use) for cantilever modes, else None."""

@@ -405,3 +405,18 @@ def test_order_two_carries_the_hub_radius_and_the_tip_mass():
     second = flexarm.run(RunSpec(case, "modal", n_modes=5, dt=2e-3, order=2))
     diff = np.sqrt((first.tip_v - second.tip_v) ** 2 + (first.tip_w - second.tip_w) ** 2).max() / _peak(first)
     assert np.isfinite(second.tip_v).all() and 1e-3 < diff < 2e-2, diff
+
+
+def test_the_basis_at_the_last_two_mass_paths_is_kept_and_no_older(monkeypatch):
+    """The driver observes chunk k's steps while chunk k + 1's operators are formed: the basis
+    at both chunks' mass positions is kept, evaluated once each; a third evicts the oldest."""
+    from flexarm.modal import compiled
+    system = ModalSystem(cases.get("case3"), 4)
+    evaluated, rows = [], compiled.rows
+    monkeypatch.setattr(compiled, "rows", lambda basis, s: evaluated.append(s[0]) or rows(basis, s))
+    a, b, c = (np.linspace(s0, s0 + 0.1, 5) for s0 in (0.1, 0.3, 0.5))
+    at_a, at_b = system.at_mass(a), system.at_mass(b)
+    assert system.at_mass(a) is at_a and system.at_mass(b) is at_b and evaluated == [0.1, 0.3]
+    system.at_mass(c)
+    assert system.at_mass(b) is at_b and system.at_mass(a) is not at_a and evaluated == [0.1, 0.3, 0.5, 0.1]
+    assert np.array_equal(system.at_mass(a)[0], at_a[0])
