@@ -115,9 +115,9 @@ class System:
 
     def extra(self, t, left):
         """With :attr:`lagged`, for times t (nt,) (``left`` as in :meth:`operators`): a callable
-        ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each. With the
-        compiled kernel the driver asks for a chunk's, and its :meth:`extra_stiffness`, with its
-        :meth:`operators`, on the same thread: what :meth:`operators` says of threads holds here."""
+        ``force(i, x, v, a) -> Q (n_dof,)`` at time i for the state x, v, a (n_dof,) each. The
+        driver asks for a chunk's, and its :meth:`extra_stiffness`, with its :meth:`operators`, on
+        the same thread: what :meth:`operators` says of threads holds here."""
         raise NotImplementedError
 
     def extra_stiffness(self, t, left):
@@ -270,8 +270,8 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
     """Run one segment (steps h between breaks) from (x, v) (n_dof,) at t[0]; append the
     observations at t[1:] (where ``kept``, bool (len(t) - 1,), if given) to ``out`` chunk by
     chunk and return (x, v) at t[-1]. With ``ahead`` (an executor of one thread), each chunk's
-    operators (and for the compiled lagged step, its force with its first block's pieces) are
-    formed there while the chunk before steps (the compiled kernels release the GIL): the same
+    operators (and for a lagged system, its force with its first block's pieces) are formed
+    there while the chunk before steps (the compiled kernels release the GIL): the same
     operators, formed in the same order."""
     n_steps, n = len(t) - 1, system.n_dof
     first = system.operators(t[:1], left[:1])
@@ -287,40 +287,37 @@ def _segment(system, scheme, h, t, left, x, v, observe, out, kernel, progress=No
     displacements = np.empty((min(chunk, n_steps), n))     # a chunk's, the compiled kernels': reused
     ends = list(range(chunk, n_steps, chunk)) + [n_steps]
     if ahead is not None:                   # the first chunk in doubling parts: each next one formed sooner
-        ends[:0] = sorted(c for c in {chunk // 2**k for k in range(AHEAD_RAMP, 0, -1)} if 0 < c < ends[0])
+        ends[:0] = sorted(c for c in {chunk // 2**k for k in range(1, AHEAD_RAMP + 1)} if 0 < c < ends[0])
     chunks = list(zip([0] + ends[:-1], ends))
 
     def formed(i0, i1):
-        """The chunk's operators; for a compiled kernel, the terms of a batch taken whole, and the
-        compiled lagged step's force (its first block's pieces evaluated) and tangent."""
+        """The chunk's operators; for a compiled kernel, the terms of a batch taken whole; for a
+        lagged system, its force (a stepper's first block of pieces evaluated) and tangent."""
         k = np.arange(i0, i1) + scheme.offset
         ops = system.operators(t[k], left[k])
         whole = ops.terms(0, len(ops)) if kernel == "compiled" and ops.block is None else None
-        lagged = None
-        if kernel == "compiled" and system.lagged:
+        force = stiffness = None
+        if system.lagged:
             force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
             if getattr(force, "loop", None) is not None:
                 force.block(0)
-            lagged = force, stiffness
-        return ops, whole, lagged
+        return ops, whole, force, stiffness
 
     coming = None
     for c, (i0, i1) in enumerate(chunks):
         k = np.arange(i0, i1) + scheme.offset
-        ops, whole, lagged = formed(i0, i1) if coming is None else coming.result()
+        ops, whole, force, stiffness = formed(i0, i1) if coming is None else coming.result()
         coming = ahead.submit(formed, *chunks[c + 1]) if ahead is not None and c + 1 < len(chunks) else None
         X = displacements[:i1 - i0]
         with np.errstate(over="ignore", invalid="ignore"):      # detected just below
             if kernel == "transition":
                 state, X = _run_transition(scheme, ops, h, state, n, d)
             elif kernel == "compiled" and system.lagged:
-                force, stiffness = lagged
                 state, X = _run_compiled_lagged(scheme, ops, h, state, t[i0 + 1:i1 + 1], force, system.fixed_point,
                                                 stiffness, X, whole)
             elif kernel == "compiled":
                 state, X = _run_compiled(scheme, ops, h, state, t[i0 + 1:i1 + 1], X, whole)
             elif system.lagged:
-                force, stiffness = system.extra(t[k], left[k]), system.extra_stiffness(t[k], left[k])
                 state, X = _run_direct(scheme, ops, h, state, step=lambda o, h, state, i: lagged_step(
                     scheme, o, h, state, lambda x, v, a: force(i, x, v, a), system.fixed_point, t[k[i]],
                     None if stiffness is None else lambda x: stiffness(i, x)))
