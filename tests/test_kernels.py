@@ -240,6 +240,24 @@ def test_the_fixed_bands_lu_is_the_general_loops_bit_for_bit(rng):
         assert np.array_equal(W, wide[:, 1:]) and not np.any(wide[:, 0])
 
 
+def test_the_narrow_bands_solve_by_rows_is_the_columns_bit_for_bit(rng):
+    """Without a swap, a band of at most FIXED_BAND is solved row by row; the same factors with one
+    more, zero, superdiagonal (ku = FIXED_BAND + 1) are solved column by column, as dgbtrs: the
+    same solution, bit for bit, on the FEM's kind of matrix and on a full band."""
+    u = kernels.FIXED_BAND
+    for A in (node_block_matrix(rng, 15, False), band_matrix(rng, 60, u, False)):
+        n = len(A)
+        W, piv, info = factor(A, u, kernels.PIVOT_THRESHOLD, weighed=True)
+        assert info == -1 and np.array_equal(piv, np.arange(n))
+        wide = np.zeros((n, 3 * u + 2))
+        wide[:, 1:] = W
+        b = rng.normal(size=n)
+        x, y = b.copy(), b.copy()
+        kernels.band_solve(W, u, u, piv, x)
+        kernels.band_solve(wide, u, u + 1, piv, y)
+        assert np.array_equal(x, y) and np.max(np.abs(A @ x - b)) < BACKWARD * np.max(np.abs(A)) * np.max(np.abs(x))
+
+
 def node_block_matrix(rng, n_nodes, pivoting):
     """A block-tridiagonal matrix of 4 x 4 node blocks (the FEM's profile: row and column 4I + r
     reach 7 - r unknowns beyond the diagonal, half-bandwidth 7), diagonally dominant unless

@@ -152,10 +152,36 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
 
 
 def _band_solve(W, kl, ku, piv, b):
-    """Solve S x = b in place with the factors of :func:`band_lu`, b (n,): as LAPACK dgbtrs
-    (the swaps and L column by column, then U column by column, as dtbsv; U's fill, zero while no
-    row was swapped, is not read then)."""
+    """Solve S x = b in place with the factors of :func:`band_lu`, b (n,): the numbers of LAPACK
+    dgbtrs (the swaps and L column by column, then U column by column, as dtbsv). For a band of
+    at most :data:`FIXED_BAND` on either side where no row was swapped, L and U are applied row
+    by row instead: each entry takes the same updates in the same order, summed in a register
+    (one dependent product a row, where a column's updates store and reload each entry), and
+    U's fill, zero then, is not read. Wider bands keep the columns, whose updates vectorize."""
     n, kv = W.shape[0], kl + ku
+    by_columns = kl > FIXED_BAND or ku > FIXED_BAND
+    for j in range(n - 1):
+        by_columns = by_columns or piv[j] != j          # a row swapped
+    if not by_columns:
+        for j in range(1, n):                   # b_j -= L[j, j - i] b_{j - i}, i = kl..1
+            bj = b[j]
+            if j >= kl:                         # (the loop's bounds constants where kl is)
+                for i in range(kl, 0, -1):
+                    bj -= W[j - i, kv + i] * b[j - i]
+            else:
+                for i in range(j, 0, -1):
+                    bj -= W[j - i, kv + i] * b[j - i]
+            b[j] = bj
+        for j in range(n - 1, -1, -1):          # b_j = (b_j - U[j, j + i] b_{j + i}, i = ku..1) / U_jj
+            bj = b[j]
+            if j < n - ku:
+                for i in range(ku, 0, -1):
+                    bj -= b[j + i] * W[j + i, kv - i]
+            else:
+                for i in range(n - 1 - j, 0, -1):
+                    bj -= b[j + i] * W[j + i, kv - i]
+            b[j] = bj / W[j, kv]
+        return
     swapped = False
     for j in range(n - 1):
         p = piv[j]
