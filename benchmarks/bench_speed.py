@@ -1,14 +1,17 @@
 """The rows of the speed table (docs/speed.md), measured for this checkout against another commit
-in the same run: the two alternate, row by row, so that a loaded machine slows both alike.
+in the same run: the two alternate (row by row; the step rows solve by solve), so that a loaded
+machine slows both alike.
 
-    python benchmarks/bench_speed.py --against 9345dc8 [--rows steps,first-run] [--repeat 3]
+    python benchmarks/bench_speed.py --against 9345dc8 [--rows steps,first-run] [--repeat 3] [--solves 15]
 
 ``--against`` takes a commit (a worktree and a virtual environment of it are made under
 ``--work``, once, and kept) or the path of a checkout that has its own ``.venv``. Rows:
 
-* ``steps``: the time per step, best of three whole solves after a warm-up (dt = 1.25e-4 s,
-  Newmark, consistent), each case cut to 1 s: order 1 modal 8 modes (case 5) and FEM 32 and 128
-  elements (case 3), order 3 modal 8 modes and FEM 32 elements (case 3 ramped, case 5);
+* ``steps``: the time per step of whole solves after a warm-up (dt = 1.25e-4 s, Newmark,
+  consistent), each case cut to 1 s: order 1 modal 8 modes (case 5) and FEM 32 and 128 elements
+  (case 3), order 3 modal 8 modes and FEM 32 elements (case 3 ramped, case 5). Each checkout
+  keeps one process for them, and the two alternate solve by solve (``--solves`` of each a
+  row), so that a slow minute slows both;
 * ``first-run``: ``flexarm run case3 --solver fem`` with an empty compile cache (a fresh
   install's first run) and then again with it filled;
 * ``quick``: ``flexarm reproduce --quick`` with empty run and compile caches;
@@ -17,7 +20,8 @@ in the same run: the two alternate, row by row, so that a loaded machine slows b
   again warm (the ``warm`` row's figure from the same two runs).
 
 Prints per measurement the medians of the repeats and the ratio (this checkout / the other:
-below 1 is faster), and the same for the best of each. The script uses only the public API and the
+below 1 is faster), and the same for the best of each; for a step row also the median of the
+ratios of the solves taken in turn. The script uses only the public API and the
 command line, so either checkout runs it.
 """
 
@@ -45,23 +49,26 @@ STEPS = (("order 1, modal 8 modes, case 5", "case5", None, "modal", dict(n_modes
          ("order 3, FEM 32 elements, case 3 ramped", "case3", 0.5, "fem", dict(n_elements=32), 3),
          ("order 3, FEM 32 elements, case 5", "case5", None, "fem", dict(n_elements=32), 3))
 
-#: A child process's timing of one step row: prints the best time per step (us) as JSON.
+#: A checkout's process for the step rows: reads a row a line (JSON: case, ramp, solver, resolution,
+#: order), solves it whole and prints the time per step (us, JSON); a row's first line is preceded
+#: by a warm-up (a short run, then a whole one), so that every timed solve finds its kernels compiled.
 STEP_CODE = """
 import json, sys, time
 from dataclasses import replace
 import flexarm
 from flexarm.arm import RunSpec, cases
-name, ramp, solver, res, order = json.loads(sys.argv[1])
-case = cases.get(name) if ramp is None else cases.get(name, ramp=ramp)
-case = replace(case, t_end=1.0)
-spec = RunSpec(case, solver, dt=1.25e-4, order=order, **res)
-flexarm.run(replace(spec, case=replace(case, t_end=0.05)))
-best = float("inf")
-for _ in range(3):
+specs = {}
+for line in sys.stdin:
+    if line not in specs:
+        name, ramp, solver, res, order = json.loads(line)
+        case = cases.get(name) if ramp is None else cases.get(name, ramp=ramp)
+        case = replace(case, t_end=1.0)
+        specs[line] = spec = RunSpec(case, solver, dt=1.25e-4, order=order, **res)
+        flexarm.run(replace(spec, case=replace(case, t_end=0.05)))
+        flexarm.run(spec)
     start = time.perf_counter()
-    flexarm.run(spec)
-    best = min(best, time.perf_counter() - start)
-print(json.dumps(1e6 * best / 8000))
+    flexarm.run(specs[line])
+    print(json.dumps(1e6 * (time.perf_counter() - start) / 8000), flush=True)
 """
 
 
@@ -101,14 +108,29 @@ def _timed(cmd, cwd, env):
     return time.perf_counter() - start
 
 
-def step_row(label, name, ramp, solver, res, order):
-    """One step row: ``measure(root, scratch) -> {label: us per step}``."""
-    def measure(root, scratch):
-        args = json.dumps([name, ramp, solver, res, order])
-        done = subprocess.run([python_of(root), "-c", STEP_CODE, args], cwd=scratch, check=True,
-                              capture_output=True, text=True)
-        return {label: json.loads(done.stdout.strip().splitlines()[-1])}
-    return measure
+def steps(base, new, scratch, solves):
+    """The step rows, each ``solves`` solves of each checkout taken in turn (the first of each
+    pair alternating): {label: (base us per step, new us per step)}, lists of the solves."""
+    workers = [subprocess.Popen([python_of(root), "-c", STEP_CODE], cwd=scratch, stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, text=True) for root in (base, new)]
+    out = {}
+    try:
+        for label, *row in STEPS:
+            line, seen = json.dumps(row) + "\n", ([], [])
+            for i in range(solves):
+                for k in ((0, 1) if i % 2 == 0 else (1, 0)):
+                    workers[k].stdin.write(line)
+                    workers[k].stdin.flush()
+                    reply = workers[k].stdout.readline()
+                    if not reply:
+                        raise RuntimeError(f"the step process of {(base, new)[k]} ended ({label})")
+                    seen[k].append(json.loads(reply))
+            out[label] = seen
+    finally:
+        for worker in workers:
+            worker.stdin.close()
+            worker.wait()
+    return out
 
 
 def first_run(root, scratch):
@@ -142,7 +164,6 @@ def _full(root, scratch):
 
 
 MEASURES = {
-    "steps": [step_row(*row) for row in STEPS],
     "first-run": first_run,
     "quick": lambda root, scratch: {"reproduce --quick, cold, s": _reproduce(root, scratch, True, False)[0]},
     "warm": lambda root, scratch: {"reproduce, warm, s": _reproduce(root, scratch, False, True)[1]},
@@ -155,31 +176,40 @@ def main():
     p.add_argument("--against", required=True, help="a commit, or a checkout with its own .venv")
     p.add_argument("--rows", default="steps,first-run,quick", help=f"comma-separated, of {', '.join(ROWS)}")
     p.add_argument("--repeat", type=int, default=3, help="alternations of the two checkouts (default 3)")
+    p.add_argument("--solves", type=int, default=15, help="solves of each checkout a step row (default 15)")
     p.add_argument("--work", default=tempfile.gettempdir(), help="where a commit's worktree is made")
     args = p.parse_args()
     rows = [r.strip() for r in args.rows.split(",") if r.strip()]
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
         p.error(f"--rows: {', '.join(unknown)} not of {', '.join(ROWS)}")
-    if args.repeat < 1:
-        p.error("--repeat: at least 1")
+    if args.repeat < 1 or args.solves < 1:
+        p.error("--repeat, --solves: at least 1")
     base = checkout(args.against, args.work)
     print(f"this checkout {ROOT} against {base} ({args.against}); {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f}; {args.repeat} alternations", flush=True)
     with tempfile.TemporaryDirectory() as scratch:
         for row in rows:
-            units = MEASURES[row] if isinstance(MEASURES[row], list) else [MEASURES[row]]
+            if row == "steps":
+                print(f"steps: base / new / new:base, us per step, medians of {args.solves} solves each, taken in "
+                      f"turn (the best of each; the median of the pairs' ratios)", flush=True)
+                for label, (b, n) in steps(base, ROOT, scratch, args.solves).items():
+                    pairs = statistics.median(y / x for x, y in zip(b, n))
+                    _line(label, b, n, f"; pairs {pairs:.2f}x")
+                continue
             print(f"{row}: base / new / new:base, medians of {args.repeat} (and the best of each)", flush=True)
-            for measure in units:              # each unit alternated on its own: the load changes by the minute
-                seen = {"base": [], "new": []}
-                for _ in range(args.repeat):
-                    for who, root in (("base", base), ("new", ROOT)):
-                        seen[who].append(measure(root, scratch))
-                for key in seen["base"][0]:
-                    b, n = ([v[key] for v in seen[who]] for who in ("base", "new"))
-                    mb, mn = statistics.median(b), statistics.median(n)
-                    print(f"  {key:45s} {mb:9.3g} {mn:9.3g} {mn / mb:6.2f}x   (best {min(b):.3g} {min(n):.3g} "
-                          f"{min(n) / min(b):.2f}x)", flush=True)
+            seen = {"base": [], "new": []}
+            for _ in range(args.repeat):
+                for who, root in (("base", base), ("new", ROOT)):
+                    seen[who].append(MEASURES[row](root, scratch))
+            for key in seen["base"][0]:
+                _line(key, *([v[key] for v in seen[who]] for who in ("base", "new")))
+
+
+def _line(key, b, n, more=""):
+    mb, mn = statistics.median(b), statistics.median(n)
+    print(f"  {key:45s} {mb:9.3g} {mn:9.3g} {mn / mb:6.2f}x   (best {min(b):.3g} {min(n):.3g} "
+          f"{min(n) / min(b):.2f}x{more})", flush=True)
 
 
 if __name__ == "__main__":

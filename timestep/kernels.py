@@ -10,8 +10,9 @@ coefficient each, and the element matrices at the mass. Each step forms what it 
 (:func:`apply`: the products with M, C, K; :func:`combine`: the step's matrix in LAPACK's band
 layout), factorizes by a banded LU with threshold partial pivoting on the symmetrically scaled
 matrix (:data:`PIVOT_THRESHOLD`; dgbtf2's operations, its partial pivoting the case of unit
-weights and threshold 1) and solves as dgbtrs; a step whose matrix is the step before's, bit for
-bit (:func:`unchanged`: the mass at rest and the rates held, half the steps of the paper's cases
+weights and threshold 1) and solves with dgbtrs's operations (a narrow band's row by row, in the
+same order: :func:`band_solve`); a step whose matrix is the step before's, bit for bit
+(:func:`unchanged`: the mass at rest and the rates held, half the steps of the paper's cases
 1-4), keeps its factors. Central difference's matrix 2 M + h C on the FEM is one form (the
 inertia) times a 2 x 2 coefficient plus the mass's element block (:func:`kron_form`): it is
 solved with that form's factors, computed once a block, by the Woodbury identity
