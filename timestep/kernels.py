@@ -163,24 +163,26 @@ def _band_solve(W, kl, ku, piv, b):
     by_columns = kl > FIXED_BAND or ku > FIXED_BAND
     for j in range(n - 1):
         by_columns = by_columns or piv[j] != j          # a row swapped
-    if not by_columns:
-        for j in range(1, n):                   # b_j -= L[j, j - i] b_{j - i}, i = kl..1
+    if not by_columns:                          # the rows' first kl and last ku apart: constant loops in the others
+        for j in range(1, min(kl, n)):          # b_j -= L[j, j - i] b_{j - i}, i = kl..1
             bj = b[j]
-            if j >= kl:                         # (the loop's bounds constants where kl is)
-                for i in range(kl, 0, -1):
-                    bj -= W[j - i, kv + i] * b[j - i]
-            else:
-                for i in range(j, 0, -1):
-                    bj -= W[j - i, kv + i] * b[j - i]
+            for i in range(j, 0, -1):
+                bj -= W[j - i, kv + i] * b[j - i]
             b[j] = bj
-        for j in range(n - 1, -1, -1):          # b_j = (b_j - U[j, j + i] b_{j + i}, i = ku..1) / U_jj
+        for j in range(kl, n):
             bj = b[j]
-            if j < n - ku:
-                for i in range(ku, 0, -1):
-                    bj -= b[j + i] * W[j + i, kv - i]
-            else:
-                for i in range(n - 1 - j, 0, -1):
-                    bj -= b[j + i] * W[j + i, kv - i]
+            for i in range(kl, 0, -1):
+                bj -= W[j - i, kv + i] * b[j - i]
+            b[j] = bj
+        for j in range(n - 1, max(n - 1 - ku, -1), -1):     # b_j = (b_j - U[j, j + i] b_{j + i}, i = ku..1) / U_jj
+            bj = b[j]
+            for i in range(n - 1 - j, 0, -1):
+                bj -= b[j + i] * W[j + i, kv - i]
+            b[j] = bj / W[j, kv]
+        for j in range(n - 1 - ku, -1, -1):
+            bj = b[j]
+            for i in range(ku, 0, -1):
+                bj -= b[j + i] * W[j + i, kv - i]
             b[j] = bj / W[j, kv]
         return
     swapped = False
