@@ -26,11 +26,12 @@ of compiling. The first run after an install compiles what it uses (README, Kern
 
 import numpy as np
 from numba import uint64 as _u
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import schemes
 from .jit import jit
 from .layout import DIRECTION_BAND, FIXED_BAND
+
+assert FIXED_BAND == 7, "the band LU's multipliers are written out for a half-bandwidth of 7"
 
 _jit = jit                          # flexarm.timestep.jit: cached on disk, IEEE semantics
 _inline = jit(inline="always")      # a constant bandwidth where it is called reaches every loop
@@ -103,8 +104,10 @@ def _band_lu(W, kl, ku, piv, m, g, tau):
         nu = ku
         while nu > 0 and W[j + nu, kv - nu] == 0.0:
             nu -= 1
-        if kl == FIXED_BAND and ku == FIXED_BAND:   # the multipliers a tuple: in registers, not
-            l = to_fixed_tuple(col_j[kv + 1:kv + 1 + FIXED_BAND], FIXED_BAND)   # reloaded after each store
+        if kl == FIXED_BAND and ku == FIXED_BAND:
+            # the multipliers a tuple, in registers, not reloaded after each store; written out
+            # (numba's to_fixed_tuple builds it through memory: a third of the LU's time)
+            l = (col_j[kv + 1], col_j[kv + 2], col_j[kv + 3], col_j[kv + 4], col_j[kv + 5], col_j[kv + 6], col_j[kv + 7])
             for c in range(1, nu + 1):
                 col = W[j + c]
                 y = col[kv - c]
