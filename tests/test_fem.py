@@ -238,8 +238,10 @@ def test_xdmf_time_series_reads_back(tmp_path):
 
 def test_memory_does_not_grow_with_the_number_of_steps(monkeypatch):
     """What is kept is the Response (and snapshots), never the DOF history: the driver works in
-    chunks of about CHUNK_BYTES, so a 256-element run's peak memory is the same for 2 and 8
-    chunks (made small here), and with the default chunks far under 1 GB."""
+    chunks of about CHUNK_BYTES, so a 256-element run's peak memory is the same for 4 and 8
+    chunks (made small here), and with the default chunks far under 1 GB. (The first chunk is
+    cut in parts, whose operators are formed while a shorter part steps: a run of 2 chunks
+    peaks 0.6-1.1 MB lower than a longer one, which always holds two whole chunks.)"""
     case = replace(cases.get("case3"), t_end=0.08)
 
     def peak(t_end):
@@ -249,10 +251,11 @@ def test_memory_does_not_grow_with_the_number_of_steps(monkeypatch):
         tracemalloc.stop()
         return out
 
+    fem.solve(replace(case, t_end=1e-3), n_elements=256, dt=1e-4)     # the mesh, once a process: +33 MB at its peak
     default = peak(0.08)                                     # one chunk of 800 steps
     monkeypatch.setattr(driver, "CHUNK_BYTES", 2e6)       # 100 steps
-    short, long = peak(0.02), peak(0.08)
-    assert long < 1.1 * short and default < 60e6             # measured: +0.7 %, 27 MB
+    short, long = peak(0.04), peak(0.08)
+    assert long < 1.1 * short and default < 60e6             # measured: +0.1 to +0.9 % (the history: +28 %), 22 MB
 
 
 def test_fem_bad_inputs():
