@@ -187,7 +187,8 @@ def main():
         p.error("--repeat, --solves: at least 1")
     base = checkout(args.against, args.work)
     print(f"this checkout {ROOT} against {base} ({args.against}); {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.1f}; {args.repeat} alternations", flush=True)
+          f"load average {os.getloadavg()[0]:.1f}; {args.repeat} alternations a row, {args.solves} solves a step row",
+          flush=True)
     with tempfile.TemporaryDirectory() as scratch:
         for row in rows:
             if row == "steps":

@@ -255,7 +255,7 @@ def test_memory_does_not_grow_with_the_number_of_steps(monkeypatch):
     default = peak(0.08)                                     # one chunk of 800 steps
     monkeypatch.setattr(driver, "CHUNK_BYTES", 2e6)       # 100 steps
     short, long = peak(0.04), peak(0.08)
-    assert long < 1.1 * short and default < 60e6             # measured: +0.1 to +0.9 % (the history: +28 %), 22 MB
+    assert long < 1.1 * short and default < 60e6             # measured: +0.1 to +0.9 %, 22 MB (the history would add 28 %)
 
 
 def test_fem_bad_inputs():

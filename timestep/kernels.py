@@ -163,10 +163,10 @@ def _band_solve(W, kl, ku, piv, b):
     (one dependent product a row, where a column's updates store and reload each entry), and
     U's fill, zero then, is not read. Wider bands keep the columns, whose updates vectorize."""
     n, kv = W.shape[0], kl + ku
-    by_columns = kl > FIXED_BAND or ku > FIXED_BAND
+    swapped = False
     for j in range(n - 1):
-        by_columns = by_columns or piv[j] != j          # a row swapped
-    if not by_columns:                          # the rows' first kl and last ku apart: constant loops in the others
+        swapped = swapped or piv[j] != j
+    if not swapped and kl <= FIXED_BAND and ku <= FIXED_BAND:  # the first kl and last ku rows apart: constant loops
         for j in range(1, min(kl, n)):          # b_j -= L[j, j - i] b_{j - i}, i = kl..1
             bj = b[j]
             for i in range(j, 0, -1):
@@ -188,12 +188,10 @@ def _band_solve(W, kl, ku, piv, b):
                 bj -= b[j + i] * W[j + i, kv - i]
             b[j] = bj / W[j, kv]
         return
-    swapped = False
     for j in range(n - 1):
         p = piv[j]
         if p != j:
             b[j], b[p] = b[p], b[j]
-            swapped = True
         bj = b[j]
         if j + kl < n:
             for i in range(1, kl + 1):
