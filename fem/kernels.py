@@ -16,6 +16,8 @@ import numpy as np
 
 from ..timestep.jit import jit as _jit           # IEEE semantics: no fastmath
 from ..timestep.kernels import lagged, newmark, newmark_fixed
+from ..timestep.layout import FIXED_BAND
+from .higher_order import GAUSS
 
 _inline_jit = _jit(inline="always")
 
@@ -45,7 +47,9 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     part ``mass`` (the point bodies): its axial force on the whole arm and its rows at the tip's
     value DOFs.
     """
-    n_e, q = axial.shape[1], axial.shape[2]
+    n_e, q = axial.shape[1], GAUSS           # a constant: the loops over an element's points unrolled
+    if axial.shape[2] != q:
+        raise ValueError("the force's tables are not of GAUSS points an element")
     n = x.shape[0]
     rA, EI, m_i, M_t = c[0], c[1], c[2], c[3]
     P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0
@@ -383,7 +387,10 @@ def lagged_newmark_fixed(bands, forms, coef, limit, local, offset, skip, F, t0, 
                          fixed_point, tol, passes, info, change, R, cells, at, dy, B, BT, axial, to_point,
                          from_point, c, on, S1, S2, W, band):
     """:func:`lagged_newmark` for the half-bandwidth :data:`~flexarm.timestep.layout.FIXED_BAND`
-    (a constant in its loops): its steps by :func:`~flexarm.timestep.kernels.newmark_fixed`."""
+    (a constant in its loops, C1's tangent's too): its steps by
+    :func:`~flexarm.timestep.kernels.newmark_fixed`."""
+    if band != FIXED_BAND:
+        raise ValueError("the tangent's half-bandwidth is not FIXED_BAND")
     return lagged((bands, forms, coef, limit, local, offset, skip), F, t0, t1, p0, k, x, v, a, A, X,
                   newmark_fixed, _step_of, (R, cells, at, dy), (B, BT, axial, to_point, from_point, c, on), _tangent_of,
-                  (S1, S2, W, band), 2 * band + 1, stiff, fixed_point, tol, passes, info, change)
+                  (S1, S2, W, FIXED_BAND), 2 * FIXED_BAND + 1, stiff, fixed_point, tol, passes, info, change)

@@ -298,6 +298,21 @@ def test_the_compiled_step_is_the_interpreted_one(n_elements, grading, rng):
             assert np.any(scale > 0) or (term, part) == ("C1", "mass")
 
 
+
+def test_the_compiled_force_refuses_tables_of_another_rule(rng):
+    """The compiled :func:`~flexarm.fem.kernels.step_force` unrolls its loops over an element's
+    :data:`~flexarm.fem.higher_order.GAUSS` points: tables of another rule are refused, not read
+    past their ends."""
+    system = FemSystem(cases.get("case5"), 4, order=3)
+    pieces, step, fixed = higher_order._protocol(system, TERMS, ("beam", "mass"))
+    kin = random_kinematics(rng, np.array([0.3, 0.7]))
+    x = rng.uniform(-0.02, 0.02, system.n_dof)
+    assert np.all(np.isfinite(step(0, *pieces(kin), *fixed, x, x, x)))
+    axial = np.ascontiguousarray(fixed[2][:, :, :-1])         # (2, n_e, q): a point fewer
+    with pytest.raises(ValueError, match="GAUSS points"):
+        step(0, *pieces(kin), *fixed[:2], axial, *fixed[3:], x, x, x)
+
+
 #: The compiled force's run against the interpreted force's, relative (see the test).
 RUN_TOLERANCE = 1e-11
 
