@@ -49,7 +49,7 @@ def step_force(j, R, cells, at, dy, B, BT, axial, to_point, from_point, c, on, x
     """
     n_e, q = axial.shape[1], GAUSS           # a constant: the loops over an element's points unrolled
     if axial.shape[2] != q:
-        raise ValueError("the force's tables are not of GAUSS points an element")
+        raise ValueError("step_force takes tables of GAUSS points an element")
     n = x.shape[0]
     rA, EI, m_i, M_t = c[0], c[1], c[2], c[3]
     P, Y, C1, C2, C3 = on[0] != 0, on[1] != 0, on[2] != 0, on[3] != 0, on[4] != 0

@@ -298,7 +298,6 @@ def test_the_compiled_step_is_the_interpreted_one(n_elements, grading, rng):
             assert np.any(scale > 0) or (term, part) == ("C1", "mass")
 
 
-
 def test_the_compiled_force_refuses_tables_of_another_rule(rng):
     """The compiled :func:`~flexarm.fem.kernels.step_force` unrolls its loops over an element's
     :data:`~flexarm.fem.higher_order.GAUSS` points: tables of another rule are refused, not read
