@@ -12,8 +12,12 @@ machine slows both alike.
   (case 3), order 3 modal 8 modes and FEM 32 elements (case 3 ramped, case 5). Each checkout
   keeps one process for them, and the two alternate solve by solve (``--solves`` of each a
   row), so that a slow minute slows both;
-* ``first-run``: ``flexarm run case3 --solver fem`` with an empty compile cache (a fresh
-  install's first run) and then again with it filled;
+* ``install``: a fresh install, as the README says (a copy of the checkout's HEAD, a venv of its
+  own, ``pip install -e``), then ``flexarm run case3 --solver fem`` twice (the first run after
+  the install, and a later one), then ``flexarm reproduce --quick`` with an empty run cache and
+  the compile cache as the install left it (the later runs' additions taken out again);
+* ``first-run``: ``flexarm run case3 --solver fem`` with an empty compile cache and then again
+  with it filled (what a run compiles, wherever the install left nothing compiled);
 * ``quick``: ``flexarm reproduce --quick`` with empty run and compile caches;
 * ``warm``: ``flexarm reproduce`` with the run cache filled (by a first, uncounted run);
 * ``full``: ``flexarm reproduce`` with empty run and compile caches (many minutes), and then
@@ -37,7 +41,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-ROWS = ("steps", "first-run", "quick", "warm", "full")
+ROWS = ("steps", "install", "first-run", "quick", "warm", "full")
 EXTRAS = "[test,dask,exudyn]"
 
 #: The step rows: label, case, ramp, solver, resolution, order.
@@ -133,6 +137,49 @@ def steps(base, new, scratch, solves):
     return out
 
 
+def _compiled(tree):
+    """numba's cache files under a checkout's ``build/`` (where an editable install's kernels
+    are cached): {path: bytes}."""
+    return {p: p.read_bytes() for p in (tree / "build").rglob("*.nb[ic]")}
+
+
+def _restore(tree, cached):
+    """The cache files under ``tree/build`` made what :func:`_compiled` saw."""
+    for p in (tree / "build").rglob("*.nb[ic]"):
+        if p not in cached:
+            p.unlink()
+    for p, data in cached.items():
+        p.write_bytes(data)
+
+
+def install(root, scratch):
+    """A fresh install of the checkout's HEAD (s), the first ``flexarm run case3 --solver fem``
+    after it and a later one (s), and ``flexarm reproduce --quick`` from an empty run cache and
+    the compile cache as installed (s)."""
+    tree = Path(tempfile.mkdtemp(dir=scratch))
+    archive = subprocess.run(["git", "-C", str(root), "archive", "HEAD"], check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    env = _env()
+    env.pop("NUMBA_CACHE_DIR", None)                  # the install's own cache, beside its kernels
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "venv", ".venv"], cwd=tree, check=True)
+    subprocess.run([".venv/bin/pip", "install", "-q", "-e", f".{EXTRAS}"], cwd=tree, env=env, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    installed = time.perf_counter() - start
+    cached = _compiled(tree)
+    cmd = [python_of(tree), "-m", "flexarm", "run", "case3", "--solver", "fem"]
+    first = _timed(cmd, scratch, env)
+    later = _timed(cmd, scratch, env)
+    _restore(tree, cached)
+    runs = tempfile.mkdtemp(dir=scratch)
+    quick = _timed([python_of(tree), "-m", "flexarm", "reproduce", "--quick", "--cache", runs, "--out",
+                    str(Path(runs) / "report")], scratch, env)
+    shutil.rmtree(tree, ignore_errors=True)
+    shutil.rmtree(runs, ignore_errors=True)
+    return {"install, s": installed, "first run after it, s": first, "a later run, s": later,
+            "first / later": first / later, "reproduce --quick after it, s": quick}
+
+
 def first_run(root, scratch):
     """The first ``flexarm run case3 --solver fem`` with an empty compile cache, and a later one (s)."""
     cache = tempfile.mkdtemp(dir=scratch)
@@ -164,6 +211,7 @@ def _full(root, scratch):
 
 
 MEASURES = {
+    "install": install,
     "first-run": first_run,
     "quick": lambda root, scratch: {"reproduce --quick, cold, s": _reproduce(root, scratch, True, False)[0]},
     "warm": lambda root, scratch: {"reproduce, warm, s": _reproduce(root, scratch, False, True)[1]},

@@ -21,7 +21,7 @@ solved with that form's factors, computed once a block, by the Woodbury identity
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file in
 ``__pycache__`` (or, where that is read-only, in numba's user cache dir, ``~/.cache/numba``;
 ``NUMBA_CACHE_DIR`` overrides both), so a new process (a sweep's worker too) loads it instead
-of compiling. The first run after an install compiles what it uses (README, Kernels).
+of compiling. The install compiles what runs use (flexarm.precompile; README, Kernels).
 """
 
 import numpy as np
