@@ -10,7 +10,7 @@ from pathlib import Path
 import flexarm
 from flexarm import precompile
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "kernel_signatures.py"
+SCRIPT = Path(__file__).with_name("kernel_signatures.py")
 #: The folder that holds the installed package (the link tree of the editable install).
 ROOT = Path(flexarm.__file__).parent.parent
 

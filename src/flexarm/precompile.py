@@ -12,7 +12,7 @@ called, as without this step. Nothing else changes: the machine code is the one 
 compilation makes.
 
 ``FLEXARM_COMPILE=0`` at install skips the step. The table is written by
-``scripts/kernel_signatures.py`` from the runs it makes (every solver, scheme, order and arm
+``tests/kernel_signatures.py`` from the runs it makes (every solver, scheme, order and arm
 property); ``tests/test_precompile.py`` holds it to them.
 """
 

@@ -4,8 +4,8 @@ kind that flexarm makes: both solvers, every scheme, both formulations, orders 1
 iterated), a moving load, the static start, the arm's own properties, a stretching arm and a
 graded mesh, each cut to a few steps.
 
-    python scripts/kernel_signatures.py           # write the table (a few minutes)
-    python scripts/kernel_signatures.py --check   # exit 1, naming them, if the runs call any it lacks
+    python tests/kernel_signatures.py           # write the table (a few minutes)
+    python tests/kernel_signatures.py --check   # exit 1, naming them, if the runs call any it lacks
 
 The table is written from an empty compile cache (a temporary one), so that it holds every
 specialization the runs compile, the kernels' callees included; the check takes the cache as it
@@ -69,7 +69,7 @@ def main(argv=None):
         for line in missing:
             print(f"not in {precompile.TABLE.name}: {line}")
         return 1 if missing else 0
-    precompile.TABLE.write_text("# written by scripts/kernel_signatures.py: module:kernel (argument types)\n"
+    precompile.TABLE.write_text("# written by tests/kernel_signatures.py: module:kernel (argument types)\n"
                                 + "\n".join(lines) + "\n")
     print(f"{len(lines)} specializations written to {precompile.TABLE}")
     return 0
