@@ -21,7 +21,9 @@ machine slows both alike.
 * ``quick``: ``flexarm reproduce --quick`` with empty run and compile caches;
 * ``warm``: ``flexarm reproduce`` with the run cache filled (by a first, uncounted run);
 * ``full``: ``flexarm reproduce`` with empty run and compile caches (many minutes), and then
-  again warm (the ``warm`` row's figure from the same two runs).
+  again warm (the ``warm`` row's figure from the same two runs);
+* ``install-full``: a fresh install as for ``install``, then ``flexarm reproduce`` with an empty
+  run cache and the compile cache as the install left it, and then again warm.
 
 Prints per measurement the medians of the repeats and the ratio (this checkout / the other:
 below 1 is faster), and the same for the best of each; for a step row also the median of the
@@ -41,7 +43,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-ROWS = ("steps", "install", "first-run", "quick", "warm", "full")
+ROWS = ("steps", "install", "first-run", "quick", "warm", "full", "install-full")
 EXTRAS = "[test,dask,exudyn]"
 
 #: The step rows: label, case, ramp, solver, resolution, order.
@@ -152,10 +154,9 @@ def _restore(tree, cached):
         p.write_bytes(data)
 
 
-def install(root, scratch):
-    """A fresh install of the checkout's HEAD (s), the first ``flexarm run case3 --solver fem``
-    after it and a later one (s), and ``flexarm reproduce --quick`` from an empty run cache and
-    the compile cache as installed (s)."""
+def _installed(root, scratch):
+    """A fresh install of the checkout's HEAD as the README says, in a copy with a venv of its
+    own: (the copy, the environment to run it in, the install's seconds)."""
     tree = Path(tempfile.mkdtemp(dir=scratch))
     archive = subprocess.run(["git", "-C", str(root), "archive", "HEAD"], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
@@ -165,19 +166,32 @@ def install(root, scratch):
     subprocess.run([sys.executable, "-m", "venv", ".venv"], cwd=tree, check=True)
     subprocess.run([".venv/bin/pip", "install", "-q", "-e", f".{EXTRAS}"], cwd=tree, env=env, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    installed = time.perf_counter() - start
+    return tree, env, time.perf_counter() - start
+
+
+def install(root, scratch):
+    """A fresh install of the checkout's HEAD (s), the first ``flexarm run case3 --solver fem``
+    after it and a later one (s), and ``flexarm reproduce --quick`` from an empty run cache and
+    the compile cache as installed (s)."""
+    tree, env, installed = _installed(root, scratch)
     cached = _compiled(tree)
     cmd = [python_of(tree), "-m", "flexarm", "run", "case3", "--solver", "fem"]
     first = _timed(cmd, scratch, env)
     later = _timed(cmd, scratch, env)
     _restore(tree, cached)
-    runs = tempfile.mkdtemp(dir=scratch)
-    quick = _timed([python_of(tree), "-m", "flexarm", "reproduce", "--quick", "--cache", runs, "--out",
-                    str(Path(runs) / "report")], scratch, env)
+    quick, _ = _reproduce(tree, scratch, True, False, env)
     shutil.rmtree(tree, ignore_errors=True)
-    shutil.rmtree(runs, ignore_errors=True)
     return {"install, s": installed, "first run after it, s": first, "a later run, s": later,
             "first / later": first / later, "reproduce --quick after it, s": quick}
+
+
+def install_full(root, scratch):
+    """A fresh install of the checkout's HEAD (s), then ``flexarm reproduce`` from an empty run
+    cache and the compile cache as installed, and again warm (s)."""
+    tree, env, installed = _installed(root, scratch)
+    cold, warm = _reproduce(tree, scratch, False, True, env)
+    shutil.rmtree(tree, ignore_errors=True)
+    return {"install, s": installed, "reproduce after it, cold, s": cold, "reproduce, warm, s": warm}
 
 
 def first_run(root, scratch):
@@ -191,13 +205,14 @@ def first_run(root, scratch):
     return {"first run (empty compile cache), s": first, "a later run, s": later, "first / later": first / later}
 
 
-def _reproduce(root, scratch, quick, warm):
-    """``flexarm reproduce`` (``--quick``) with empty run and compile caches, and with ``warm``
-    again with both filled: (cold s, warm s or None)."""
+def _reproduce(root, scratch, quick, warm, env=None):
+    """``flexarm reproduce`` (``--quick``) with empty run and compile caches (or, given ``env``,
+    the compile cache that ``env`` sets), and with ``warm`` again with both filled: (cold s, warm
+    s or None)."""
     compile_cache, runs = tempfile.mkdtemp(dir=scratch), tempfile.mkdtemp(dir=scratch)
     cmd = [python_of(root), "-m", "flexarm", "reproduce", "--cache", runs, "--out", str(Path(runs) / "report")]
     cmd += ["--quick"] if quick else []
-    env = _env(NUMBA_CACHE_DIR=compile_cache)
+    env = _env(NUMBA_CACHE_DIR=compile_cache) if env is None else env
     cold = _timed(cmd, scratch, env)
     again = _timed(cmd, scratch, env) if warm else None
     shutil.rmtree(compile_cache, ignore_errors=True)
@@ -212,6 +227,7 @@ def _full(root, scratch):
 
 MEASURES = {
     "install": install,
+    "install-full": install_full,
     "first-run": first_run,
     "quick": lambda root, scratch: {"reproduce --quick, cold, s": _reproduce(root, scratch, True, False)[0]},
     "warm": lambda root, scratch: {"reproduce, warm, s": _reproduce(root, scratch, False, True)[1]},

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def cantilever_roots(n):
@@ -19,6 +18,8 @@ def cantilever_roots(n):
 
     Written as cos(l) + 1/cosh(l) = 0, which has exactly one root in each ((i-1) pi, i pi).
     """
+    from scipy.optimize import brentq      # here: the install's compile imports this module without scipy
+
     f = lambda l: math.cos(l) + 2.0 * math.exp(-l) / (1.0 + math.exp(-2.0 * l))
     return np.array([brentq(f, (i - 1) * math.pi, i * math.pi, xtol=1e-15)
                      for i in range(1, n + 1)])

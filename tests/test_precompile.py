@@ -29,9 +29,14 @@ def test_the_table_holds_every_specialization_the_runs_call():
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+#: The install's step as setup.py runs it, in an interpreter without scipy (the build environment has
+#: numba and numpy alone): ``python -c STEP precompile.py ROOT SHARE SHARES TABLE``.
+STEP = "import runpy, sys; sys.modules['scipy'] = None; sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')"
+
+
 def _python(code, cache, *args, cwd=None):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    return subprocess.run([sys.executable, *(["-c", code] if code else []), *map(str, args)], env=env, cwd=cwd,
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env, cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
 
@@ -44,8 +49,7 @@ def test_what_the_install_step_compiles_a_later_process_loads(tmp_path):
     assert _python(check, cache).stdout.split() == ["['flexarm.timestep.kernels:_finite']"]   # none yet
     cache = tmp_path / "cache2"
     # the setup script's call, from the folder above the tree and with its path relative to it
-    step = _python(None, cache, ROOT / "flexarm" / "precompile.py", ROOT.name, 0, 1, table,
-                   cwd=ROOT.parent)
+    step = _python(STEP, cache, ROOT / "flexarm" / "precompile.py", ROOT.name, 0, 1, table, cwd=ROOT.parent)
     assert step.returncode == 0, step.stderr
     loaded = _python(check, cache)
     assert loaded.returncode == 0, loaded.stderr

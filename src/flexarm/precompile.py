@@ -3,9 +3,9 @@
 An editable install (the README's ``pip install -e .``) ends by compiling every specialization
 that flexarm's runs call, as listed in :data:`TABLE` (``signatures.txt`` beside this file), into
 numba's on-disk cache (:mod:`flexarm.timestep.jit`), where every later process loads it: the
-setup script runs this file in its build environment (numba, numpy and scipy; flexarm's
-packages registered bare, their ``__init__`` not run, so nothing else is imported), two
-processes side by side. The cache is numba's own, checked as at any load: against numba's
+setup script runs this file in its build environment (numba and numpy; flexarm's packages
+registered bare, their ``__init__`` not run, so nothing else is imported), two processes side by
+side. The cache is numba's own, checked as at any load: against numba's
 version, the CPU, the kernel's source file and :func:`~flexarm.timestep.jit.sources_stamp`; a
 kernel edited since, or a signature missing from the table, is compiled where it is first
 called, as without this step. Nothing else changes: the machine code is the one a run's own
