@@ -26,16 +26,16 @@ class compiled_editable(editable_wheel):
 
     def run(self):
         super().run()
-        tree = getattr(self, "_tree", None)
         if os.environ.get("FLEXARM_COMPILE", "1") == "0":
             return
+        tree = getattr(self, "_tree", None)
         script = tree and os.path.join(tree, "flexarm", "precompile.py")
         if not script or not os.path.isfile(script):
             print("flexarm: the kernels are compiled at their first call (no link tree to compile in)")
             return
         start = time.perf_counter()
-        workers = [subprocess.Popen([sys.executable, script, os.path.abspath(tree), str(k), str(SHARES)]) for k in range(SHARES)]
-        failed = [w.wait() for w in workers]
+        step = [sys.executable, script, os.path.abspath(tree)]
+        failed = [w.wait() for w in [subprocess.Popen(step + [str(k), str(SHARES)]) for k in range(SHARES)]]
         elapsed = time.perf_counter() - start
         if any(failed):                     # the install stands: what was not compiled is at its first call
             print(f"flexarm: compiling the kernels failed after {elapsed:.0f} s; they are compiled at their first call")

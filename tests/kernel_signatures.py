@@ -30,24 +30,23 @@ def specs():
     own = case5.with_arm(hub_radius=0.1, tip_mass=0.2)
     damped = own.with_arm(tip_inertia=1e-4, structural_damping=1e-4, viscous_damping=0.1)
     for solver in ("modal", "fem"):
-        step = dict(solver=solver)
         for formulation in ("consistent", "paper"):
             f = Formulation.parse(formulation)
-            yield RunSpec(case3, formulation=f, **step)
-            yield RunSpec(case3, formulation=f, integrator="generalized-alpha", **step)
+            yield RunSpec(case3, formulation=f, solver=solver)
+            yield RunSpec(case3, formulation=f, integrator="generalized-alpha", solver=solver)
             yield RunSpec(replace(case3, t_end=1e-4), formulation=f, integrator="central-difference",
-                          dt=1e-4 if solver == "modal" else 2e-6, **step)
+                          dt=1e-4 if solver == "modal" else 2e-6, solver=solver)
         for order in (2, 3):
             for fixed_point in (False, True):
-                yield RunSpec(case5, order=order, fixed_point=fixed_point, **step)
-            yield RunSpec(case5, order=order, integrator="generalized-alpha", **step)
-            yield RunSpec(own, order=order, **step)
-        yield RunSpec(case3.with_options(ramp=0.5), order=3, **step)
-        yield RunSpec(case5, moving="load", **step)
-        yield RunSpec(case5.with_options(start="static"), **step)
-        yield RunSpec(damped, **step)
-        yield RunSpec(own.with_arm(structural_damping=1e-4, viscous_damping=0.1), order=2, **step)
-        yield RunSpec(case5.with_arm(extensible=True), **step)
+                yield RunSpec(case5, order=order, fixed_point=fixed_point, solver=solver)
+            yield RunSpec(case5, order=order, integrator="generalized-alpha", solver=solver)
+            yield RunSpec(own, order=order, solver=solver)
+        yield RunSpec(case3.with_options(ramp=0.5), order=3, solver=solver)
+        yield RunSpec(case5, moving="load", solver=solver)
+        yield RunSpec(case5.with_options(start="static"), solver=solver)
+        yield RunSpec(damped, solver=solver)
+        yield RunSpec(own.with_arm(structural_damping=1e-4, viscous_damping=0.1), order=2, solver=solver)
+        yield RunSpec(case5.with_arm(extensible=True), solver=solver)
     yield RunSpec(case5, solver="fem", grading=2.0)
 
 

@@ -31,7 +31,8 @@ def test_the_table_holds_every_specialization_the_runs_call():
 
 #: The install's step as setup.py runs it, in an interpreter without scipy (the build environment has
 #: numba and numpy alone): ``python -c STEP precompile.py ROOT SHARE SHARES TABLE``.
-STEP = "import runpy, sys; sys.modules['scipy'] = None; sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')"
+STEP = ("import runpy, sys; sys.modules['scipy'] = None; sys.argv = sys.argv[1:]; "
+        "runpy.run_path(sys.argv[0], run_name='__main__')")
 
 
 def _python(code, cache, *args, cwd=None):
